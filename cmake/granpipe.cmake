@@ -14,6 +14,8 @@ if(NOT TARGET gp_warnings)
   if(GP_WERROR)
     target_compile_options(gp_warnings INTERFACE -Werror)
   endif()
+  # C11 plus POSIX.1-2008 and the usual BSD/GNU extras (M_PI, fsync, flock, ...).
+  target_compile_definitions(gp_warnings INTERFACE _DEFAULT_SOURCE _POSIX_C_SOURCE=200809L)
   if(GP_SANITIZE)
     target_compile_options(gp_warnings INTERFACE -fsanitize=address,undefined
                            -fno-sanitize-recover=undefined -fno-omit-frame-pointer)

@@ -1,0 +1,167 @@
+/*
+ * mixture.c: the `mixture` stage. From the large-particle diameter d_l, the size ratio
+ * R_d = d_l/d_s, the density ratio R_rho = rho_l/rho_s, the small-particle density rho_s and the
+ * volume concentration c_l of large particles among the solids, it derives the species table that
+ * the DEM stages fill their domains from: diameters, densities, masses, volume and number
+ * fractions, and the particle counts that make up a given solid volume (SCIENCE.md §1–3).
+ *
+ * Output `species` (JSON): {"schema": "granpipe.species/1", "c_l": .., "R_d": .., "R_rho": ..,
+ * "solid_volume": .., "mean_diameter": .., "species": [{"name": "large", "diameter": ..,
+ * "density": .., "mass": .., "volume_fraction": .., "number_fraction": .., "count": ..}, {..}]}.
+ * Large is species 0, small species 1. SI units throughout.
+ */
+#include <granpipe/stage.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+struct mixture_cfg {
+    double d_l;
+    double R_d;
+    double R_rho;
+    double rho_s;
+    double c_l;
+    double solid_volume;
+};
+
+struct species {
+    const char *name;
+    double diameter, density, mass, volume_fraction, number_fraction;
+    long long count;
+};
+
+struct mixture {
+    const struct gp_host_api *api;
+    struct gp_task *task;
+    const struct mixture_cfg *cfg;
+};
+
+static const struct gp_param_spec mixture_params[] = {
+    {"d_l", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "3.0e-3", 0.0, 1.0, "m",
+     NULL, offsetof(struct mixture_cfg, d_l), "diameter of the large particles"},
+    {"R_d", GP_PARAM_DOUBLE, 0, NULL, 1.0, 10.0, "1", NULL, offsetof(struct mixture_cfg, R_d),
+     "size ratio d_l/d_s"},
+    {"R_rho", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, NULL, 0.0, 100.0, "1", NULL,
+     offsetof(struct mixture_cfg, R_rho), "density ratio rho_l/rho_s"},
+    {"rho_s", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "1000", 0.0, 1.0e5, "kg m-3", NULL,
+     offsetof(struct mixture_cfg, rho_s), "density of the small particles"},
+    {"c_l", GP_PARAM_DOUBLE, 0, NULL, 0.0, 1.0, "1", NULL, offsetof(struct mixture_cfg, c_l),
+     "volume concentration of large particles among the solids"},
+    {"solid_volume", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "7.95e-5", 0.0, 10.0, "m3", NULL,
+     offsetof(struct mixture_cfg, solid_volume),
+     "solid volume the particle counts fill (default: the paper's half-full 7.5 cm drum)"},
+    {0},
+};
+
+static const struct gp_port_spec mixture_ports[] = {
+    {"species", GP_PORT_OUT, 0, "species", "json",
+     "species table: diameters, densities, masses, fractions and counts"},
+    {0},
+};
+
+static double sphere_volume(double d)
+{
+    return M_PI * d * d * d / 6.0;
+}
+
+static void mixture_species(const struct mixture_cfg *cfg, struct species sp[2])
+{
+    double d_s = cfg->d_l / cfg->R_d, rho_l = cfg->R_rho * cfg->rho_s;
+    double c[2] = {cfg->c_l, 1.0 - cfg->c_l};
+    double d[2] = {cfg->d_l, d_s}, rho[2] = {rho_l, cfg->rho_s};
+    double number[2], total = 0.0;
+    for (int i = 0; i < 2; i++) {
+        sp[i].name = i == 0 ? "large" : "small";
+        sp[i].diameter = d[i];
+        sp[i].density = rho[i];
+        sp[i].mass = rho[i] * sphere_volume(d[i]);
+        sp[i].volume_fraction = c[i];
+        number[i] = c[i] / sphere_volume(d[i]); /* particles per unit solid volume */
+        total += number[i];
+        sp[i].count = llround(c[i] * cfg->solid_volume / sphere_volume(d[i]));
+    }
+    for (int i = 0; i < 2; i++) sp[i].number_fraction = number[i] / total;
+}
+
+static int mixture_write(struct mixture *m, const struct species sp[2], double dbar)
+{
+    const struct gp_host_api *api = m->api;
+    const char *path = api->output_path(m->task, "species");
+    FILE *f = path ? fopen(path, "w") : NULL;
+    if (!f) return api->error(m->task, GP_EIO, "cannot create the species table '%s'", path);
+    fprintf(f,
+            "{\"schema\": \"granpipe.species/1\", \"c_l\": %.17g, \"R_d\": %.17g, "
+            "\"R_rho\": %.17g, \"solid_volume\": %.17g, \"mean_diameter\": %.17g,\n"
+            " \"species\": [\n",
+            m->cfg->c_l, m->cfg->R_d, m->cfg->R_rho, m->cfg->solid_volume, dbar);
+    for (int i = 0; i < 2; i++)
+        fprintf(f,
+                "  {\"name\": \"%s\", \"diameter\": %.17g, \"density\": %.17g, \"mass\": %.17g, "
+                "\"volume_fraction\": %.17g, \"number_fraction\": %.17g, \"count\": %lld}%s\n",
+                sp[i].name, sp[i].diameter, sp[i].density, sp[i].mass, sp[i].volume_fraction,
+                sp[i].number_fraction, sp[i].count, i == 0 ? "," : "");
+    fprintf(f, " ]}\n");
+    if (ferror(f) | (fclose(f) != 0))
+        return api->error(m->task, GP_EIO, "cannot write the species table '%s'", path);
+    return GP_OK;
+}
+
+static int mixture_create(const struct gp_host_api *api, struct gp_task *task, const void *cfg,
+                          void **state)
+{
+    struct mixture *m = api->calloc(task, 1, sizeof *m);
+    if (!m) return api->error(task, GP_ENOMEM, "cannot allocate the mixture state");
+    m->api = api;
+    m->task = task;
+    m->cfg = cfg;
+    *state = m;
+    return GP_OK;
+}
+
+static int mixture_run(void *state)
+{
+    struct mixture *m = state;
+    const struct gp_host_api *api = m->api;
+    struct species sp[2];
+    mixture_species(m->cfg, sp);
+    double dbar = sp[0].volume_fraction * sp[0].diameter + sp[1].volume_fraction * sp[1].diameter;
+    int rc = mixture_write(m, sp, dbar);
+    if (rc != GP_OK) return rc;
+    api->metric(m->task, "d_s", sp[1].diameter, "m");
+    api->metric(m->task, "rho_l", sp[0].density, "kg m-3");
+    api->metric(m->task, "mean_diameter", dbar, "m");
+    api->metric(m->task, "n_large", (double)sp[0].count, "1");
+    api->metric(m->task, "n_small", (double)sp[1].count, "1");
+    api->metric(m->task, "number_fraction_large", sp[0].number_fraction, "1");
+    api->progress(m->task, 1.0, NULL);
+    return GP_OK;
+}
+
+static void mixture_destroy(void *state)
+{
+    struct mixture *m = state;
+    m->api->free(m->task, m);
+}
+
+static const struct gp_stage_desc mixture_desc = {
+    GP_STAGE_DESC_HEADER,
+    .name = "mixture",
+    .version = "1.0.0",
+    .cache_version = 1,
+    .build_id = GP_BUILD_ID,
+    .flags = GP_STAGE_DETERMINISTIC,
+    .summary = "species table of a size+density bidisperse mixture and its particle counts",
+    .params = mixture_params,
+    .cfg_size = sizeof(struct mixture_cfg),
+    .ports = mixture_ports,
+    .create = mixture_create,
+    .run = mixture_run,
+    .destroy = mixture_destroy,
+};
+
+GP_EXPORT const struct gp_stage_desc *gp_stage_descriptor(uint32_t index);
+GP_EXPORT const struct gp_stage_desc *gp_stage_descriptor(uint32_t index)
+{
+    return index == 0 ? &mixture_desc : NULL;
+}
