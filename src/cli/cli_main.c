@@ -1,0 +1,70 @@
+/* cli_main.c: `granpipe COMMAND ...`: the command table, --help and --version. */
+#include "cli.h"
+#include "gp_exec.h"
+
+#include <string.h>
+
+const struct gp_cli_command gp_cli_commands[] = {
+    {"run", cmd_run, "FILE [-j N] [--set K=V]... [--keep-going] [--wait]",
+     "run or resume a pipeline; only what is not cached runs"},
+    {"plan", cmd_plan, "FILE [--set K=V]...", "what would run, what is cached, and why"},
+    {"status", cmd_status, "", "recent runs and the tasks running, failed or interrupted"},
+    {"log", cmd_log, "[-f] [-n N] [--kind KIND]", "the event stream of the store"},
+    {"show", cmd_show, "TASK", "one task: parameters, inputs, artifacts, metrics, why it ran"},
+    {"lineage", cmd_lineage, "TASK [--dot]", "what a task came from (Graphviz with --dot)"},
+    {"results", cmd_results, "FILE [--csv|--json]",
+     "one row per sweep point: sweep variables and every metric"},
+    {"query", cmd_query, "SQL [--csv|--json]", "read-only SQL over the documented views"},
+    {"stages", cmd_stages, "", "the stages found on the search path"},
+    {"describe", cmd_describe, "STAGE", "a stage's parameters, presets and ports as YAML"},
+    {"verify", cmd_verify, "[--quick]", "check the database and every stored artifact"},
+    {"gc", cmd_gc, "[FILE...] [--keep-runs N] [--dry-run]",
+     "remove artifacts no listed pipeline or recent run uses"},
+    {"store", cmd_store, "rebuild", "replay the event log into the projection tables"},
+    {NULL, NULL, NULL, NULL},
+};
+
+static void usage(FILE *out)
+{
+    fprintf(out, "usage: granpipe [--version] [--help] COMMAND [ARGS]\n\n"
+                 "granpipe runs granular-segregation studies as reproducible, resumable\n"
+                 "pipelines of stages, caching every result in a provenance store.\n\n"
+                 "commands:\n");
+    for (const struct gp_cli_command *c = gp_cli_commands; c->name; c++)
+        fprintf(out, "  %-9s %s\n", c->name, c->summary);
+    fprintf(out, "\nEvery command takes --store DIR (default $GRANPIPE_STORE or .granpipe) and "
+                 "--help.\nSee 'granpipe COMMAND --help' and docs/ in the source tree.\n");
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    if (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") || !strcmp(argv[1], "help")) {
+        if (argc > 2 && strcmp(argv[1], "help") == 0) {
+            char *sub[] = {argv[2], "--help", NULL};
+            for (const struct gp_cli_command *c = gp_cli_commands; c->name; c++)
+                if (!strcmp(c->name, argv[2])) return c->run(2, sub);
+        }
+        usage(stdout);
+        return 0;
+    }
+    if (!strcmp(argv[1], "--version")) {
+        printf("granpipe %s (stage ABI %d.%d)\n", gp_exec_version(), GP_STAGE_ABI_MAJOR,
+               GP_STAGE_ABI_MINOR);
+        return 0;
+    }
+    for (const struct gp_cli_command *c = gp_cli_commands; c->name; c++)
+        if (!strcmp(c->name, argv[1])) return c->run(argc - 1, argv + 1);
+    const char *names[64];
+    size_t n = 0;
+    for (const struct gp_cli_command *c = gp_cli_commands; c->name && n < 64; c++)
+        names[n++] = c->name;
+    const char *near = gp_plugins_nearest(argv[1], names, n);
+    fprintf(stderr, "granpipe: '%s' is not a command", argv[1]);
+    if (near) fprintf(stderr, "; did you mean '%s'?", near);
+    fprintf(stderr, "\nsee 'granpipe --help'\n");
+    return 2;
+}

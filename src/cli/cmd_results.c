@@ -1,0 +1,328 @@
+/*
+ * cmd_results.c: `granpipe results FILE`: one row per sweep point of a pipeline, with the sweep
+ * variables and every metric of every task at that point (columns "node.metric"). A task that
+ * varies over fewer variables (a fan-in, a stage that runs once) fills every point it covers.
+ */
+#include "cli.h"
+
+#include <getopt.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct metric_cell {
+    size_t task; /* plan task index */
+    size_t column;
+    char *value;
+};
+
+struct results {
+    const struct gp_plan *plan;
+    size_t n_tasks;
+    const char **sorted_keys; /* plan keys sorted, for lookups */
+    size_t *sorted_index;
+    char **columns; /* "node.metric" */
+    size_t n_columns;
+    struct metric_cell *cells;
+    size_t n_cells, cap_cells;
+};
+
+static struct results *g_sort_ctx;
+
+static int cmp_key_index(const void *a, const void *b)
+{
+    size_t i = *(const size_t *)a, j = *(const size_t *)b;
+    return strcmp(gp_plan_task(g_sort_ctx->plan, i)->key, gp_plan_task(g_sort_ctx->plan, j)->key);
+}
+
+static long find_task(const struct results *r, const char *key)
+{
+    size_t lo = 0, hi = r->n_tasks;
+    while (lo < hi) {
+        size_t mid = (lo + hi) / 2;
+        int c = strcmp(gp_plan_task(r->plan, r->sorted_index[mid])->key, key);
+        if (c == 0) return (long)r->sorted_index[mid];
+        if (c < 0) lo = mid + 1;
+        else hi = mid;
+    }
+    return -1;
+}
+
+static size_t column_of(struct results *r, const char *name)
+{
+    for (size_t i = 0; i < r->n_columns; i++)
+        if (!strcmp(r->columns[i], name)) return i;
+    char **c = realloc(r->columns, (r->n_columns + 1) * sizeof *c);
+    if (!c) return (size_t)-1;
+    r->columns = c;
+    r->columns[r->n_columns] = strdup(name);
+    return r->n_columns++;
+}
+
+static int metric_row(void *ctx, const struct gp_store_row *row)
+{
+    struct results *r = ctx;
+    if (row->n < 3 || !row->text[0] || !row->text[1]) return 0;
+    long t = find_task(r, row->text[0]);
+    if (t < 0) return 0;
+    char name[256];
+    snprintf(name, sizeof name, "%s.%s", gp_plan_task(r->plan, (size_t)t)->node, row->text[1]);
+    size_t col = column_of(r, name);
+    if (col == (size_t)-1) return 1;
+    if (r->n_cells == r->cap_cells) {
+        size_t cap = r->cap_cells ? 2 * r->cap_cells : 256;
+        struct metric_cell *c = realloc(r->cells, cap * sizeof *c);
+        if (!c) return 1;
+        r->cells = c;
+        r->cap_cells = cap;
+    }
+    r->cells[r->n_cells++] =
+        (struct metric_cell){(size_t)t, col, strdup(row->text[2] ? row->text[2] : "")};
+    return 0;
+}
+
+/* One sweep point: a value text per sweep variable (NULL where the point does not set it). */
+struct point {
+    const char **values;
+};
+
+/* The values of the variables in `names` at point p (or at task t), joined with '\x1f'. */
+static char *projection(const struct gp_plan *plan, const struct point *p,
+                        const struct gp_plan_task *t, const char *const *names, size_t n)
+{
+    size_t len = 1;
+    const char **vals = calloc(n + 1, sizeof *vals);
+    if (!vals) return NULL;
+    for (size_t i = 0; i < n; i++) {
+        if (t) {
+            const struct gp_sweep_value *sv = gp_plan_task_value(t, names[i]);
+            vals[i] = sv ? sv->text : "";
+        } else {
+            size_t v = 0, nv = gp_plan_sweep_count(plan);
+            while (v < nv && strcmp(gp_plan_sweep_name(plan, v), names[i])) v++;
+            vals[i] = v < nv && p->values[v] ? p->values[v] : "";
+        }
+        len += strlen(vals[i]) + 1;
+    }
+    char *out = malloc(len), *q = out;
+    for (size_t i = 0; out && i < n; i++) q += sprintf(q, "%s\x1f", vals[i]);
+    if (out) *q = '\0';
+    free(vals);
+    return out;
+}
+
+struct proj_entry {
+    char *text;
+    size_t point;
+};
+
+static int cmp_proj(const void *a, const void *b)
+{
+    const struct proj_entry *x = a, *y = b;
+    int c = strcmp(x->text, y->text);
+    return c ? c : (x->point > y->point) - (x->point < y->point);
+}
+
+/* Points: the tasks of the node that varies over the most variables (all of them, in a full
+ * sweep). A pipeline without a sweep has one empty point. */
+static size_t make_points(const struct gp_plan *plan, struct point **out)
+{
+    size_t nv = gp_plan_sweep_count(plan), best = (size_t)-1, best_vars = 0;
+    for (size_t i = 0; i < gp_plan_node_count(plan); i++) {
+        const struct gp_plan_node *n = gp_plan_node(plan, i);
+        if (best == (size_t)-1 || n->n_vars > best_vars) {
+            best = i;
+            best_vars = n->n_vars;
+        }
+    }
+    const struct gp_plan_node *node = best == (size_t)-1 ? NULL : gp_plan_node(plan, best);
+    size_t n = node && best_vars ? node->n_tasks : 1;
+    struct point *pts = calloc(n, sizeof *pts);
+    for (size_t k = 0; pts && k < n; k++) {
+        pts[k].values = calloc(nv + 1, sizeof *pts[k].values);
+        if (!pts[k].values || !best_vars) continue;
+        const struct gp_plan_task *t = gp_plan_task(plan, node->tasks[k]);
+        for (size_t v = 0; v < nv; v++) {
+            const struct gp_sweep_value *sv = gp_plan_task_value(t, gp_plan_sweep_name(plan, v));
+            pts[k].values[v] = sv ? sv->text : NULL;
+        }
+    }
+    *out = pts;
+    return pts ? n : 0;
+}
+
+static void print_csv_field(const char *s)
+{
+    if (!strpbrk(s, ",\"\r\n")) {
+        fputs(s, stdout);
+        return;
+    }
+    putchar('"');
+    for (; *s; s++) {
+        if (*s == '"') putchar('"');
+        putchar(*s);
+    }
+    putchar('"');
+}
+
+static void print_json_string(const char *s)
+{
+    putchar('"');
+    for (; *s; s++) {
+        if (*s == '"' || *s == '\\') printf("\\%c", *s);
+        else if ((unsigned char)*s < 0x20) printf("\\u%04x", *s);
+        else putchar(*s);
+    }
+    putchar('"');
+}
+
+static const char results_text[] = "options:\n"
+                                   "  --csv           RFC 4180 CSV with a header line\n"
+                                   "  --json          a JSON array of objects\n";
+
+int cmd_results(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"csv", no_argument, NULL, 'c'},         {"json", no_argument, NULL, 'J'},
+        {"store", required_argument, NULL, 'S'}, {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    int fmt = 0; /* 0 table, 1 csv, 2 json */
+    const char *dir = NULL;
+    optind = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+        if (c == 'c') fmt = 1;
+        else if (c == 'J') fmt = 2;
+        else if (c == 'S') dir = optarg;
+        else if (c == 'h') return gp_cli_usage(stdout, "results", results_text), 0;
+        else return gp_cli_usage(stderr, "results", results_text), 2;
+    }
+    if (optind != argc - 1) return gp_cli_usage(stderr, "results", results_text), 2;
+    struct gp_plugins *reg = gp_cli_registry();
+    struct gp_plan *plan = reg ? gp_cli_plan(argv[optind], reg, NULL) : NULL;
+    struct gp_store *s = plan ? gp_cli_store(dir, GP_STORE_READ_ONLY) : NULL;
+    int rc = 2;
+    struct results r = {0};
+    struct point *pts = NULL;
+    size_t n_pts = 0, nv = 0;
+    if (!s) goto out;
+    r.plan = plan;
+    r.n_tasks = gp_plan_task_count(plan);
+    r.sorted_index = calloc(r.n_tasks + 1, sizeof *r.sorted_index);
+    if (!r.sorted_index) goto out;
+    for (size_t i = 0; i < r.n_tasks; i++) r.sorted_index[i] = i;
+    g_sort_ctx = &r;
+    qsort(r.sorted_index, r.n_tasks, sizeof *r.sorted_index, cmp_key_index);
+    nv = gp_plan_sweep_count(plan);
+    for (size_t v = 0; v < nv; v++) column_of(&r, gp_plan_sweep_name(plan, v));
+    struct gp_store_err err = {{0}};
+    if (gp_store_query_rows(s,
+                            "SELECT m.key, m.name, m.value FROM metrics m JOIN tasks t ON "
+                            "t.key = m.key WHERE t.status = 'succeeded' ORDER BY t.first_seq, "
+                            "m.rowid",
+                            NULL, metric_row, &r, &err) != GP_OK) {
+        rc = gp_cli_fail("%s", err.msg);
+        goto out;
+    }
+    n_pts = make_points(plan, &pts);
+    /* the matrix of cells, point x column */
+    const char **m = calloc(n_pts * r.n_columns + 1, sizeof *m);
+    if (!m) goto out;
+    for (size_t p = 0; p < n_pts; p++)
+        for (size_t v = 0; v < nv; v++) m[p * r.n_columns + v] = pts[p].values[v];
+    /* Per node: the points sorted by their projection on the node's variables; each metric
+     * cell then fills the run of points whose projection equals its task's values. */
+    struct proj_entry *idx = calloc(n_pts + 1, sizeof *idx);
+    for (size_t nd = 0; idx && nd < gp_plan_node_count(plan); nd++) {
+        const struct gp_plan_node *node = gp_plan_node(plan, nd);
+        for (size_t p = 0; p < n_pts; p++) {
+            idx[p].text = projection(plan, &pts[p], NULL, node->vars, node->n_vars);
+            idx[p].point = p;
+        }
+        qsort(idx, n_pts, sizeof *idx, cmp_proj);
+        for (size_t k = 0; k < r.n_cells; k++) {
+            const struct gp_plan_task *t = gp_plan_task(plan, r.cells[k].task);
+            if (t->node_index != nd) continue;
+            char *key = projection(plan, NULL, t, node->vars, node->n_vars);
+            size_t lo = 0, hi = n_pts;
+            while (key && lo < hi) {
+                size_t mid = (lo + hi) / 2;
+                if (strcmp(idx[mid].text ? idx[mid].text : "", key) < 0) lo = mid + 1;
+                else hi = mid;
+            }
+            for (size_t q = lo; key && q < n_pts && idx[q].text && !strcmp(idx[q].text, key); q++)
+                m[idx[q].point * r.n_columns + r.cells[k].column] = r.cells[k].value;
+            free(key);
+        }
+        for (size_t p = 0; p < n_pts; p++) free(idx[p].text);
+    }
+    free(idx);
+    if (fmt == 1) {
+        for (size_t col = 0; col < r.n_columns; col++) {
+            if (col) putchar(',');
+            print_csv_field(r.columns[col]);
+        }
+        printf("\r\n");
+        for (size_t p = 0; p < n_pts; p++) {
+            for (size_t col = 0; col < r.n_columns; col++) {
+                if (col) putchar(',');
+                print_csv_field(m[p * r.n_columns + col] ? m[p * r.n_columns + col] : "");
+            }
+            printf("\r\n");
+        }
+    } else if (fmt == 2) {
+        printf("[");
+        for (size_t p = 0; p < n_pts; p++) {
+            printf("%s\n {", p ? "," : "");
+            int first = 1;
+            for (size_t col = 0; col < r.n_columns; col++) {
+                const char *x = m[p * r.n_columns + col];
+                if (!x) continue;
+                printf("%s", first ? "" : ", ");
+                first = 0;
+                print_json_string(r.columns[col]);
+                char *end;
+                strtod(x, &end);
+                printf(": ");
+                if (*x && !*end) fputs(x, stdout);
+                else print_json_string(x);
+            }
+            printf("}");
+        }
+        printf("\n]\n");
+    } else {
+        size_t *w = calloc(r.n_columns + 1, sizeof *w);
+        for (size_t col = 0; w && col < r.n_columns; col++) {
+            w[col] = strlen(r.columns[col]);
+            for (size_t p = 0; p < n_pts; p++) {
+                const char *x = m[p * r.n_columns + col];
+                if (x && strlen(x) > w[col]) w[col] = strlen(x);
+            }
+        }
+        for (size_t col = 0; w && col < r.n_columns; col++)
+            printf("%s%-*s", col ? "  " : "", (int)w[col], r.columns[col]);
+        printf("\n");
+        for (size_t p = 0; w && p < n_pts; p++) {
+            for (size_t col = 0; col < r.n_columns; col++) {
+                const char *x = m[p * r.n_columns + col];
+                printf("%s%*s", col ? "  " : "", (int)w[col], x ? x : "");
+            }
+            printf("\n");
+        }
+        free(w);
+    }
+    free(m);
+    rc = 0;
+out:
+    for (size_t i = 0; i < r.n_columns; i++) free(r.columns[i]);
+    free(r.columns);
+    for (size_t i = 0; i < r.n_cells; i++) free(r.cells[i].value);
+    free(r.cells);
+    free(r.sorted_index);
+    for (size_t p = 0; p < n_pts; p++) free(pts[p].values);
+    free(pts);
+    gp_store_close(s);
+    gp_plan_destroy(plan);
+    gp_plugins_close(reg);
+    return rc;
+}

@@ -1,0 +1,212 @@
+/* cmd_run.c: `granpipe run` (run or resume a pipeline) and `granpipe plan` (what would run). */
+#include "cli.h"
+#include "gp_exec.h"
+
+#include <getopt.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+struct run_args {
+    const char *file;
+    const char *store;
+    const char **sets;
+    size_t n_sets;
+    int cores;
+    int keep_going, wait, deep;
+};
+
+static const char run_options[] =
+    "options:\n"
+    "  -j, --jobs N      use up to N cores (default: all); a task takes resources.threads\n"
+    "  --set K=V         override a sweep variable (c_bar=[0.1,0.2]) or a parameter\n"
+    "                    (mix.R_d=2); repeatable\n"
+    "  -k, --keep-going  after a failure, go on with independent tasks\n"
+    "  --wait            wait for another run on the same store instead of refusing\n"
+    "  --verify-cache    re-hash cached artifacts before reusing them\n";
+
+static const char plan_options[] =
+    "options:\n"
+    "  --set K=V         as for 'granpipe run'\n"
+    "  -v, --verbose     list every task, not only those that would run\n";
+
+/* Parse the options shared by run and plan; returns -1 after printing help (rc in *rc). */
+static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *rc)
+{
+    static const struct option opts[] = {
+        {"jobs", required_argument, NULL, 'j'}, {"set", required_argument, NULL, 's'},
+        {"keep-going", no_argument, NULL, 'k'}, {"wait", no_argument, NULL, 'w'},
+        {"verify-cache", no_argument, NULL, 'V'}, {"store", required_argument, NULL, 'S'},
+        {"verbose", no_argument, NULL, 'v'},     {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    const int is_run = strcmp(argv[0], "run") == 0;
+    a->sets = calloc((size_t)argc + 1, sizeof *a->sets);
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    a->cores = ncpu > 0 ? (int)ncpu : 1;
+    optind = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, is_run ? "+j:kh" : "+vh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'j': {
+            char *end;
+            long v = strtol(optarg, &end, 10);
+            if (*end || v < 1 || v > 4096) {
+                *rc = gp_cli_fail("-j takes a number of cores from 1 to 4096, not '%s'", optarg);
+                return -1;
+            }
+            a->cores = (int)v;
+            break;
+        }
+        case 's':
+            a->sets[a->n_sets++] = optarg;
+            break;
+        case 'k':
+            a->keep_going = 1;
+            break;
+        case 'w':
+            a->wait = 1;
+            break;
+        case 'V':
+            a->deep = 1;
+            break;
+        case 'S':
+            a->store = optarg;
+            break;
+        case 'v':
+            *verbose = 1;
+            break;
+        case 'h':
+            gp_cli_usage(stdout, argv[0], is_run ? run_options : plan_options);
+            *rc = 0;
+            return -1;
+        default:
+            gp_cli_usage(stderr, argv[0], is_run ? run_options : plan_options);
+            *rc = 2;
+            return -1;
+        }
+    }
+    if (optind != argc - 1) {
+        gp_cli_usage(stderr, argv[0], is_run ? run_options : plan_options);
+        *rc = 2;
+        return -1;
+    }
+    a->file = argv[optind];
+    return 0;
+}
+
+int cmd_run(int argc, char **argv)
+{
+    struct run_args a = {0};
+    int verbose = 0, rc = 2;
+    if (parse(argc, argv, &a, &verbose, &rc) != 0) {
+        free(a.sets);
+        return rc;
+    }
+    struct gp_plugins *reg = gp_cli_registry();
+    struct gp_plan *plan = reg ? gp_cli_plan(a.file, reg, a.sets) : NULL;
+    struct gp_store *store =
+        plan ? gp_cli_store(a.store, GP_STORE_WRITE | (a.wait ? GP_STORE_WAIT : 0)) : NULL;
+    if (store) {
+        struct gp_exec_options opt = {
+            .cores = a.cores,
+            .keep_going = a.keep_going,
+            .deep_verify = a.deep,
+            .tty = gp_cli_tty(),
+            .out = stderr,
+            .kill_grace_s = 10.0,
+            .argc = argc,
+            .argv = argv,
+        };
+        const char *grace = getenv("GRANPIPE_KILL_GRACE");
+        if (grace) opt.kill_grace_s = atof(grace);
+        rc = gp_exec_run(plan, store, &opt, NULL);
+    }
+    gp_store_close(store);
+    gp_plan_destroy(plan);
+    gp_plugins_close(reg);
+    free(a.sets);
+    return rc;
+}
+
+struct diff_print {
+    int shown;
+};
+
+static void print_diff(void *ctx, const char *path, const char *x, const char *y)
+{
+    struct diff_print *d = ctx;
+    if (d->shown++ < 6)
+        printf("      %s: %s (cached) -> %s\n", path, x ? x : "(absent)", y ? y : "(absent)");
+}
+
+/* For a task that must run because its key is new: which fields differ from the closest cached
+ * task of the same stage. */
+static void explain_new(struct gp_store *s, const struct gp_plan_task *t)
+{
+    char *key = NULL, *pre = NULL;
+    size_t n_diff = 0;
+    if (gp_store_closest(s, t->desc->name, t->preimage_json, NULL, &key, &pre, &n_diff, NULL) !=
+        GP_OK) {
+        printf("      no cached task of stage '%s' yet\n", t->desc->name);
+        return;
+    }
+    printf("      closest cached: %.12s (%zu field%s differ)\n", key, n_diff,
+           n_diff == 1 ? "" : "s");
+    struct diff_print d = {0};
+    gp_store_preimage_diff(pre, t->preimage_json, print_diff, &d);
+    free(key);
+    free(pre);
+}
+
+int cmd_plan(int argc, char **argv)
+{
+    struct run_args a = {0};
+    int verbose = 0, rc = 2;
+    if (parse(argc, argv, &a, &verbose, &rc) != 0) {
+        free(a.sets);
+        return rc;
+    }
+    struct gp_plugins *reg = gp_cli_registry();
+    struct gp_plan *plan = reg ? gp_cli_plan(a.file, reg, a.sets) : NULL;
+    if (!plan) goto out;
+    size_t n = gp_plan_task_count(plan);
+    printf("pipeline '%s' (%s): %zu task%s in %zu node%s\n", gp_plan_name(plan),
+           gp_plan_path(plan), n, n == 1 ? "" : "s", gp_plan_node_count(plan),
+           gp_plan_node_count(plan) == 1 ? "" : "s");
+    struct gp_store *store = NULL;
+    struct gp_store_err err = {{0}};
+    int have_store = gp_store_open(a.store, GP_STORE_READ_ONLY, &store, &err) == GP_OK;
+    enum gp_exec_reason *why = calloc(n ? n : 1, sizeof *why);
+    if (!why) {
+        rc = gp_cli_fail("out of memory");
+        goto out_store;
+    }
+    if (have_store && gp_exec_classify(plan, store, 0, why, &err) != GP_OK) {
+        rc = gp_cli_fail("%s", err.msg);
+        goto out_store;
+    }
+    size_t n_cached = 0, explained = 0;
+    for (size_t i = 0; i < n; i++) {
+        const struct gp_plan_task *t = gp_plan_task(plan, i);
+        if (!have_store) why[i] = GP_EXEC_NEW;
+        if (why[i] == GP_EXEC_CACHED) {
+            n_cached++;
+            if (verbose) printf("  cached  %-40s %.12s\n", t->label, t->key);
+            continue;
+        }
+        printf("  run     %-40s %.12s  %s\n", t->label, t->key, gp_exec_reason_text(why[i]));
+        if (why[i] == GP_EXEC_NEW && have_store && explained++ < 20) explain_new(store, t);
+    }
+    printf("%zu to run, %zu cached%s\n", n - n_cached, n_cached,
+           have_store ? "" : " (no store yet: everything runs)");
+    rc = 0;
+out_store:
+    free(why);
+    gp_store_close(store);
+out:
+    gp_plan_destroy(plan);
+    gp_plugins_close(reg);
+    free(a.sets);
+    return rc;
+}

@@ -1,0 +1,159 @@
+/* cmd_store.c: `granpipe verify`, `granpipe gc` and `granpipe store rebuild`. */
+#include "cli.h"
+
+#include <getopt.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void print_problem(void *ctx, const struct gp_store_problem *p)
+{
+    (void)ctx;
+    printf("%s %s\n", p->kind == GP_STORE_PROBLEM_ORPHAN ? "note:   " : "problem:", p->message);
+}
+
+static const char verify_text[] = "Checks the database (PRAGMA integrity_check) and re-hashes "
+                                  "every stored artifact.\n\noptions:\n"
+                                  "  --quick         check sizes only, do not re-hash\n";
+
+int cmd_verify(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"quick", no_argument, NULL, 'q'},
+        {"store", required_argument, NULL, 'S'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    const char *dir = NULL;
+    unsigned flags = 0;
+    optind = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+        if (c == 'q') flags |= GP_STORE_VERIFY_QUICK;
+        else if (c == 'S') dir = optarg;
+        else if (c == 'h') return gp_cli_usage(stdout, "verify", verify_text), 0;
+        else return gp_cli_usage(stderr, "verify", verify_text), 2;
+    }
+    if (optind != argc) return gp_cli_usage(stderr, "verify", verify_text), 2;
+    struct gp_store *s = gp_cli_store(dir, GP_STORE_READ_ONLY);
+    if (!s) return 2;
+    size_t n = 0;
+    struct gp_store_err err = {{0}};
+    int rc = gp_store_verify(s, flags, print_problem, NULL, &n, &err);
+    gp_store_close(s);
+    if (rc != GP_OK) return gp_cli_fail("%s", err.msg);
+    printf("verify: %zu problem%s\n", n, n == 1 ? "" : "s");
+    return n ? 1 : 0;
+}
+
+static void print_collected(void *ctx, const char *sha, uint64_t size)
+{
+    const int *dry = ctx;
+    printf("%s %s (%llu bytes)\n", *dry ? "would remove" : "removed", sha,
+           (unsigned long long)size);
+}
+
+static const char gc_text[] =
+    "Removes stored artifacts that no task of the listed pipelines (FILE...) and no task of\n"
+    "the most recent runs uses. Each removal is recorded as an event; the tasks affected run\n"
+    "again when a pipeline needs them.\n\noptions:\n"
+    "  --keep-runs N   also keep every task of the N most recent runs (default 1)\n"
+    "  --dry-run       only report what would be removed\n";
+
+int cmd_gc(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"keep-runs", required_argument, NULL, 'r'}, {"dry-run", no_argument, NULL, 'n'},
+        {"store", required_argument, NULL, 'S'},     {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    const char *dir = NULL;
+    struct gp_store_gc_opts g = {.keep_recent_runs = 1};
+    optind = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+        if (c == 'r') g.keep_recent_runs = atoi(optarg);
+        else if (c == 'n') g.dry_run = 1;
+        else if (c == 'S') dir = optarg;
+        else if (c == 'h') return gp_cli_usage(stdout, "gc", gc_text), 0;
+        else return gp_cli_usage(stderr, "gc", gc_text), 2;
+    }
+    struct gp_plugins *reg = NULL;
+    struct gp_plan **plans = calloc((size_t)argc + 1, sizeof *plans);
+    const char **keys = NULL;
+    size_t n_keys = 0, n_plans = 0;
+    int rc = 2;
+    if (!plans) return gp_cli_fail("out of memory");
+    if (optind < argc && !(reg = gp_cli_registry())) goto out;
+    for (int i = optind; i < argc; i++) {
+        if (!(plans[n_plans] = gp_cli_plan(argv[i], reg, NULL))) goto out;
+        n_keys += gp_plan_task_count(plans[n_plans++]);
+    }
+    keys = calloc(n_keys + 1, sizeof *keys);
+    if (!keys) goto out;
+    n_keys = 0;
+    for (size_t p = 0; p < n_plans; p++)
+        for (size_t t = 0; t < gp_plan_task_count(plans[p]); t++)
+            keys[n_keys++] = gp_plan_task(plans[p], t)->key;
+    g.keep_keys = keys;
+    g.n_keep_keys = n_keys;
+    struct gp_store *s = gp_cli_store(dir, GP_STORE_WRITE);
+    if (!s) goto out;
+    struct gp_store_gc_report rep = {0};
+    struct gp_store_err err = {{0}};
+    int grc = gp_store_gc(s, &g, print_collected, &g.dry_run, &rep, &err);
+    gp_store_close(s);
+    if (grc != GP_OK) {
+        rc = gp_cli_fail("%s", err.msg);
+        goto out;
+    }
+    printf("gc: %s %zu object%s (%.1f MiB); %zu task%s no longer cached\n",
+           g.dry_run ? "would remove" : "removed", rep.n_objects, rep.n_objects == 1 ? "" : "s",
+           (double)rep.bytes / (1024.0 * 1024.0), rep.n_tasks, rep.n_tasks == 1 ? "" : "s");
+    rc = 0;
+out:
+    for (size_t p = 0; p < n_plans; p++) gp_plan_destroy(plans[p]);
+    free(plans);
+    free(keys);
+    gp_plugins_close(reg);
+    return rc;
+}
+
+static const char store_text[] =
+    "rebuild: drop the projection tables and replay every event into them (they must come out\n"
+    "identical; the digest before and after is printed).\n\n";
+
+int cmd_store(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"store", required_argument, NULL, 'S'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    const char *dir = NULL;
+    optind = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+        if (c == 'S') dir = optarg;
+        else if (c == 'h') return gp_cli_usage(stdout, "store", store_text), 0;
+        else return gp_cli_usage(stderr, "store", store_text), 2;
+    }
+    if (optind != argc - 1 || strcmp(argv[optind], "rebuild"))
+        return gp_cli_usage(stderr, "store", store_text), 2;
+    struct gp_store *s = gp_cli_store(dir, GP_STORE_WRITE);
+    if (!s) return 2;
+    char before[65], after[65];
+    int64_t n = 0;
+    struct gp_store_err err = {{0}};
+    int rc = gp_store_projection_digest(s, before, &err);
+    if (rc == GP_OK) rc = gp_store_rebuild(s, &n, &err);
+    if (rc == GP_OK) rc = gp_store_projection_digest(s, after, &err);
+    gp_store_close(s);
+    if (rc != GP_OK) return gp_cli_fail("%s", err.msg);
+    printf("store rebuild: replayed %lld events\n  projections before %s\n  projections after  "
+           "%s\n%s\n",
+           (long long)n, before, after,
+           strcmp(before, after) ? "the projections differed from a replay of the events: they "
+                                   "are now rebuilt from the log"
+                                 : "identical");
+    return 0;
+}

@@ -1,0 +1,901 @@
+/*
+ * exec_local.c: the local coordinator. Reconciles what an earlier run left unfinished, reuses
+ * cached tasks, forks a child per task to run (at most `cores` cores busy), ingests outcomes and
+ * artifacts, handles timeouts, failures (--keep-going) and Ctrl-C, and appends every event.
+ *
+ * Commit protocol per finished task: the child writes its outputs and its outcome file under
+ * tmp/; the coordinator moves each output into objects/ (fsync, hash, rename, fsync dir), then
+ * appends task_succeeded; events are group-committed once per loop iteration. A crash at any
+ * point leaves either no success record (the task runs again; its objects are reused by hash)
+ * or a complete one.
+ */
+#include "exec_child.h"
+#include "exec_progress.h"
+#include "exec_task.h"
+#include "gp_exec.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <jansson.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+enum job_state { JOB_WAIT = 0, JOB_RUNNING, JOB_DONE, JOB_FAILED, JOB_SKIPPED };
+
+struct job {
+    const struct gp_plan_task *t;
+    enum job_state state;
+    int cached;
+    struct gp_store_artifact *arts; /* after success or from the cache */
+    size_t n_arts;
+    size_t n_unmet;                 /* upstream tasks not done yet */
+    size_t *down;                   /* downstream task indices */
+    size_t n_down;
+    pid_t pid;
+    int fd; /* progress pipe, -1 when closed */
+    char buf[512];
+    size_t buf_len;
+    double started, deadline, kill_at;
+    int timed_out, term_sent;
+    int attempt;
+    size_t slot;
+    char attempt_dir[4096];
+};
+
+struct coord {
+    const struct gp_plan *plan;
+    struct gp_store *store;
+    const struct gp_exec_options *opt;
+    struct gp_progress *progress;
+    struct job *jobs;
+    size_t n;
+    int *slot_used;
+    size_t n_slots;
+    int cores_busy;
+    size_t n_running;
+    int in_txn;
+    int store_failed;
+    int failure_seen;
+    char run_id[64];
+    char host[256];
+    struct gp_exec_summary sum;
+};
+
+static volatile sig_atomic_t stop_signal;
+
+static void on_stop_signal(int sig)
+{
+    stop_signal = sig;
+}
+
+static double mono(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+const char *gp_exec_version(void)
+{
+    return GP_VERSION;
+}
+
+/* --- events ------------------------------------------------------------------------------- */
+
+/* Append an event, opening the loop's transaction lazily. Consumes payload. */
+static void emit(struct coord *c, const char *kind, const char *key, json_t *payload)
+{
+    struct gp_store_err err = {{0}};
+    if (!payload) payload = json_object();
+    if (!c->in_txn && !c->store_failed) {
+        if (gp_store_begin(c->store, &err) == GP_OK) {
+            c->in_txn = 1;
+        } else {
+            gp_progress_note(c->progress, "granpipe: error: %s", err.msg);
+            c->store_failed = 1;
+        }
+    }
+    if (!c->store_failed &&
+        gp_store_append_json(c->store, c->run_id, kind, key, payload, NULL, &err) != GP_OK) {
+        gp_progress_note(c->progress, "granpipe: error: cannot record '%s': %s", kind, err.msg);
+        c->store_failed = 1;
+    }
+    json_decref(payload);
+}
+
+static void flush(struct coord *c)
+{
+    if (!c->in_txn) return;
+    struct gp_store_err err = {{0}};
+    c->in_txn = 0;
+    if (gp_store_commit(c->store, &err) != GP_OK) {
+        gp_progress_note(c->progress, "granpipe: error: cannot commit events: %s", err.msg);
+        c->store_failed = 1;
+    }
+}
+
+static json_t *sweep_json(const struct gp_plan_task *t)
+{
+    json_t *o = json_object();
+    for (size_t i = 0; i < t->n_values; i++)
+        json_object_set(o, t->values[i].name, t->values[i].json);
+    return o;
+}
+
+static json_t *planned_payload(const struct coord *c, const struct gp_plan_task *t)
+{
+    json_t *inputs = json_object();
+    for (size_t i = 0; i < t->n_inputs; i++) {
+        json_t *keys = json_array();
+        for (size_t j = 0; j < t->inputs[i].n; j++)
+            json_array_append_new(keys, json_string(gp_plan_task(c->plan, t->inputs[i].tasks[j])->key));
+        json_object_set_new(inputs, t->inputs[i].port, keys);
+    }
+    return json_pack("{s:s,s:s,s:s,s:s,s:o,s:o,s:o,s:o,s:s}", "stage", t->desc->name,
+                     "stage_version", t->desc->version, "node", t->node, "label", t->label,
+                     "preimage", json_loads(t->preimage_json, 0, NULL), "params",
+                     json_loads(t->params_json, 0, NULL), "sweep", sweep_json(t), "inputs",
+                     inputs, "library", t->library ? t->library : "");
+}
+
+/* --- start of a run: reconcile, classify, cache ------------------------------------------- */
+
+static void make_run_id(struct coord *c)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    struct tm tm;
+    gmtime_r(&ts.tv_sec, &tm);
+    char stamp[32];
+    strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &tm);
+    snprintf(c->run_id, sizeof c->run_id, "%s-%05ld-%04lx", stamp, (long)getpid() % 100000,
+             (long)(ts.tv_nsec >> 10) & 0xffff);
+}
+
+static int reconcile_unfinished(struct coord *c)
+{
+    struct gp_store_unfinished *u = NULL;
+    size_t n = 0;
+    struct gp_store_err err = {{0}};
+    if (gp_store_unfinished(c->store, &u, &n, &err) != GP_OK) {
+        gp_progress_note(c->progress, "granpipe: error: %s", err.msg);
+        return -1;
+    }
+    for (size_t i = 0; i < n; i++) {
+        char why[512];
+        snprintf(why, sizeof why,
+                 "the run %s that started it (pid %lld on %s) ended without an outcome",
+                 u[i].run_id ? u[i].run_id : "?", (long long)u[i].pid, u[i].host ? u[i].host : "?");
+        emit(c, "task_interrupted", u[i].key, json_pack("{s:s}", "reason", why));
+        c->sum.interrupted++;
+    }
+    if (n)
+        gp_progress_note(c->progress,
+                         "granpipe: %zu task%s of an earlier run never finished; %s again", n,
+                         n == 1 ? "" : "s", n == 1 ? "it runs" : "they run");
+    gp_store_unfinished_free(u, n);
+    return 0;
+}
+
+static int copy_artifacts(struct job *j, const struct gp_store_artifact *a, size_t n)
+{
+    j->arts = calloc(n ? n : 1, sizeof *j->arts);
+    if (!j->arts) return -1;
+    memcpy(j->arts, a, n * sizeof *a);
+    j->n_arts = n;
+    return 0;
+}
+
+static int build_graph(struct coord *c)
+{
+    for (size_t i = 0; i < c->n; i++) {
+        const struct gp_plan_task *t = gp_plan_task(c->plan, i);
+        c->jobs[i].t = t;
+        c->jobs[i].fd = -1;
+        for (size_t p = 0; p < t->n_inputs; p++)
+            for (size_t k = 0; k < t->inputs[p].n; k++) {
+                struct job *up = &c->jobs[t->inputs[p].tasks[k]];
+                size_t *d = realloc(up->down, (up->n_down + 1) * sizeof *d);
+                if (!d) return -1;
+                up->down = d;
+                up->down[up->n_down++] = i;
+                c->jobs[i].n_unmet++;
+            }
+    }
+    return 0;
+}
+
+static void mark_done(struct coord *c, struct job *j)
+{
+    j->state = JOB_DONE;
+    for (size_t k = 0; k < j->n_down; k++) c->jobs[j->down[k]].n_unmet--;
+}
+
+static int plan_cache(struct coord *c)
+{
+    enum gp_exec_reason *reasons = calloc(c->n ? c->n : 1, sizeof *reasons);
+    struct gp_store_cache *cache = NULL;
+    struct gp_store_err err = {{0}};
+    if (!reasons || gp_store_cache_load(c->store, &cache, &err) != GP_OK) {
+        gp_progress_note(c->progress, "granpipe: error: %s", err.msg[0] ? err.msg : "out of memory");
+        free(reasons);
+        return -1;
+    }
+    size_t n_cached = 0;
+    for (size_t i = 0; i < c->n; i++) {
+        struct job *j = &c->jobs[i];
+        const struct gp_store_cache_entry *e = gp_store_cache_find(cache, j->t->key);
+        int usable = e != NULL;
+        for (size_t k = 0; usable && k < e->n_artifacts; k++)
+            usable = gp_store_object_check(c->store, e->artifacts[k].sha256, e->artifacts[k].size,
+                                           c->opt->deep_verify, NULL) == GP_OK;
+        if (usable) {
+            if (copy_artifacts(j, e->artifacts, e->n_artifacts) != 0) break;
+            j->cached = 1;
+            mark_done(c, j);
+            emit(c, "task_cached", j->t->key, NULL);
+            n_cached++;
+            continue;
+        }
+        struct gp_store_task_rec rec = {0};
+        if (gp_store_task_lookup(c->store, j->t->key, &rec, &err) != GP_OK) {
+            gp_progress_note(c->progress, "granpipe: error: %s", err.msg);
+            gp_store_task_rec_free(&rec);
+            break;
+        }
+        j->attempt = rec.attempts;
+        if (rec.status == GP_STORE_TASK_UNKNOWN) emit(c, "task_planned", j->t->key, planned_payload(c, j->t));
+        gp_store_task_rec_free(&rec);
+        gp_progress_add_pending(c->progress, j->t->desc->name);
+    }
+    gp_store_cache_free(cache);
+    free(reasons);
+    c->sum.cached = n_cached;
+    gp_progress_cached(c->progress, n_cached);
+    return 0;
+}
+
+/* Prior wall-time estimates per stage from the store's history, for the first ETA. */
+static int estimate_row(void *ctx, const struct gp_store_row *row)
+{
+    struct coord *c = ctx;
+    if (row->n == 2 && row->text[0] && row->type[1] != GP_STORE_NULL)
+        gp_progress_set_estimate(c->progress, row->text[0], row->rval[1]);
+    return 0;
+}
+
+static void load_estimates(struct coord *c)
+{
+    gp_store_query_rows(c->store,
+                        "SELECT stage, avg(wall_s) FROM tasks WHERE status = 'succeeded' "
+                        "AND wall_s > 0 GROUP BY stage",
+                        NULL, estimate_row, c, NULL);
+}
+
+/* --- launching ---------------------------------------------------------------------------- */
+
+static const struct gp_store_artifact *artifact_of(const struct job *j, const char *port)
+{
+    for (size_t i = 0; i < j->n_arts; i++)
+        if (strcmp(j->arts[i].port, port) == 0) return &j->arts[i];
+    return NULL;
+}
+
+static int mkdir_p1(const char *path)
+{
+    return mkdir(path, 0755) == 0 || errno == EEXIST ? 0 : -1;
+}
+
+/* Everything the child needs, allocated in the parent and freed after fork. */
+struct launch {
+    struct gp_exec_task_spec spec;
+    struct gp_exec_input *inputs;
+    struct gp_exec_output *outputs;
+    char **strings; /* every string allocated for this launch */
+    size_t n_strings;
+    const char **paths_flat;
+    const struct gp_exec_sweepval **sweep_flat;
+    size_t *n_sweep_flat;
+    struct gp_exec_sweepval *values;
+};
+
+static char *keep(struct launch *l, char *s)
+{
+    if (s) l->strings[l->n_strings++] = s;
+    return s;
+}
+
+static void launch_free(struct launch *l)
+{
+    for (size_t i = 0; i < l->n_strings; i++) free(l->strings[i]);
+    free(l->strings);
+    free(l->inputs);
+    free(l->outputs);
+    free(l->paths_flat);
+    free(l->sweep_flat);
+    free(l->n_sweep_flat);
+    free(l->values);
+}
+
+static char *path_join(const char *dir, const char *name, const char *ext)
+{
+    size_t n = strlen(dir) + strlen(name) + (ext ? strlen(ext) : 0) + 3;
+    char *p = malloc(n);
+    if (p) snprintf(p, n, "%s/%s%s%s", dir, name, ext ? "." : "", ext ? ext : "");
+    return p;
+}
+
+/* Fill l for job j; returns NULL on success or a message for a task failure. */
+static const char *launch_prepare(struct coord *c, struct job *j, struct launch *l)
+{
+    const struct gp_plan_task *t = j->t;
+    const struct gp_stage_desc *d = t->desc;
+    size_t n_out = 0, n_in_art = 0, n_vals = 0;
+    for (const struct gp_port_spec *p = d->ports; p->name; p++) n_out += p->dir == GP_PORT_OUT;
+    for (size_t i = 0; i < t->n_inputs; i++) {
+        n_in_art += t->inputs[i].n;
+        for (size_t k = 0; k < t->inputs[i].n; k++)
+            n_vals += gp_plan_task(c->plan, t->inputs[i].tasks[k])->n_values;
+    }
+    l->strings = calloc(n_out + n_in_art + 8, sizeof *l->strings);
+    l->outputs = calloc(n_out + 1, sizeof *l->outputs);
+    l->inputs = calloc(t->n_inputs + 1, sizeof *l->inputs);
+    l->paths_flat = calloc(n_in_art + 1, sizeof *l->paths_flat);
+    l->sweep_flat = calloc(n_in_art + 1, sizeof *l->sweep_flat);
+    l->n_sweep_flat = calloc(n_in_art + 1, sizeof *l->n_sweep_flat);
+    l->values = calloc(n_vals + 1, sizeof *l->values);
+    if (!l->strings || !l->outputs || !l->inputs || !l->paths_flat || !l->sweep_flat ||
+        !l->n_sweep_flat || !l->values)
+        return "out of memory";
+
+    j->attempt++;
+    char name[128];
+    snprintf(name, sizeof name, "%s-%d", t->key, j->attempt);
+    if (gp_store_tmp_path(c->store, name, j->attempt_dir, sizeof j->attempt_dir) != GP_OK ||
+        mkdir_p1(j->attempt_dir) != 0)
+        return "cannot create the task's temporary directory";
+
+    size_t o = 0;
+    for (const struct gp_port_spec *p = d->ports; p->name; p++) {
+        if (p->dir != GP_PORT_OUT) continue;
+        l->outputs[o].port = p->name;
+        l->outputs[o].path = keep(l, path_join(j->attempt_dir, p->name, p->format));
+        if (!l->outputs[o++].path) return "out of memory";
+    }
+
+    size_t a = 0, v = 0;
+    for (size_t i = 0; i < t->n_inputs; i++) {
+        const struct gp_plan_input *in = &t->inputs[i];
+        l->inputs[i].port = in->port;
+        l->inputs[i].n = in->n;
+        l->inputs[i].paths = &l->paths_flat[a];
+        l->inputs[i].sweep = &l->sweep_flat[a];
+        l->inputs[i].n_sweep = &l->n_sweep_flat[a];
+        for (size_t k = 0; k < in->n; k++, a++) {
+            const struct job *up = &c->jobs[in->tasks[k]];
+            const struct gp_store_artifact *art = artifact_of(up, in->from_port);
+            if (!art) {
+                static char msg[256];
+                snprintf(msg, sizeof msg, "input '%s': task %s produced no '%s' output", in->port,
+                         up->t->label, in->from_port);
+                return msg;
+            }
+            char *path = malloc(4096);
+            if (!keep(l, path)) return "out of memory";
+            gp_store_object_path(c->store, art->sha256, path, 4096);
+            l->paths_flat[a] = path;
+            l->sweep_flat[a] = &l->values[v];
+            l->n_sweep_flat[a] = up->t->n_values;
+            for (size_t s = 0; s < up->t->n_values; s++, v++) {
+                l->values[v].name = up->t->values[s].name;
+                l->values[v].is_number = up->t->values[s].is_number;
+                l->values[v].value = up->t->values[s].number;
+            }
+        }
+    }
+
+    char scratch[4096];
+    snprintf(scratch, sizeof scratch, "%s/scratch/%s", gp_store_dir(c->store), t->key);
+    if (mkdir_p1(scratch) != 0) return "cannot create the task's scratch directory";
+
+    l->spec.key = t->key;
+    l->spec.label = t->label;
+    l->spec.desc = d;
+    l->spec.cfg = t->cfg;
+    l->spec.inputs = l->inputs;
+    l->spec.n_inputs = t->n_inputs;
+    l->spec.outputs = l->outputs;
+    l->spec.n_outputs = n_out;
+    l->spec.scratch_dir = keep(l, strdup(scratch));
+    l->spec.outcome_path = keep(l, path_join(j->attempt_dir, "outcome", "json"));
+    l->spec.threads = t->threads > 0 ? t->threads : 1;
+    l->spec.progress_fd = -1;
+    l->spec.host_version = GP_VERSION;
+    if (!l->spec.scratch_dir || !l->spec.outcome_path) return "out of memory";
+    return NULL;
+}
+
+static size_t take_slot(struct coord *c)
+{
+    for (size_t i = 0; i < c->n_slots; i++)
+        if (!c->slot_used[i]) {
+            c->slot_used[i] = 1;
+            return i;
+        }
+    return 0;
+}
+
+static void fail_job(struct coord *c, struct job *j, json_t *payload, const char *message,
+                     double wall);
+
+static void launch(struct coord *c, struct job *j)
+{
+    struct launch l = {0};
+    j->slot = (size_t)-1;
+    const char *problem = launch_prepare(c, j, &l);
+    char log_path[4096];
+    if (!problem && gp_store_log_path(c->store, j->t->key, log_path, sizeof log_path) != GP_OK)
+        problem = "cannot name the task's log file";
+    int pfd[2] = {-1, -1};
+    if (!problem && pipe(pfd) != 0) problem = "cannot create a pipe";
+    if (problem) {
+        launch_free(&l);
+        fail_job(c, j, json_pack("{s:s,s:s}", "status", "EINTERNAL", "error", problem), problem, 0);
+        return;
+    }
+    fcntl(pfd[0], F_SETFD, FD_CLOEXEC);
+    fcntl(pfd[0], F_SETFL, O_NONBLOCK);
+    l.spec.progress_fd = pfd[1];
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid == 0) {
+        close(pfd[0]);
+        gp_exec_child_main(&l.spec, log_path, j->attempt); /* never returns */
+    }
+    close(pfd[1]);
+    launch_free(&l);
+    if (pid < 0) {
+        close(pfd[0]);
+        fail_job(c, j, json_pack("{s:s,s:s}", "status", "EINTERNAL", "error", strerror(errno)),
+                 "cannot fork", 0);
+        return;
+    }
+    j->pid = pid;
+    j->fd = pfd[0];
+    j->buf_len = 0;
+    j->state = JOB_RUNNING;
+    j->started = mono();
+    j->deadline = j->t->timeout > 0 ? j->started + j->t->timeout : 0;
+    j->kill_at = 0;
+    j->timed_out = j->term_sent = 0;
+    j->slot = take_slot(c);
+    c->cores_busy += j->t->threads > 0 ? j->t->threads : 1;
+    c->n_running++;
+    emit(c, "task_started", j->t->key,
+         json_pack("{s:i,s:I,s:s}", "attempt", j->attempt, "pid", (json_int_t)pid, "host", c->host));
+    gp_progress_started(c->progress, j->slot, j->t->desc->name, j->t->label);
+}
+
+static int can_launch(const struct coord *c, const struct job *j)
+{
+    int need = j->t->threads > 0 ? j->t->threads : 1;
+    return c->n_running == 0 || c->cores_busy + need <= c->opt->cores;
+}
+
+static void launch_ready(struct coord *c)
+{
+    if (stop_signal || c->store_failed || (c->failure_seen && !c->opt->keep_going)) return;
+    for (size_t i = 0; i < c->n; i++) {
+        struct job *j = &c->jobs[i];
+        if (j->state != JOB_WAIT || j->n_unmet) continue;
+        if (!can_launch(c, j)) return; /* keep topological order: no overtaking by size */
+        launch(c, j);
+    }
+}
+
+/* --- finishing ---------------------------------------------------------------------------- */
+
+static void skip_downstream(struct coord *c, struct job *j)
+{
+    for (size_t k = 0; k < j->n_down; k++) {
+        struct job *d = &c->jobs[j->down[k]];
+        if (d->state != JOB_WAIT) continue;
+        d->state = JOB_SKIPPED;
+        char why[512];
+        snprintf(why, sizeof why, "upstream task %s failed", j->t->label);
+        emit(c, "task_skipped", d->t->key,
+             json_pack("{s:s,s:s}", "reason", why, "upstream", j->t->key));
+        gp_progress_finished(c->progress, (size_t)-1, d->t->desc->name, d->t->label,
+                             GP_PROGRESS_SKIPPED, 0, why);
+        c->sum.skipped++;
+        skip_downstream(c, d);
+    }
+}
+
+static void fail_job(struct coord *c, struct job *j, json_t *payload, const char *message,
+                     double wall)
+{
+    j->state = JOB_FAILED;
+    c->failure_seen = 1;
+    c->sum.failed++;
+    json_object_set_new(payload, "wall_s", json_real(wall));
+    emit(c, "task_failed", j->t->key, payload);
+    gp_progress_finished(c->progress, j->slot, j->t->desc->name, j->t->label, GP_PROGRESS_FAILED,
+                         wall, message);
+    if (c->opt->keep_going) skip_downstream(c, j);
+}
+
+static char *log_tail(const char *path, size_t max_lines)
+{
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return strdup("");
+    char buf[4096];
+    off_t end = lseek(fd, 0, SEEK_END);
+    off_t start = end > (off_t)sizeof buf - 1 ? end - (off_t)sizeof buf + 1 : 0;
+    ssize_t got = pread(fd, buf, sizeof buf - 1, start);
+    close(fd);
+    if (got < 0) got = 0;
+    buf[got] = '\0';
+    size_t lines = 0;
+    char *p = buf + got;
+    while (p > buf) {
+        p--;
+        if (*p == '\n' && p != buf + got - 1 && ++lines == max_lines) {
+            p++;
+            break;
+        }
+    }
+    return strdup(p);
+}
+
+/* Remove a directory that holds only files (attempt and scratch directories). */
+static void rm_tree_shallow(const char *dir)
+{
+    char path[4200];
+    DIR *d = opendir(dir);
+    if (d) {
+        struct dirent *e;
+        while ((e = readdir(d)))
+            if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) {
+                snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+                unlink(path);
+            }
+        closedir(d);
+    }
+    rmdir(dir);
+}
+
+static void succeed_job(struct coord *c, struct job *j, json_t *outcome, double wall)
+{
+    const struct gp_stage_desc *d = j->t->desc;
+    json_t *arts = json_array();
+    size_t n_out = 0;
+    for (const struct gp_port_spec *p = d->ports; p->name; p++) n_out += p->dir == GP_PORT_OUT;
+    j->arts = calloc(n_out ? n_out : 1, sizeof *j->arts);
+    j->n_arts = 0;
+    for (const struct gp_port_spec *p = d->ports; p->name && j->arts; p++) {
+        if (p->dir != GP_PORT_OUT) continue;
+        char *path = path_join(j->attempt_dir, p->name, p->format);
+        struct stat st;
+        if (!path || stat(path, &st) != 0) {
+            free(path);
+            if (p->flags & GP_PORT_OPTIONAL) continue;
+            char msg[256];
+            snprintf(msg, sizeof msg, "the stage did not write its output '%s'", p->name);
+            json_decref(arts);
+            fail_job(c, j, json_pack("{s:s,s:s}", "status", "EFORMAT", "error", msg), msg, wall);
+            return;
+        }
+        struct gp_store_artifact *a = &j->arts[j->n_arts];
+        struct gp_store_err err = {{0}};
+        int rc = gp_store_object_put(c->store, path, p->format, a->sha256, &a->size, &err);
+        free(path);
+        if (rc != GP_OK) {
+            char msg[700];
+            snprintf(msg, sizeof msg, "output '%s': %s", p->name, err.msg);
+            json_decref(arts);
+            fail_job(c, j,
+                     json_pack("{s:s,s:s}", "status", rc == GP_EFORMAT ? "EFORMAT" : "EIO", "error",
+                               msg),
+                     msg, wall);
+            return;
+        }
+        snprintf(a->port, sizeof a->port, "%s", p->name);
+        snprintf(a->format, sizeof a->format, "%s", p->format);
+        j->n_arts++;
+        json_array_append_new(arts, json_pack("{s:s,s:s,s:I,s:s}", "port", a->port, "sha256",
+                                              a->sha256, "size", (json_int_t)a->size, "format",
+                                              a->format));
+    }
+    json_t *metrics = json_object_get(outcome, "metrics");
+    emit(c, "task_succeeded", j->t->key,
+         json_pack("{s:o,s:O,s:f,s:s}", "artifacts", arts, "metrics",
+                   metrics ? metrics : json_array(), "wall_s", wall, "host", c->host));
+    c->sum.ran++;
+    mark_done(c, j);
+    gp_progress_finished(c->progress, j->slot, d->name, j->t->label, GP_PROGRESS_RAN, wall, NULL);
+    char scratch[4096];
+    snprintf(scratch, sizeof scratch, "%s/scratch/%s", gp_store_dir(c->store), j->t->key);
+    rm_tree_shallow(scratch);
+}
+
+static const char *signal_name(int sig)
+{
+    switch (sig) {
+    case SIGSEGV:
+        return "SIGSEGV";
+    case SIGABRT:
+        return "SIGABRT";
+    case SIGBUS:
+        return "SIGBUS";
+    case SIGFPE:
+        return "SIGFPE";
+    case SIGILL:
+        return "SIGILL";
+    case SIGKILL:
+        return "SIGKILL";
+    case SIGTERM:
+        return "SIGTERM";
+    case SIGINT:
+        return "SIGINT";
+    }
+    return "signal";
+}
+
+static void ingest(struct coord *c, struct job *j, int wstatus)
+{
+    double wall = mono() - j->started;
+    c->cores_busy -= j->t->threads > 0 ? j->t->threads : 1;
+    c->n_running--;
+    c->slot_used[j->slot] = 0;
+    if (j->fd >= 0) {
+        close(j->fd);
+        j->fd = -1;
+    }
+    char outcome_path[4200], log_path[4096];
+    snprintf(outcome_path, sizeof outcome_path, "%s/outcome.json", j->attempt_dir);
+    gp_store_log_path(c->store, j->t->key, log_path, sizeof log_path);
+    json_t *outcome = json_load_file(outcome_path, 0, NULL);
+    const char *status = outcome ? json_string_value(json_object_get(outcome, "status")) : NULL;
+
+    if (stop_signal && !j->timed_out && !(status && strcmp(status, "OK") == 0)) {
+        j->state = JOB_WAIT; /* interrupted by Ctrl-C: recorded, runs again next time */
+        emit(c, "task_interrupted", j->t->key,
+             json_pack("{s:s}", "reason", "the run was stopped by a signal"));
+        c->sum.interrupted++;
+        gp_progress_finished(c->progress, j->slot, j->t->desc->name, j->t->label,
+                             GP_PROGRESS_SKIPPED, wall, "interrupted");
+    } else if (WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0 && status &&
+               strcmp(status, "OK") == 0) {
+        succeed_job(c, j, outcome, wall);
+    } else {
+        json_t *p = json_object();
+        char msg[1024];
+        const char *err = outcome ? json_string_value(json_object_get(outcome, "error")) : NULL;
+        if (j->timed_out) {
+            snprintf(msg, sizeof msg, "timed out after %.0f s (resources.timeout)", j->t->timeout);
+            json_object_set_new(p, "timeout", json_true());
+            json_object_set_new(p, "status", json_string("ETIMEDOUT"));
+        } else if (WIFSIGNALED(wstatus)) {
+            int sig = WTERMSIG(wstatus);
+            snprintf(msg, sizeof msg, "crashed with %s%s%s", signal_name(sig), err ? ": " : "",
+                     err ? err : "");
+            json_object_set_new(p, "signal", json_integer(sig));
+            json_object_set_new(p, "signal_name", json_string(signal_name(sig)));
+            json_object_set_new(p, "status", json_string("EINTERNAL"));
+        } else {
+            snprintf(msg, sizeof msg, "%s", err ? err : "the task exited without an outcome");
+            json_object_set_new(p, "exit_code", json_integer(WEXITSTATUS(wstatus)));
+            json_object_set_new(p, "status", json_string(status ? status : "EINTERNAL"));
+        }
+        json_object_set_new(p, "error", json_string(msg));
+        char *tail = log_tail(log_path, 20);
+        json_object_set_new(p, "log_tail", json_string(tail ? tail : ""));
+        free(tail);
+        char shown[5200];
+        snprintf(shown, sizeof shown, "%s (log: %s)", msg, log_path);
+        fail_job(c, j, p, shown, wall);
+    }
+    json_decref(outcome);
+    rm_tree_shallow(j->attempt_dir);
+}
+
+/* --- the loop ----------------------------------------------------------------------------- */
+
+static void read_progress(struct coord *c, struct job *j)
+{
+    for (;;) {
+        ssize_t got = read(j->fd, j->buf + j->buf_len, sizeof j->buf - 1 - j->buf_len);
+        if (got <= 0) {
+            if (got == 0 || (errno != EAGAIN && errno != EINTR)) {
+                close(j->fd);
+                j->fd = -1;
+            }
+            return;
+        }
+        j->buf_len += (size_t)got;
+        j->buf[j->buf_len] = '\0';
+        char *line = j->buf, *nl;
+        while ((nl = strchr(line, '\n'))) {
+            *nl = '\0';
+            double f;
+            int used = 0;
+            if (sscanf(line, "P %lf %n", &f, &used) >= 1)
+                gp_progress_fraction(c->progress, j->slot, f, line + used);
+            line = nl + 1;
+        }
+        j->buf_len = strlen(line);
+        memmove(j->buf, line, j->buf_len + 1);
+        if (j->buf_len == sizeof j->buf - 1) j->buf_len = 0; /* overlong line: drop */
+    }
+}
+
+static void signal_job(struct job *j, int sig)
+{
+    if (j->pid > 0) kill(-j->pid, sig); /* its process group */
+}
+
+static void check_deadlines(struct coord *c)
+{
+    double now = mono();
+    for (size_t i = 0; i < c->n; i++) {
+        struct job *j = &c->jobs[i];
+        if (j->state != JOB_RUNNING) continue;
+        if (!j->term_sent && ((j->deadline && now >= j->deadline) || stop_signal)) {
+            j->timed_out = !stop_signal;
+            j->term_sent = 1;
+            j->kill_at = now + c->opt->kill_grace_s;
+            signal_job(j, SIGTERM);
+        } else if (j->term_sent && now >= j->kill_at) {
+            signal_job(j, SIGKILL);
+        }
+    }
+}
+
+static void wait_children(struct coord *c, int block)
+{
+    for (;;) {
+        int ws = 0;
+        pid_t pid = waitpid(-1, &ws, block ? 0 : WNOHANG);
+        if (pid <= 0) return;
+        block = 0;
+        for (size_t i = 0; i < c->n; i++)
+            if (c->jobs[i].state == JOB_RUNNING && c->jobs[i].pid == pid) {
+                if (c->jobs[i].fd >= 0) read_progress(c, &c->jobs[i]);
+                c->jobs[i].pid = 0;
+                ingest(c, &c->jobs[i], ws);
+                break;
+            }
+    }
+}
+
+static void loop(struct coord *c)
+{
+    struct pollfd *fds = calloc(c->n_slots + 1, sizeof *fds);
+    size_t *who = calloc(c->n_slots + 1, sizeof *who);
+    if (!fds || !who) {
+        free(fds);
+        free(who);
+        c->store_failed = 1;
+        return;
+    }
+    for (;;) {
+        launch_ready(c);
+        flush(c);
+        if (!c->n_running) break;
+        size_t nf = 0;
+        for (size_t i = 0; i < c->n && nf < c->n_slots; i++)
+            if (c->jobs[i].state == JOB_RUNNING && c->jobs[i].fd >= 0) {
+                fds[nf].fd = c->jobs[i].fd;
+                fds[nf].events = POLLIN;
+                fds[nf].revents = 0;
+                who[nf++] = i;
+            }
+        int timeout_ms = nf ? 100 : 20;
+        int rc = poll(fds, nf, timeout_ms);
+        for (size_t k = 0; rc > 0 && k < nf; k++)
+            if (fds[k].revents) read_progress(c, &c->jobs[who[k]]);
+        wait_children(c, 0);
+        check_deadlines(c);
+        gp_progress_tick(c->progress);
+    }
+    free(fds);
+    free(who);
+}
+
+static void host_name(char *buf, size_t size)
+{
+    if (gethostname(buf, size) != 0) snprintf(buf, size, "localhost");
+    buf[size - 1] = '\0';
+}
+
+static json_t *argv_json(const struct gp_exec_options *opt)
+{
+    json_t *a = json_array();
+    for (int i = 0; i < opt->argc; i++) json_array_append_new(a, json_string(opt->argv[i]));
+    return a;
+}
+
+int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
+                const struct gp_exec_options *opt, struct gp_exec_summary *sum)
+{
+    struct coord c = {0};
+    c.plan = plan;
+    c.store = store;
+    c.opt = opt;
+    c.n = gp_plan_task_count(plan);
+    c.n_slots = (size_t)(opt->cores > 0 ? opt->cores : 1) + 1;
+    c.jobs = calloc(c.n ? c.n : 1, sizeof *c.jobs);
+    c.slot_used = calloc(c.n_slots, sizeof *c.slot_used);
+    c.progress = gp_progress_create(opt->out, opt->tty, c.n, c.n_slots);
+    host_name(c.host, sizeof c.host);
+    make_run_id(&c);
+    double t0 = mono();
+    int rc = 2;
+    if (!c.jobs || !c.slot_used || !c.progress || build_graph(&c) != 0) goto out;
+
+    struct sigaction sa = {0}, old_int, old_term, old_hup;
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    stop_signal = 0;
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+    sigaction(SIGHUP, &sa, &old_hup);
+
+    emit(&c, "run_started", NULL,
+         json_pack("{s:s,s:s,s:o,s:s,s:I,s:s,s:I}", "pipeline", gp_plan_name(plan), "file",
+                   gp_plan_path(plan), "argv", argv_json(opt), "host", c.host, "pid",
+                   (json_int_t)getpid(), "granpipe", GP_VERSION, "n_tasks", (json_int_t)c.n));
+    if (reconcile_unfinished(&c) == 0 && plan_cache(&c) == 0) {
+        load_estimates(&c);
+        loop(&c);
+    }
+    /* a signal during the loop: children were sent SIGTERM; wait for all of them */
+    while (c.n_running) {
+        check_deadlines(&c);
+        wait_children(&c, 0);
+        struct timespec ts = {0, 20 * 1000 * 1000};
+        nanosleep(&ts, NULL);
+    }
+    const char *status = stop_signal ? "interrupted"
+                         : (c.sum.failed || c.sum.skipped || c.store_failed) ? "failed"
+                                                                             : "ok";
+    size_t not_run = 0;
+    for (size_t i = 0; i < c.n; i++) not_run += c.jobs[i].state == JOB_WAIT;
+    emit(&c, "run_finished", NULL,
+         json_pack("{s:s,s:{s:I,s:I,s:I,s:I,s:I},s:f}", "status", status, "counts", "ran",
+                   (json_int_t)c.sum.ran, "cached", (json_int_t)c.sum.cached, "failed",
+                   (json_int_t)c.sum.failed, "skipped", (json_int_t)c.sum.skipped, "not_run",
+                   (json_int_t)not_run, "wall_s", mono() - t0));
+    flush(&c);
+    gp_progress_finish(c.progress, mono() - t0);
+    if (not_run && !stop_signal && c.failure_seen && !opt->keep_going)
+        fprintf(opt->out, "granpipe: stopped after the first failure; %zu task%s did not run "
+                          "(use --keep-going to run independent tasks anyway)\n",
+                not_run, not_run == 1 ? "" : "s");
+    c.sum.stopped = stop_signal != 0;
+    rc = c.store_failed ? 2 : stop_signal ? 130 : (c.sum.failed || not_run) ? 1 : 0;
+
+    sigaction(SIGINT, &old_int, NULL);
+    sigaction(SIGTERM, &old_term, NULL);
+    sigaction(SIGHUP, &old_hup, NULL);
+out:
+    snprintf(c.sum.run_id, sizeof c.sum.run_id, "%s", c.run_id);
+    if (sum) *sum = c.sum;
+    for (size_t i = 0; i < c.n; i++) {
+        free(c.jobs[i].arts);
+        free(c.jobs[i].down);
+    }
+    free(c.jobs);
+    free(c.slot_used);
+    gp_progress_destroy(c.progress);
+    return rc;
+}

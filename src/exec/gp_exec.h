@@ -1,0 +1,65 @@
+/*
+ * gp_exec.h: running a plan. The coordinator is the only process that writes the store: it
+ * decides what is cached, forks one child per task to run (crash isolation), ingests each
+ * child's outcome file and artifacts, and appends the events. Workers never open the database.
+ *
+ * Single-threaded; one run per process at a time (it installs SIGINT/SIGTERM/SIGHUP handlers for
+ * the duration of gp_exec_run and restores them afterwards).
+ */
+#ifndef GP_EXEC_H
+#define GP_EXEC_H
+
+#include "gp_pipeline.h"
+#include "gp_store.h"
+
+#include <stdio.h>
+
+/* Why a task will run, or that it will not (gp_exec_classify). */
+enum gp_exec_reason {
+    GP_EXEC_CACHED = 0,      /* reusable result with its objects present */
+    GP_EXEC_NEW,             /* key never seen: parameters, inputs or stage changed */
+    GP_EXEC_FAILED_BEFORE,   /* last attempt failed */
+    GP_EXEC_INTERRUPTED,     /* last attempt never finished (crash, kill, Ctrl-C) */
+    GP_EXEC_PLANNED_BEFORE,  /* planned or skipped before, never ran */
+    GP_EXEC_OBJECT_MISSING,  /* succeeded before, but an artifact is gone or damaged (or gc'd) */
+};
+
+const char *gp_exec_reason_text(enum gp_exec_reason r);
+
+/*
+ * For each task of plan, whether it is cached and otherwise why it must run; reasons[i] for
+ * gp_plan_task(plan, i). deep: re-hash cached artifacts instead of checking their size only.
+ * Uses one snapshot of the cache. Returns GP_OK or a store error (err).
+ */
+int gp_exec_classify(const struct gp_plan *plan, struct gp_store *store, int deep,
+                     enum gp_exec_reason *reasons, struct gp_store_err *err);
+
+struct gp_exec_options {
+    int cores;           /* core budget (-j); a task takes resources.threads of it; >= 1 */
+    int keep_going;      /* on failure, go on with independent tasks; dependents are skipped */
+    int deep_verify;     /* re-hash cached artifacts before reusing them */
+    int tty;             /* live progress display on `out` */
+    FILE *out;           /* progress and messages (stderr) */
+    double kill_grace_s; /* SIGTERM -> SIGKILL delay for timeouts and Ctrl-C (default 10) */
+    int argc;            /* command line, recorded in run_started */
+    char **argv;
+};
+
+struct gp_exec_summary {
+    size_t ran, cached, failed, skipped, interrupted;
+    int stopped; /* Ctrl-C or a termination signal stopped the run */
+    char run_id[64];
+};
+
+/*
+ * Run or resume `plan` against the WRITE handle `store`. Returns 0 when every task succeeded or
+ * was cached, 1 when some failed or were skipped, 2 for a store or system error (message on
+ * opt->out), 130 when stopped by a signal. Fills *sum if not NULL.
+ */
+int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
+                const struct gp_exec_options *opt, struct gp_exec_summary *sum);
+
+/* The granpipe version string recorded in events and artifacts. */
+const char *gp_exec_version(void);
+
+#endif /* GP_EXEC_H */

@@ -1,0 +1,13 @@
+# stages/fitflux: the numerics core (gp_fitflux, no granpipe headers) and its tests.
+# The stage plugin wrapper is added here later; it links gp_fitflux.
+find_package(GSL REQUIRED)
+
+add_library(gp_fitflux STATIC core/fitflux_bin.c core/fitflux_fit.c core/fitflux_sigma.c)
+target_include_directories(gp_fitflux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
+target_link_libraries(gp_fitflux PUBLIC GSL::gsl m PRIVATE gp_warnings)
+set_target_properties(gp_fitflux PROPERTIES POSITION_INDEPENDENT_CODE ON C_STANDARD 11
+                      C_STANDARD_REQUIRED ON)
+
+if(BUILD_TESTING)
+  gp_add_test(test_fitflux_core tests/test_fitflux_core.c LIBS gp_fitflux LABELS numerics TIMEOUT 30)
+endif()
