@@ -325,7 +325,10 @@ struct gp_stage_desc {
 #define GP_BUILD_ID "unknown"
 #endif
 
-/* The one symbol a stage library exports. */
+/* The one symbol a stage library exports. Declared here so that stages compiled with
+ * -Wmissing-prototypes (gp_warnings) need no declaration of their own; the host never defines it
+ * and looks it up with dlsym(GP_STAGE_DESCRIPTOR_SYMBOL). */
+GP_EXPORT const struct gp_stage_desc *gp_stage_descriptor(uint32_t index);
 typedef const struct gp_stage_desc *(*gp_stage_descriptor_fn)(uint32_t index);
 #define GP_STAGE_DESCRIPTOR_SYMBOL "gp_stage_descriptor"
 

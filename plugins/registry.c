@@ -1,0 +1,277 @@
+/*
+ * registry.c: the registry of stages: walks the search path in order, loads every library,
+ * keeps the first stage of each name (later duplicates are warned about), answers lookups.
+ */
+#include "plugin_load.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <limits.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#ifndef GP_STAGE_BUILD_DIR_STR
+#define GP_STAGE_BUILD_DIR_STR ""
+#endif
+#ifndef GP_STAGE_INSTALL_DIR_STR
+#define GP_STAGE_INSTALL_DIR_STR ""
+#endif
+
+struct gp__entry {
+    const struct gp_stage_desc *desc;
+    size_t lib;
+};
+
+struct gp_plugins {
+    char **dirs;
+    size_t n_dirs;
+    struct gp__library *libs;
+    size_t n_libs;
+    struct gp__entry *stages;
+    size_t n_stages;
+    char **warnings;
+    size_t n_warnings;
+};
+
+static void warn(struct gp_plugins *r, const char *fmt, ...) GP_PRINTF(2, 3);
+static void warn(struct gp_plugins *r, const char *fmt, ...)
+{
+    char buf[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    char **w = realloc(r->warnings, (r->n_warnings + 1) * sizeof *w);
+    if (!w) return;
+    r->warnings = w;
+    if ((w[r->n_warnings] = strdup(buf))) r->n_warnings++;
+}
+
+static void add_dir(struct gp_plugins *r, const char *dir, int explicit_dir)
+{
+    if (!dir || !*dir) return; /* an empty entry never means '.' */
+    char real[PATH_MAX];
+    struct stat st;
+    if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode)) {
+        if (explicit_dir) warn(r, "stage directory '%s' does not exist", dir);
+        return;
+    }
+    if (!realpath(dir, real)) return;
+    for (size_t i = 0; i < r->n_dirs; i++)
+        if (!strcmp(r->dirs[i], real)) return;
+    char **d = realloc(r->dirs, (r->n_dirs + 1) * sizeof *d);
+    if (!d) return;
+    r->dirs = d;
+    if ((d[r->n_dirs] = strdup(real))) r->n_dirs++;
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+static int cmp_entry(const void *a, const void *b)
+{
+    return strcmp(((const struct gp__entry *)a)->desc->name,
+                  ((const struct gp__entry *)b)->desc->name);
+}
+
+static void load_lib(struct gp_plugins *r, const char *path)
+{
+    char err[2048];
+    struct gp__library lib;
+    if (gp__library_open(path, &lib, err, sizeof err) != GP_OK) {
+        warn(r, "%s; skipped", err);
+        return;
+    }
+    struct gp__library *libs = realloc(r->libs, (r->n_libs + 1) * sizeof *libs);
+    if (!libs) {
+        gp__library_close(&lib);
+        return;
+    }
+    r->libs = libs;
+    size_t li = r->n_libs++;
+    libs[li] = lib;
+    for (size_t k = 0; k < lib.n_descs; k++) {
+        const struct gp_stage_desc *d = lib.descs[k];
+        const struct gp__entry *dup = NULL;
+        for (size_t i = 0; i < r->n_stages; i++)
+            if (!strcmp(r->stages[i].desc->name, d->name)) dup = &r->stages[i];
+        if (dup) {
+            warn(r,
+                 "stage '%s' in '%s' is also in '%s', which comes first in the search path; "
+                 "using that one",
+                 d->name, path, r->libs[dup->lib].path);
+            continue;
+        }
+        struct gp__entry *s = realloc(r->stages, (r->n_stages + 1) * sizeof *s);
+        if (!s) return;
+        r->stages = s;
+        s[r->n_stages].desc = d;
+        s[r->n_stages].lib = li;
+        r->n_stages++;
+    }
+}
+
+static void scan_dir(struct gp_plugins *r, const char *dir)
+{
+    DIR *dh = opendir(dir);
+    if (!dh) {
+        warn(r, "cannot read stage directory '%s': %s", dir, strerror(errno));
+        return;
+    }
+    char **names = NULL;
+    size_t n = 0;
+    struct dirent *e;
+    while ((e = readdir(dh))) {
+        size_t len = strlen(e->d_name);
+        if (len < 4 || strcmp(e->d_name + len - 3, ".so") || e->d_name[0] == '.') continue;
+        char **nn = realloc(names, (n + 1) * sizeof *nn);
+        if (!nn) break;
+        names = nn;
+        if ((names[n] = strdup(e->d_name))) n++;
+    }
+    closedir(dh);
+    qsort(names, n, sizeof *names, cmp_str);
+    for (size_t i = 0; i < n; i++) {
+        char path[PATH_MAX];
+        snprintf(path, sizeof path, "%s/%s", dir, names[i]);
+        load_lib(r, path);
+        free(names[i]);
+    }
+    free(names);
+}
+
+struct gp_plugins *gp_plugins_open(const struct gp_plugins_options *opt)
+{
+    struct gp_plugins *r = calloc(1, sizeof *r);
+    if (!r) return NULL;
+    for (const char *const *d = opt ? opt->dirs : NULL; d && *d; d++) add_dir(r, *d, 1);
+    if (!opt || !opt->no_default_dirs) {
+        const char *env = getenv("GRANPIPE_STAGE_PATH");
+        if (env) {
+            char *copy = strdup(env), *save = NULL;
+            for (char *tok = copy ? strtok_r(copy, ":", &save) : NULL; tok;
+                 tok = strtok_r(NULL, ":", &save))
+                add_dir(r, tok, 1);
+            free(copy);
+        }
+        add_dir(r, GP_STAGE_BUILD_DIR_STR, 0);
+        add_dir(r, GP_STAGE_INSTALL_DIR_STR, 0);
+    }
+    for (size_t i = 0; i < r->n_dirs; i++) {
+        struct stat st;
+        char err[1200];
+        if (stat(r->dirs[i], &st) == 0) {
+            /* the directory check of gp__check_file_safety, once per directory */
+            uid_t me = getuid();
+            if ((st.st_uid != me && st.st_uid != 0) || (st.st_mode & (S_IWGRP | S_IWOTH))) {
+                gp__fmt(err, sizeof err,
+                        "refusing stage directory '%s': it is %s (chmod go-w, or own it)",
+                        r->dirs[i],
+                        st.st_mode & (S_IWGRP | S_IWOTH) ? "group- or world-writable"
+                                                         : "owned by another user");
+                warn(r, "%s; skipped", err);
+                continue;
+            }
+        }
+        scan_dir(r, r->dirs[i]);
+    }
+    qsort(r->stages, r->n_stages, sizeof *r->stages, cmp_entry);
+    return r;
+}
+
+void gp_plugins_close(struct gp_plugins *r)
+{
+    if (!r) return;
+    for (size_t i = 0; i < r->n_libs; i++) gp__library_close(&r->libs[i]);
+    for (size_t i = 0; i < r->n_dirs; i++) free(r->dirs[i]);
+    for (size_t i = 0; i < r->n_warnings; i++) free(r->warnings[i]);
+    free(r->libs);
+    free(r->dirs);
+    free(r->warnings);
+    free(r->stages);
+    free(r);
+}
+
+size_t gp_plugins_warning_count(const struct gp_plugins *r)
+{
+    return r->n_warnings;
+}
+
+const char *gp_plugins_warning(const struct gp_plugins *r, size_t i)
+{
+    return i < r->n_warnings ? r->warnings[i] : NULL;
+}
+
+void gp_plugins_print_warnings(const struct gp_plugins *r, FILE *out)
+{
+    for (size_t i = 0; i < r->n_warnings; i++)
+        fprintf(out, "granpipe: warning: %s\n", r->warnings[i]);
+}
+
+size_t gp_plugins_dir_count(const struct gp_plugins *r)
+{
+    return r->n_dirs;
+}
+
+const char *gp_plugins_dir(const struct gp_plugins *r, size_t i)
+{
+    return i < r->n_dirs ? r->dirs[i] : NULL;
+}
+
+size_t gp_plugins_count(const struct gp_plugins *r)
+{
+    return r->n_stages;
+}
+
+const struct gp_stage_desc *gp_plugins_stage(const struct gp_plugins *r, size_t i)
+{
+    return i < r->n_stages ? r->stages[i].desc : NULL;
+}
+
+const struct gp_stage_desc *gp_plugins_find(const struct gp_plugins *r, const char *name)
+{
+    size_t lo = 0, hi = r->n_stages;
+    while (lo < hi) {
+        size_t mid = (lo + hi) / 2;
+        int c = strcmp(r->stages[mid].desc->name, name);
+        if (!c) return r->stages[mid].desc;
+        if (c < 0)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return NULL;
+}
+
+const char *gp_plugins_suggest(const struct gp_plugins *r, const char *name)
+{
+    const char **names = calloc(r->n_stages + 1, sizeof *names);
+    if (!names) return NULL;
+    for (size_t i = 0; i < r->n_stages; i++) names[i] = r->stages[i].desc->name;
+    const char *near = gp_plugins_nearest(name, names, r->n_stages);
+    free(names);
+    return near;
+}
+
+const char *gp_plugins_library(const struct gp_plugins *r, const struct gp_stage_desc *desc)
+{
+    for (size_t i = 0; i < r->n_stages; i++)
+        if (r->stages[i].desc == desc) return r->libs[r->stages[i].lib].path;
+    return NULL;
+}
+
+void gp_plugins_list(const struct gp_plugins *r, FILE *out)
+{
+    size_t w = 4;
+    for (size_t i = 0; i < r->n_stages; i++)
+        if (strlen(r->stages[i].desc->name) > w) w = strlen(r->stages[i].desc->name);
+    for (size_t i = 0; i < r->n_stages; i++) {
+        const struct gp_stage_desc *d = r->stages[i].desc;
+        fprintf(out, "%-*s  %-8s  %s  (%s)\n", (int)w, d->name, d->version,
+                d->summary ? d->summary : "", r->libs[r->stages[i].lib].path);
+    }
+}

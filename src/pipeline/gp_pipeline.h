@@ -1,0 +1,192 @@
+/*
+ * gp_pipeline.h: the pipeline front end. A YAML file becomes a validated, keyed task plan:
+ *   YAML (libyaml, line:col) -> spec -> --set overrides -> sweep expansion -> node DAG
+ *   -> per-task parameter resolution (gp_plugins) -> canonical JSON pre-image -> SHA-256 key.
+ * Also the diagnostics collection every error of that path goes into, and the canonical JSON
+ * encoder the keys are made with.
+ *
+ * Thread-safety: a plan and a diagnostics collection are single-owner objects; a loaded plan is
+ * immutable, so its read-only accessors may be used from several threads at once.
+ */
+#ifndef GP_PIPELINE_H
+#define GP_PIPELINE_H
+
+#include <stdio.h>
+
+#include "gp_plugins.h"
+#include <jansson.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---------------------------------------------------------------------------------------------
+ * Diagnostics: collected problems with file:line:col, the source line and a caret.
+ * ------------------------------------------------------------------------------------------- */
+enum gp_diag_severity { GP_DIAG_ERROR = 0, GP_DIAG_WARNING = 1, GP_DIAG_NOTE = 2 };
+
+struct gp_diag {
+    int severity;       /* enum gp_diag_severity */
+    const char *file;   /* as given to the loader ("pipelines/x.yaml", "--set") */
+    int line, col;      /* 1-based; 0 when unknown */
+    const char *msg;    /* "unknown parameter 'R_dd' of stage 'mixture'; did you mean 'R_d'?" */
+    const char *hint;   /* NULL or a hint line */
+    const char *source; /* NULL or the offending source line (no newline) */
+};
+
+struct gp_diags; /* opaque */
+
+/* A collection that keeps at most max_errors errors (0: 100); further errors are counted but
+ * dropped. Ownership: caller owns; gp_diags_destroy. NULL when out of memory. */
+struct gp_diags *gp_diags_create(size_t max_errors);
+void gp_diags_destroy(struct gp_diags *d); /* NULL is a no-op */
+
+/* Register the text of a file so that diagnostics at file:line carry the source line.
+ * Ownership: text is copied. */
+void gp_diags_set_source(struct gp_diags *d, const char *file, const char *text, size_t len);
+
+/* Add one diagnostic (msg formatted printf-style, hint may be NULL). */
+void gp_diags_add(struct gp_diags *d, int severity, const char *file, int line, int col,
+                  const char *hint, const char *fmt, ...) GP_PRINTF(7, 8);
+
+/* Number of diagnostics kept, of errors (including dropped ones), of warnings. */
+size_t gp_diags_count(const struct gp_diags *d);
+size_t gp_diags_error_count(const struct gp_diags *d);
+size_t gp_diags_warning_count(const struct gp_diags *d);
+/* The i-th kept diagnostic, in the order added. Borrowed until destroy. */
+const struct gp_diag *gp_diags_get(const struct gp_diags *d, size_t i);
+
+/*
+ * Print every kept diagnostic as
+ *     FILE:LINE:COL: error: MESSAGE
+ *         SOURCE LINE
+ *         ^
+ *         hint: HINT
+ * then "N more errors not shown" when some were dropped. color: nonzero for ANSI colours.
+ */
+void gp_diags_print(const struct gp_diags *d, FILE *out, int color);
+
+/* ---------------------------------------------------------------------------------------------
+ * Canonical JSON (the key pre-image encoding)
+ * ------------------------------------------------------------------------------------------- */
+
+/*
+ * Encode v canonically: object keys sorted (bytewise), no whitespace, integers as integers,
+ * reals in the shortest of %.15g/%.16g/%.17g that reads back exactly, always with '.' or 'e'
+ * ("2.0", "-0.0", "1e-300"), strings with JSON escapes (", \, control characters; other bytes
+ * as is). Non-finite reals cannot occur (jansson refuses them). Returns a malloc'd string the
+ * caller frees, or NULL when out of memory. Thread-safe.
+ */
+char *gp_canon_json(const json_t *v);
+/* The shortest round-trip text of a double, as used above, into buf (at least 32 bytes). */
+void gp_canon_double(double x, char *buf, size_t size);
+
+/* ---------------------------------------------------------------------------------------------
+ * Plan
+ * ------------------------------------------------------------------------------------------- */
+
+/* The value of one sweep variable at one task. */
+struct gp_sweep_value {
+    const char *name; /* sweep variable */
+    int is_number;    /* nonzero: number holds the value */
+    double number;    /* the numeric value (integers too) */
+    const char *text; /* the value as text: "2", "0.1", "mixed" (labels use it) */
+    json_t *json;     /* the value itself (integer, real, string, bool); borrowed */
+};
+
+/* One connected input port of a task. */
+struct gp_plan_input {
+    const char *port;      /* the task's input port name */
+    const char *from_node; /* upstream node */
+    const char *from_port; /* upstream output port name */
+    size_t n;              /* number of upstream tasks (1 for a plain edge, n for fan-in) */
+    const size_t *tasks;   /* indices into the plan's tasks, in sweep order */
+};
+
+struct gp_plan_task {
+    size_t index;                     /* position in gp_plan_task(), topological order */
+    char key[65];                     /* SHA-256 hex of preimage_json */
+    const char *node;                 /* node name ("mix") */
+    size_t node_index;                /* index for gp_plan_node() */
+    const char *label;                /* "mix[R_rho=2,c_bar=0.1]", or "mix" when no variables */
+    const struct gp_stage_desc *desc; /* borrowed from the registry */
+    const char *library;              /* absolute path of the stage library */
+    const void *cfg;                  /* the filled config (desc->cfg_size bytes) */
+    size_t cfg_size;
+    const char *params_json;   /* canonical params {name: {type, value, hashed}} */
+    const char *preimage_json; /* canonical pre-image, what key hashes */
+    size_t n_values;           /* sweep values of this task, in sweep declaration order */
+    const struct gp_sweep_value *values;
+    size_t n_inputs; /* connected input ports, in the stage's port order */
+    const struct gp_plan_input *inputs;
+    int threads;    /* resources.threads, else a `threads` resource param, else 1 */
+    double timeout; /* resources.timeout in seconds; 0 = none */
+};
+
+struct gp_plan_node {
+    const char *name;
+    const char *stage; /* `use:` */
+    const struct gp_stage_desc *desc;
+    const char *library;
+    int line, col; /* where the node is declared */
+    size_t n_vars; /* sweep variables the node varies over, declaration order */
+    const char *const *vars;
+    size_t n_over; /* `over:` axes */
+    const char *const *over;
+    size_t n_tasks; /* its tasks, indices into gp_plan_task() */
+    const size_t *tasks;
+};
+
+struct gp_plan; /* opaque */
+
+struct gp_plan_options {
+    /* --set overrides "VAR=VALUE" or "node.param=VALUE" (VALUE is a YAML flow value),
+     * NULL-terminated, may be NULL. Ownership: caller keeps. */
+    const char *const *sets;
+    /* Cap on the number of tasks (0: 1000000); more is an error. */
+    size_t max_tasks;
+};
+
+/*
+ * Load, validate, expand and key the pipeline at `path` against the stages of `reg`.
+ * Every problem found is added to diags (all of them, up to its cap, not just the first).
+ * Returns the plan, or NULL when there was at least one error (see diags). Warnings alone do not
+ * fail. Ownership: caller owns the plan (gp_plan_destroy); it borrows reg, which must outlive it.
+ * opt may be NULL.
+ */
+struct gp_plan *gp_plan_load(const char *path, const struct gp_plugins *reg,
+                             const struct gp_plan_options *opt, struct gp_diags *diags);
+/* As gp_plan_load, from text in memory (`path` names it in diagnostics and gives the workspace
+ * directory for relative paths). */
+struct gp_plan *gp_plan_load_text(const char *path, const char *text, size_t len,
+                                  const struct gp_plugins *reg, const struct gp_plan_options *opt,
+                                  struct gp_diags *diags);
+void gp_plan_destroy(struct gp_plan *plan); /* NULL is a no-op */
+
+const char *gp_plan_name(const struct gp_plan *plan);      /* `name:` */
+const char *gp_plan_path(const struct gp_plan *plan);      /* absolute path of the file */
+const char *gp_plan_workspace(const struct gp_plan *plan); /* its directory, absolute */
+
+size_t gp_plan_sweep_count(const struct gp_plan *plan);               /* sweep variables */
+const char *gp_plan_sweep_name(const struct gp_plan *plan, size_t i); /* declaration order */
+int gp_plan_sweep_is_zip(const struct gp_plan *plan);
+
+/* Tasks in topological order (every task after the tasks it needs); borrowed until destroy. */
+size_t gp_plan_task_count(const struct gp_plan *plan);
+const struct gp_plan_task *gp_plan_task(const struct gp_plan *plan, size_t i);
+/* The task with this key (64 hex digits), or NULL. */
+const struct gp_plan_task *gp_plan_find_task(const struct gp_plan *plan, const char *key);
+
+/* Nodes in topological order (declaration order among independent nodes). */
+size_t gp_plan_node_count(const struct gp_plan *plan);
+const struct gp_plan_node *gp_plan_node(const struct gp_plan *plan, size_t i);
+const struct gp_plan_node *gp_plan_find_node(const struct gp_plan *plan, const char *name);
+
+/* The sweep value of variable `name` for task t, or NULL when t does not vary over it. */
+const struct gp_sweep_value *gp_plan_task_value(const struct gp_plan_task *t, const char *name);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* GP_PIPELINE_H */

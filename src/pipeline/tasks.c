@@ -1,0 +1,335 @@
+/*
+ * tasks.c: sweep expansion of the node DAG into tasks: the points of each node's variables
+ * (grid: their product, first variable slowest; zip: the distinct tuples), ${var} substitution,
+ * parameter resolution and config filling through the plugin host, check(), inputs (upstream
+ * tasks that agree on the shared variables; fan-in gathers along `over` axes), labels, the
+ * pre-image and the key.
+ */
+#include "pipeline_int.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+struct sink_ctx {
+    struct gp__spec *s;
+};
+
+static void sink_report(void *vctx, struct gp_plugins_loc loc, const char *msg, const char *hint)
+{
+    struct sink_ctx *c = vctx;
+    gp__err(c->s, loc.file, loc.line, loc.col, hint, "%s", msg);
+}
+
+static struct gp_plan_task *new_task(struct gp_plan *p)
+{
+    if (p->n_tasks == p->cap_tasks) {
+        size_t cap = p->cap_tasks ? 2 * p->cap_tasks : 64;
+        struct gp_plan_task *t = realloc(p->tasks, cap * sizeof *t);
+        if (!t) return NULL;
+        p->tasks = t;
+        long **ix = realloc(p->task_idx, cap * sizeof *ix);
+        if (!ix) return NULL;
+        p->task_idx = ix;
+        p->cap_tasks = cap;
+    }
+    struct gp_plan_task *t = &p->tasks[p->n_tasks];
+    memset(t, 0, sizeof *t);
+    t->index = p->n_tasks;
+    return t;
+}
+
+static void keep_cfg(struct gp_plan *p, struct gp_plugins_cfg *cfg)
+{
+    struct gp_plugins_cfg **c = gp__alloc(&p->arena, (p->n_cfgs + 1) * sizeof *c);
+    if (!c) {
+        gp_plugins_cfg_destroy(cfg);
+        return;
+    }
+    if (p->n_cfgs) memcpy(c, p->cfgs, p->n_cfgs * sizeof *c);
+    c[p->n_cfgs++] = cfg;
+    p->cfgs = c;
+}
+
+/* The points of node n: an array of idx arrays (n_vars longs each). */
+static long *node_points(struct gp_plan *p, const struct gp__node *n, size_t *count)
+{
+    struct gp__spec *s = &p->spec;
+    size_t nv = s->n_vars, total = 1;
+    *count = 0;
+    for (size_t v = 0; v < nv; v++)
+        if (n->vars[v] && (s->vars[v].bad || !s->vars[v].n)) return NULL; /* reported */
+    if (!s->zip) {
+        for (size_t v = 0; v < nv; v++)
+            if (n->vars[v]) {
+                total *= s->vars[v].n;
+                if (total > p->max_tasks) {
+                    gp__err(s, n->src, n->line, n->col, "narrow the sweep or raise the cap",
+                            "node '%s' would have more than %zu tasks", n->name, p->max_tasks);
+                    return NULL;
+                }
+            }
+        long *pts = gp__alloc(&p->arena, (total * nv + 1) * sizeof *pts);
+        if (!pts) return NULL;
+        for (size_t i = 0; i < total; i++) {
+            size_t rest = i;
+            for (size_t v = nv; v-- > 0;) {
+                if (!n->vars[v]) {
+                    pts[i * nv + v] = -1;
+                    continue;
+                }
+                pts[i * nv + v] = (long)(rest % s->vars[v].n);
+                rest /= s->vars[v].n;
+            }
+        }
+        *count = total;
+        return pts;
+    }
+    size_t len = gp__sweep_zip_len(s);
+    long *pts = gp__alloc(&p->arena, (len * nv + 1) * sizeof *pts);
+    if (!pts) return NULL;
+    size_t m = 0;
+    for (size_t i = 0; i < len; i++) {
+        long *row = &pts[m * nv];
+        for (size_t v = 0; v < nv; v++)
+            row[v] = n->vars[v] ? (s->vars[v].is_scalar ? 0 : (long)i) : -1;
+        int dup = 0;
+        for (size_t j = 0; j < m && !dup; j++) dup = !memcmp(&pts[j * nv], row, nv * sizeof *row);
+        if (!dup) m++;
+    }
+    *count = m;
+    return pts;
+}
+
+static const char *make_label(struct gp_plan *p, const struct gp__node *n, const long *idx)
+{
+    struct gp__spec *s = &p->spec;
+    size_t cap = strlen(n->name) + 3, o;
+    for (size_t v = 0; v < s->n_vars; v++)
+        if (idx[v] >= 0)
+            cap += strlen(s->vars[v].name) + strlen(s->vars[v].values[idx[v]].text) + 2;
+    char *l = gp__alloc(&p->arena, cap);
+    if (!l) return n->name;
+    o = (size_t)snprintf(l, cap, "%s", n->name);
+    int first = 1;
+    for (size_t v = 0; v < s->n_vars; v++) {
+        if (idx[v] < 0) continue;
+        o += (size_t)snprintf(l + o, cap - o, "%c%s=%s", first ? '[' : ',', s->vars[v].name,
+                              s->vars[v].values[idx[v]].text);
+        first = 0;
+    }
+    if (!first) snprintf(l + o, cap - o, "]");
+    return l;
+}
+
+static int resource_threads(const struct gp__node *n, const json_t *params)
+{
+    if (n->threads) return n->threads;
+    for (const struct gp_param_spec *ps = n->desc->params; ps && ps->name; ps++)
+        if (!strcmp(ps->name, "threads") && ps->type == GP_PARAM_INT &&
+            (ps->flags & GP_PARAM_RESOURCE)) {
+            json_int_t t =
+                json_integer_value(json_object_get(json_object_get(params, "threads"), "value"));
+            return t >= 1 ? (int)t : 1;
+        }
+    return 1;
+}
+
+/* One task of node n at point idx. Returns 0 when it failed (reported). */
+static int make_task(struct gp_plan *p, size_t ni, struct gp__node *n, const long *idx)
+{
+    struct gp__spec *s = &p->spec;
+    const struct gp_stage_desc *d = n->desc;
+    size_t nw = n->with ? n->with->n : 0;
+    struct gp_plugins_value *vals = calloc(nw + 1, sizeof *vals);
+    if (!vals) return 0;
+    size_t nv = 0;
+    const char *preset = n->preset;
+    struct gp_plugins_loc preset_loc = {n->preset_src, n->preset_line, n->preset_col};
+    for (size_t i = 0; i < nw; i++) {
+        const struct gp__ynode *k = n->with->keys[i], *v = n->with->vals[i];
+        int vs = v->src, vl = v->line, vc = v->col;
+        json_t *j = gp__subst(s, v, idx, &vs, &vl, &vc);
+        if (!strcmp(k->text, "preset") && json_is_string(j)) {
+            int has_param = 0;
+            for (const struct gp_param_spec *ps = d->params; ps && ps->name; ps++)
+                if (!strcmp(ps->name, "preset")) has_param = 1;
+            if (!has_param) {
+                preset = gp__strdup(&p->arena, json_string_value(j));
+                preset_loc = (struct gp_plugins_loc){v->src, v->line, v->col};
+                json_decref(j);
+                continue;
+            }
+        }
+        vals[nv].name = k->text;
+        vals[nv].value = j;
+        vals[nv].key_loc = (struct gp_plugins_loc){k->src, k->line, k->col};
+        vals[nv].value_loc = (struct gp_plugins_loc){vs, vl, vc};
+        nv++;
+    }
+    struct sink_ctx sc = {s};
+    struct gp_plugins_sink sink = {sink_report, &sc};
+    struct gp_plugins_paths paths = {p->workspace, p->workspace};
+    json_t *params = NULL;
+    int st =
+        gp_plugins_params_resolve(d, preset, preset_loc, vals, nv, &paths,
+                                  (struct gp_plugins_loc){n->src, n->line, n->col}, &sink, &params);
+    for (size_t i = 0; i < nv; i++) json_decref(vals[i].value);
+    free(vals);
+    if (st != GP_OK) return 0;
+
+    char err[1024];
+    struct gp_plugins_cfg *cfg = NULL;
+    st = gp_plugins_cfg_fill(d, params, &cfg, err, sizeof err);
+    if (st != GP_OK) {
+        gp__err(s, n->src, n->line, n->col, NULL, "node '%s': %s", n->name, err);
+        json_decref(params);
+        return 0;
+    }
+    keep_cfg(p, cfg);
+    st = gp_plugins_cfg_check(d, cfg, err, sizeof err);
+    if (st != GP_OK) {
+        const char *label = make_label(p, n, idx);
+        gp__err(s, n->src, n->line, n->col, NULL, "stage '%s' refused the parameters of %s: %s",
+                d->name, label, err);
+        json_decref(params);
+        return 0;
+    }
+
+    struct gp_plan_task *t = new_task(p);
+    if (!t) {
+        json_decref(params);
+        return 0;
+    }
+    long *tidx = gp__alloc(&p->arena, (s->n_vars + 1) * sizeof *tidx);
+    memcpy(tidx, idx, s->n_vars * sizeof *tidx);
+    p->task_idx[p->n_tasks] = tidx;
+    t->node = n->name;
+    t->node_index = ni;
+    t->label = make_label(p, n, idx);
+    t->desc = d;
+    t->library = n->library;
+    t->cfg = gp_plugins_cfg_data(cfg);
+    t->cfg_size = gp_plugins_cfg_size(cfg);
+    t->threads = resource_threads(n, params);
+    t->timeout = n->timeout;
+
+    /* sweep values */
+    size_t nvals = 0;
+    for (size_t v = 0; v < s->n_vars; v++) nvals += idx[v] >= 0;
+    struct gp_sweep_value *sv = gp__alloc(&p->arena, (nvals + 1) * sizeof *sv);
+    for (size_t v = 0, k = 0; v < s->n_vars; v++) {
+        if (idx[v] < 0) continue;
+        const struct gp__svalue *x = &s->vars[v].values[idx[v]];
+        sv[k].name = s->vars[v].name;
+        sv[k].is_number = json_is_number(x->json);
+        sv[k].number = json_is_number(x->json) ? json_number_value(x->json) : 0;
+        sv[k].text = x->text;
+        sv[k].json = x->json;
+        k++;
+    }
+    t->values = sv;
+    t->n_values = nvals;
+
+    /* inputs */
+    struct gp_plan_input *in = gp__alloc(&p->arena, (n->n_edges + 1) * sizeof *in);
+    json_t *inputs = json_object();
+    size_t nin = 0;
+    for (const struct gp_port_spec *ps = d->ports; ps && ps->name; ps++) {
+        if (ps->dir != GP_PORT_IN) continue;
+        json_t *keys = NULL;
+        for (size_t k = 0; k < n->n_edges; k++) {
+            const struct gp__edge *e = &n->edges[k];
+            if (!e->ok || strcmp(e->port, ps->name)) continue;
+            const struct gp__node *u = &s->nodes[e->from];
+            size_t *list = gp__alloc(&p->arena, (u->n_tasks + 1) * sizeof *list), m = 0;
+            for (size_t j = 0; j < u->n_tasks; j++) {
+                const long *uidx = p->task_idx[u->tasks[j]];
+                int match = 1;
+                for (size_t v = 0; v < s->n_vars && match; v++)
+                    if (uidx[v] >= 0 && idx[v] >= 0 && uidx[v] != idx[v]) match = 0;
+                if (match) list[m++] = u->tasks[j];
+            }
+            in[nin].port = ps->name;
+            in[nin].from_node = u->name;
+            in[nin].from_port = e->from_port;
+            in[nin].n = m;
+            in[nin].tasks = list;
+            nin++;
+            if (!keys) keys = json_array();
+            for (size_t j = 0; j < m; j++)
+                json_array_append_new(keys, json_string(p->tasks[list[j]].key));
+        }
+        if (keys) json_object_set_new(inputs, ps->name, keys);
+    }
+    t->inputs = in;
+    t->n_inputs = nin;
+
+    t->params_json = NULL;
+    char *pj = gp_canon_json(params);
+    t->params_json = gp__strdup(&p->arena, pj ? pj : "{}");
+    free(pj);
+    json_t *pre = gp_plugins_params_preimage(d, params, p->workspace);
+    json_t *image = json_pack("{s:i, s:s, s:i, s:o, s:o}", "schema", 1, "stage", d->name,
+                              "cache_version", (json_int_t)d->cache_version, "params",
+                              pre ? pre : json_object(), "inputs", inputs);
+    char *text = image ? gp__key(image, t->key) : NULL;
+    t->preimage_json = gp__strdup(&p->arena, text ? text : "");
+    free(text);
+    json_decref(image);
+    json_decref(params);
+    p->n_tasks++;
+    return 1;
+}
+
+void gp__plan_expand(struct gp_plan *p)
+{
+    struct gp__spec *s = &p->spec;
+    p->nodes = gp__alloc(&p->arena, (s->n_order + 1) * sizeof *p->nodes);
+    unsigned char *failed = gp__alloc(&p->arena, s->n_nodes + 1);
+    for (size_t oi = 0; oi < s->n_order; oi++) {
+        size_t ni = s->order[oi];
+        struct gp__node *n = &s->nodes[ni];
+        int bad = !n->ok || !n->desc;
+        for (size_t k = 0; k < n->n_edges; k++)
+            if (!n->edges[k].ok || failed[n->edges[k].from]) bad = 1;
+        struct gp_plan_node *pn = &p->nodes[p->n_nodes++];
+        pn->name = n->name;
+        pn->stage = n->use;
+        pn->desc = n->desc;
+        pn->library = n->library;
+        pn->line = n->line;
+        pn->col = n->col;
+        const char **vars = gp__alloc(&p->arena, (s->n_vars + 1) * sizeof *vars);
+        for (size_t v = 0; v < s->n_vars; v++)
+            if (n->vars[v]) vars[pn->n_vars++] = s->vars[v].name;
+        pn->vars = vars;
+        pn->over = n->over;
+        pn->n_over = n->n_over;
+        if (bad) {
+            failed[ni] = 1;
+            continue;
+        }
+        size_t count;
+        long *pts = node_points(p, n, &count);
+        if (!pts) {
+            failed[ni] = 1;
+            continue;
+        }
+        if (p->n_tasks + count > p->max_tasks) {
+            gp__err(s, n->src, n->line, n->col, "narrow the sweep or raise the cap",
+                    "the pipeline would have more than %zu tasks", p->max_tasks);
+            failed[ni] = 1;
+            continue;
+        }
+        n->tasks = gp__alloc(&p->arena, (count + 1) * sizeof *n->tasks);
+        for (size_t i = 0; i < count; i++) {
+            size_t ti = p->n_tasks;
+            if (make_task(p, oi, n, &pts[i * s->n_vars]))
+                n->tasks[n->n_tasks++] = ti;
+            else
+                failed[ni] = 1;
+        }
+        pn->tasks = n->tasks;
+        pn->n_tasks = n->n_tasks;
+    }
+}

@@ -1,0 +1,109 @@
+/*
+ * store_internal.h: the store handle, the prepared-statement cache and the error helpers shared
+ * by the store_*.c files. Not installed; nothing outside store/ includes it.
+ */
+#ifndef GP_STORE_INTERNAL_H
+#define GP_STORE_INTERNAL_H
+
+#include "gp_store.h"
+
+#include <jansson.h>
+#include <sqlite3.h>
+
+/* Prepared statements kept for the life of the handle (the hot paths: append, project, lookup). */
+enum gp_stmt_id {
+    GP_ST_INSERT_EVENT,
+    GP_ST_TASK_ENSURE,
+    GP_ST_RUN_TASK,
+    GP_ST_TASK_PLANNED,
+    GP_ST_DEL_PARAMS,
+    GP_ST_INS_PARAM,
+    GP_ST_DEL_SWEEP,
+    GP_ST_INS_SWEEP,
+    GP_ST_DEL_INPUTS,
+    GP_ST_INS_INPUT,
+    GP_ST_TASK_STARTED,
+    GP_ST_TASK_SUCCEEDED,
+    GP_ST_DEL_ARTIFACTS,
+    GP_ST_INS_ARTIFACT,
+    GP_ST_DEL_METRICS,
+    GP_ST_INS_METRIC,
+    GP_ST_TASK_FAILED,
+    GP_ST_TASK_SKIPPED,
+    GP_ST_TASK_INTERRUPTED,
+    GP_ST_RUN_STARTED,
+    GP_ST_RUN_FINISHED,
+    GP_ST_COLLECTED,
+    GP_ST_LOOKUP_TASK,
+    GP_ST_LOOKUP_ARTIFACTS,
+    GP_ST_COUNT
+};
+
+/* What the read-only authorizer refused ("INSERT", "ATTACH", "PRAGMA journal_mode=..."). */
+struct gp_store_auth {
+    char refused[128];
+};
+
+struct gp_store {
+    char *dir;     /* absolute */
+    char *db_path; /* dir/store.db */
+    sqlite3 *db;
+    int writable;
+    int wal;
+    int lock_fd;       /* -1 if none */
+    int in_txn;        /* inside gp_store_begin() */
+    int txn_failed;    /* an append failed inside the transaction: it was rolled back */
+    int authorizer_on; /* the read-only authorizer is installed permanently (READ_ONLY) */
+    struct gp_store_auth auth;
+    sqlite3_stmt *st[GP_ST_COUNT];
+};
+
+/* Loop condition stepping q after a prepare result rc: while (GP_ROWS(rc, q)) { ... }; rc is
+ * SQLITE_DONE after the last row, or the error. */
+#define GP_ROWS(rc, q)                                                                             \
+    (((rc) == SQLITE_OK || (rc) == SQLITE_ROW) && ((rc) = sqlite3_step(q)) == SQLITE_ROW)
+
+/* Write a formatted message to err (if not NULL) and return status. */
+enum gp_status gp_store_fail_(struct gp_store_err *err, enum gp_status status, const char *fmt, ...)
+    GP_PRINTF(3, 4);
+
+/* "store: <what>: <sqlite message>" with a status chosen from the SQLite result code. */
+enum gp_status gp_store_dbfail_(struct gp_store *s, struct gp_store_err *err, int rc,
+                                const char *what);
+
+/* The cached statement `id`, prepared from sql on first use. Callers bind every parameter and
+ * sqlite3_reset() it after use. */
+sqlite3_stmt *gp_store_stmt_(struct gp_store *s, enum gp_stmt_id id, const char *sql,
+                             struct gp_store_err *err);
+void gp_store_stmts_finalize_(struct gp_store *s);
+
+/* Run SQL text without results. */
+enum gp_status gp_store_exec_(struct gp_store *s, const char *sql, struct gp_store_err *err);
+
+/* Schema: create or migrate (WRITE), or check the version (READ_ONLY). store_schema.c */
+enum gp_status gp_store_schema_apply_(struct gp_store *s, struct gp_store_err *err);
+extern const char *const gp_store_projection_tables_[]; /* NULL-terminated */
+
+/* Apply one event to the projections (live append and rebuild). store_project.c */
+enum gp_status gp_store_project_(struct gp_store *s, int64_t seq, double time, const char *run_id,
+                                 const char *kind, const char *task_key, json_t *payload,
+                                 struct gp_store_err *err);
+
+/* Install (auth != NULL) or remove (NULL) the read-only authorizer on db. store_query.c */
+void gp_store_authorizer_install_(sqlite3 *db, struct gp_store_auth *auth);
+
+/* Shortest "%.*g" that reads back as exactly v. */
+void gp_store_fmt_real_(double v, char *buf, size_t size);
+
+/* fsync a directory by path. */
+int gp_store_fsync_dir_(const char *path);
+
+/* Bind a JSON scalar to parameter i by its JSON type (NULL, int, real, text; others as JSON
+ * text). */
+int gp_store_bind_json_(sqlite3_stmt *st, int i, const json_t *v);
+
+/* Compact JSON text with sorted keys and reals in the shortest exact form (malloc'd; NULL if
+ * out of memory). */
+char *gp_store_json_text_(const json_t *v);
+
+#endif /* GP_STORE_INTERNAL_H */

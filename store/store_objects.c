@@ -1,0 +1,161 @@
+/*
+ * store_objects.c: the content-addressed object directory objects/xx/<sha256>: moving a
+ * finished artifact in durably (fsync, hash, chmod 0444, rename, fsync dir), dedup, paths, and
+ * the size/hash check done before an object is reused.
+ */
+#include "store_internal.h"
+
+#include "gp_sha256.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+static int is_hex64(const char *hex)
+{
+    if (!hex || strlen(hex) != 64) return 0;
+    for (const char *p = hex; *p; p++)
+        if (!((*p >= '0' && *p <= '9') || (*p >= 'a' && *p <= 'f'))) return 0;
+    return 1;
+}
+
+enum gp_status gp_store_object_path(const struct gp_store *s, const char *hex, char *buf,
+                                    size_t size)
+{
+    if (!is_hex64(hex)) return GP_EINVAL;
+    int n = snprintf(buf, size, "%s/objects/%.2s/%s", s->dir, hex, hex);
+    return n < 0 || (size_t)n >= size ? GP_EINVAL : GP_OK;
+}
+
+/* HDF5: the superblock signature at 0, 512, 1024, 2048, ... (a user block may precede it). */
+static int looks_hdf5(int fd, uint64_t size)
+{
+    static const unsigned char sig[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+    for (uint64_t off = 0; off + 8 <= size; off = off ? 2 * off : 512) {
+        unsigned char b[8];
+        if (pread(fd, b, 8, (off_t)off) != 8) return 0;
+        if (!memcmp(b, sig, 8)) return 1;
+    }
+    return 0;
+}
+
+static enum gp_status check_format(int fd, const char *path, const char *format, uint64_t size,
+                                   struct gp_store_err *err)
+{
+    if (!format) return GP_OK;
+    if (!strcmp(format, "h5") && !looks_hdf5(fd, size))
+        return gp_store_fail_(err, GP_EFORMAT, "store: %s is not an HDF5 file (no signature)",
+                              path);
+    if (!strcmp(format, "json")) {
+        json_error_t je;
+        json_t *j = json_load_file(path, JSON_DECODE_ANY, &je);
+        if (!j)
+            return gp_store_fail_(err, GP_EFORMAT, "store: %s is not valid JSON: line %d: %s", path,
+                                  je.line, je.text);
+        json_decref(j);
+    }
+    return GP_OK;
+}
+
+enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, const char *format,
+                                   char out_hex[65], uint64_t *out_size, struct gp_store_err *err)
+{
+    out_hex[0] = '\0';
+    int fd = open(tmp_path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return gp_store_fail_(err, GP_EIO, "store: cannot open %s: %s", tmp_path, strerror(errno));
+    enum gp_status st = GP_OK;
+    char hex[GP_SHA256_HEX_LEN + 1];
+    uint64_t size = 0;
+    struct stat sb;
+    if (fsync(fd) != 0) {
+        st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", tmp_path, strerror(errno));
+        goto out;
+    }
+    if (fstat(fd, &sb) != 0 || !S_ISREG(sb.st_mode)) {
+        st = gp_store_fail_(err, GP_EIO, "store: %s is not a regular file", tmp_path);
+        goto out;
+    }
+    if ((st = check_format(fd, tmp_path, format, (uint64_t)sb.st_size, err)) != GP_OK) goto out;
+    if (gp_sha256_fd(fd, hex, &size) != 0) {
+        st = gp_store_fail_(err, GP_EIO, "store: cannot read %s: %s", tmp_path, strerror(errno));
+        goto out;
+    }
+    char dir[4096], dst[4200];
+    snprintf(dir, sizeof dir, "%s/objects/%.2s", s->dir, hex);
+    snprintf(dst, sizeof dst, "%s/%s", dir, hex);
+    int made_dir = 0;
+    if (mkdir(dir, 0755) == 0)
+        made_dir = 1;
+    else if (errno != EEXIST) {
+        st = gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
+        goto out;
+    }
+    struct stat ob;
+    if (stat(dst, &ob) == 0 && S_ISREG(ob.st_mode) && (uint64_t)ob.st_size == size) {
+        /* dedup: the same content is already stored */
+        unlink(tmp_path);
+    } else {
+        if (fchmod(fd, 0444) != 0) {
+            st = gp_store_fail_(err, GP_EIO, "store: chmod %s: %s", tmp_path, strerror(errno));
+            goto out;
+        }
+        if (rename(tmp_path, dst) != 0) {
+            int e = errno;
+            st = gp_store_fail_(
+                err, GP_EIO, "store: cannot move %s to %s: %s%s", tmp_path, dst, strerror(e),
+                e == EXDEV ? " (write temporary files under the store's tmp/)" : "");
+            goto out;
+        }
+    }
+    if (gp_store_fsync_dir_(dir) != 0) {
+        st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", dir, strerror(errno));
+        goto out;
+    }
+    if (made_dir) {
+        char objects[4200];
+        snprintf(objects, sizeof objects, "%s/objects", s->dir);
+        if (gp_store_fsync_dir_(objects) != 0) {
+            st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", objects, strerror(errno));
+            goto out;
+        }
+    }
+    memcpy(out_hex, hex, sizeof hex);
+    if (out_size) *out_size = size;
+out:
+    close(fd);
+    return st;
+}
+
+enum gp_status gp_store_object_check(const struct gp_store *s, const char *hex, uint64_t size,
+                                     int deep, struct gp_store_err *err)
+{
+    char path[4200];
+    if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
+        return gp_store_fail_(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
+    struct stat sb;
+    if (stat(path, &sb) != 0) {
+        if (errno == ENOENT)
+            return gp_store_fail_(err, GP_ENOTFOUND, "store: object %s is missing", hex);
+        return gp_store_fail_(err, GP_EIO, "store: object %s: %s", hex, strerror(errno));
+    }
+    if ((uint64_t)sb.st_size != size)
+        return gp_store_fail_(err, GP_EFORMAT,
+                              "store: object %s has %llu bytes, %llu were recorded", hex,
+                              (unsigned long long)sb.st_size, (unsigned long long)size);
+    if (!deep) return GP_OK;
+    char got[GP_SHA256_HEX_LEN + 1];
+    uint64_t n = 0;
+    if (gp_sha256_file(path, got, &n) != 0)
+        return gp_store_fail_(err, GP_EIO, "store: cannot read object %s: %s", hex,
+                              strerror(errno));
+    if (strcmp(got, hex) != 0)
+        return gp_store_fail_(err, GP_EFORMAT,
+                              "store: object %s is corrupt (its content hashes "
+                              "to %.12s...)",
+                              hex, got);
+    return GP_OK;
+}

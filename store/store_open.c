@@ -1,0 +1,329 @@
+/*
+ * store_open.c: opening and closing a store: the workspace directories, the writer's lock file,
+ * the SQLite connection settings (WAL, synchronous=FULL, busy timeout, defensive mode) and the
+ * cleanup of tmp/ after a crash.
+ */
+#include "store_internal.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/vfs.h>
+#include <time.h>
+#include <unistd.h>
+
+#define GP_BUSY_TIMEOUT_MS 10000
+
+const char *gp_store_default_dir(void)
+{
+    const char *e = getenv("GRANPIPE_STORE");
+    return e && *e ? e : GP_STORE_DEFAULT_DIR;
+}
+
+static char *join(const char *a, const char *b)
+{
+    size_t n = strlen(a) + strlen(b) + 2;
+    char *p = malloc(n);
+    if (p) snprintf(p, n, "%s/%s", a, b);
+    return p;
+}
+
+/* mkdir -p */
+static int mkdirs(const char *path)
+{
+    char buf[PATH_MAX];
+    if (strlen(path) >= sizeof buf) {
+        errno = ENAMETOOLONG;
+        return -1;
+    }
+    strcpy(buf, path);
+    for (char *p = buf + 1; *p; p++) {
+        if (*p != '/') continue;
+        *p = '\0';
+        if (mkdir(buf, 0755) != 0 && errno != EEXIST) return -1;
+        *p = '/';
+    }
+    if (mkdir(buf, 0755) != 0 && errno != EEXIST) return -1;
+    return 0;
+}
+
+/* Remove everything below dir (not dir itself). Best effort. */
+static void empty_dir(const char *dir)
+{
+    DIR *d = opendir(dir);
+    if (!d) return;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+        char *p = join(dir, e->d_name);
+        if (!p) break;
+        struct stat sb;
+        if (lstat(p, &sb) == 0 && S_ISDIR(sb.st_mode)) {
+            empty_dir(p);
+            rmdir(p);
+        } else {
+            unlink(p);
+        }
+        free(p);
+    }
+    closedir(d);
+}
+
+/* WAL needs shared memory that network file systems do not provide (ECOSYSTEM.md R4). */
+static int is_network_fs(const char *dir)
+{
+    struct statfs fs;
+    if (statfs(dir, &fs) != 0) return 0;
+    switch ((unsigned long)fs.f_type) {
+    case 0x6969UL:     /* NFS */
+    case 0xFF534D42UL: /* CIFS */
+    case 0xFE534D42UL: /* SMB2 */
+    case 0x517BUL:     /* SMB */
+    case 0x0BD00BD0UL: /* Lustre */
+    case 0x47504653UL: /* GPFS */
+    case 0x5346414FUL: /* AFS */
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+/* Describe the holder of the lock from the lock file ("pid N host H started T"). */
+static void describe_holder(int fd, char *out, size_t size)
+{
+    char buf[256] = {0};
+    ssize_t n = pread(fd, buf, sizeof buf - 1, 0);
+    long pid = 0;
+    char host[128] = "", started[64] = "";
+    if (n <= 0 || sscanf(buf, "pid %ld host %127s started %63s", &pid, host, started) < 1) {
+        snprintf(out, size, "a process that has not written its pid yet");
+        return;
+    }
+    char me[128] = "";
+    gethostname(me, sizeof me - 1);
+    const char *gone = "";
+    if (!strcmp(host, me) && pid > 0 && kill((pid_t)pid, 0) != 0 && errno == ESRCH)
+        gone = "; that process has exited, but a child process it started still holds the lock";
+    snprintf(out, size, "pid %ld on host %s, started %s%s", pid, host[0] ? host : "?",
+             started[0] ? started : "?", gone);
+}
+
+static enum gp_status take_lock(struct gp_store *s, int wait, struct gp_store_err *err)
+{
+    char *path = join(s->dir, "lock");
+    if (!path) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+    int fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+        int e = errno;
+        free(path);
+        return gp_store_fail_(err, GP_EIO, "store: cannot open %s/lock: %s", s->dir, strerror(e));
+    }
+    free(path);
+    int rc;
+    while ((rc = flock(fd, LOCK_EX | (wait ? 0 : LOCK_NB))) != 0 && errno == EINTR) {
+    }
+    if (rc != 0) {
+        int e = errno;
+        if (e == EWOULDBLOCK) {
+            char who[384];
+            describe_holder(fd, who, sizeof who);
+            close(fd);
+            return gp_store_fail_(err, GP_ESTORE,
+                                  "store: %s is in use by another granpipe (%s); wait for it to "
+                                  "finish (--wait queues behind it) or use another --store DIR",
+                                  s->dir, who);
+        }
+        close(fd);
+        return gp_store_fail_(err, GP_EIO, "store: cannot lock %s/lock: %s", s->dir, strerror(e));
+    }
+    char host[128] = "";
+    gethostname(host, sizeof host - 1);
+    for (char *p = host; *p; p++)
+        if (*p == ' ' || *p == '\n') *p = '_';
+    time_t now = time(NULL);
+    struct tm tm;
+    char started[64];
+    gmtime_r(&now, &tm);
+    strftime(started, sizeof started, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    char line[256];
+    int n = snprintf(line, sizeof line, "pid %ld host %s started %s\n", (long)getpid(),
+                     host[0] ? host : "?", started);
+    if (ftruncate(fd, 0) != 0 || pwrite(fd, line, (size_t)n, 0) != n) {
+        /* the lock is what matters; the text is only for messages */
+    }
+    s->lock_fd = fd;
+    return GP_OK;
+}
+
+static enum gp_status make_dirs(struct gp_store *s, struct gp_store_err *err)
+{
+    static const char *const sub[] = {"objects", "logs", "tmp", "scratch"};
+    for (size_t i = 0; i < sizeof sub / sizeof sub[0]; i++) {
+        char *p = join(s->dir, sub[i]);
+        if (!p) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+        int rc = mkdirs(p);
+        int e = errno;
+        free(p);
+        if (rc != 0)
+            return gp_store_fail_(err, GP_EIO, "store: cannot create %s/%s: %s", s->dir, sub[i],
+                                  strerror(e));
+    }
+    return GP_OK;
+}
+
+static enum gp_status open_db(struct gp_store *s, struct gp_store_err *err)
+{
+    int flags = s->writable ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE : SQLITE_OPEN_READONLY;
+    int rc = sqlite3_open_v2(s->db_path, &s->db, flags | SQLITE_OPEN_NOMUTEX, NULL);
+    if (rc != SQLITE_OK) return gp_store_dbfail_(s, err, rc, "opening store.db");
+    sqlite3_extended_result_codes(s->db, 1);
+    sqlite3_busy_timeout(s->db, GP_BUSY_TIMEOUT_MS);
+    sqlite3_db_config(s->db, SQLITE_DBCONFIG_DEFENSIVE, 1, (int *)NULL);
+    sqlite3_db_config(s->db, SQLITE_DBCONFIG_ENABLE_LOAD_EXTENSION, 0, (int *)NULL);
+    enum gp_status st;
+    if (s->writable) {
+        s->wal = !is_network_fs(s->dir);
+        st = gp_store_exec_(s, s->wal ? "PRAGMA journal_mode=WAL" : "PRAGMA journal_mode=DELETE",
+                            err);
+        if (st == GP_OK) st = gp_store_exec_(s, "PRAGMA synchronous=FULL", err);
+        /* 64 MiB page cache: a plan of 10,000 tasks stays in memory */
+        if (st == GP_OK) st = gp_store_exec_(s, "PRAGMA cache_size=-65536", err);
+        if (st != GP_OK) return st;
+    } else {
+        sqlite3_stmt *q = NULL;
+        rc = sqlite3_prepare_v2(s->db, "PRAGMA journal_mode", -1, &q, NULL);
+        if (rc == SQLITE_OK && sqlite3_step(q) == SQLITE_ROW) {
+            const char *m = (const char *)sqlite3_column_text(q, 0);
+            s->wal = m && !strcmp(m, "wal");
+        } else {
+            sqlite3_finalize(q);
+            return gp_store_dbfail_(s, err, sqlite3_errcode(s->db), "reading store.db");
+        }
+        sqlite3_finalize(q);
+    }
+    return gp_store_schema_apply_(s, err);
+}
+
+enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **out,
+                             struct gp_store_err *err)
+{
+    *out = NULL;
+    if (!dir) dir = gp_store_default_dir();
+    if (!*dir) return gp_store_fail_(err, GP_EINVAL, "store: empty store directory name");
+    int writable = (mode & GP_STORE_WRITE) != 0;
+    struct stat sb;
+    if (!writable) {
+        char *db = join(dir, "store.db");
+        int rc = db ? stat(db, &sb) : -1;
+        free(db);
+        if (rc != 0)
+            return gp_store_fail_(err, GP_ENOTFOUND,
+                                  "store: no store at %s (no %s/store.db): run a pipeline first "
+                                  "or pass --store DIR",
+                                  dir, dir);
+    } else if (mkdirs(dir) != 0) {
+        return gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
+    }
+
+    struct gp_store *s = calloc(1, sizeof *s);
+    if (!s) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+    s->lock_fd = -1;
+    s->writable = writable;
+    char abs[PATH_MAX];
+    if (!realpath(dir, abs)) {
+        int e = errno;
+        free(s);
+        return gp_store_fail_(err, GP_EIO, "store: %s: %s", dir, strerror(e));
+    }
+    s->dir = strdup(abs);
+    s->db_path = join(abs, "store.db");
+    enum gp_status st = GP_OK;
+    if (!s->dir || !s->db_path) {
+        st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+        goto fail;
+    }
+    if (writable) {
+        if ((st = make_dirs(s, err)) != GP_OK) goto fail;
+        if ((st = take_lock(s, (mode & GP_STORE_WAIT) != 0, err)) != GP_OK) goto fail;
+    }
+    if ((st = open_db(s, err)) != GP_OK) goto fail;
+    if (writable) {
+        char *tmp = join(s->dir, "tmp");
+        if (tmp) empty_dir(tmp);
+        free(tmp);
+    } else {
+        gp_store_authorizer_install_(s->db, &s->auth);
+        s->authorizer_on = 1;
+    }
+    *out = s;
+    return GP_OK;
+fail:
+    gp_store_close(s);
+    return st;
+}
+
+void gp_store_close(struct gp_store *s)
+{
+    if (!s) return;
+    gp_store_stmts_finalize_(s);
+    if (s->db) {
+        if (!sqlite3_get_autocommit(s->db)) sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
+        sqlite3_close_v2(s->db);
+    }
+    if (s->lock_fd >= 0) close(s->lock_fd); /* releases the flock */
+    free(s->dir);
+    free(s->db_path);
+    free(s);
+}
+
+const char *gp_store_dir(const struct gp_store *s)
+{
+    return s->dir;
+}
+
+int gp_store_is_writable(const struct gp_store *s)
+{
+    return s->writable;
+}
+
+int gp_store_is_wal(const struct gp_store *s)
+{
+    return s->wal;
+}
+
+int gp_store_schema_version(const struct gp_store *s)
+{
+    sqlite3_stmt *q = NULL;
+    int v = -1;
+    if (sqlite3_prepare_v2(s->db, "PRAGMA user_version", -1, &q, NULL) == SQLITE_OK &&
+        sqlite3_step(q) == SQLITE_ROW)
+        v = sqlite3_column_int(q, 0);
+    sqlite3_finalize(q);
+    return v;
+}
+
+static enum gp_status sub_path(const struct gp_store *s, const char *sub, const char *name,
+                               const char *suffix, char *buf, size_t size)
+{
+    if (!name || !*name || strchr(name, '/') || !strcmp(name, ".") || !strcmp(name, ".."))
+        return GP_EINVAL;
+    int n = snprintf(buf, size, "%s/%s/%s%s", s->dir, sub, name, suffix);
+    return n < 0 || (size_t)n >= size ? GP_EINVAL : GP_OK;
+}
+
+enum gp_status gp_store_tmp_path(const struct gp_store *s, const char *name, char *buf, size_t size)
+{
+    return sub_path(s, "tmp", name, "", buf, size);
+}
+
+enum gp_status gp_store_log_path(const struct gp_store *s, const char *name, char *buf, size_t size)
+{
+    return sub_path(s, "logs", name, ".log", buf, size);
+}
