@@ -94,6 +94,18 @@ static int check_value(const struct gp_param_spec *p, const char *text, char *wh
     return 0;
 }
 
+#define GP_PORT_FORMATS "h5, json, csv, html, png, txt"
+
+/* The artifact formats of stage.h: h5 and json are checked by the host, the others stored as
+ * they are. */
+static int known_format(const char *f)
+{
+    static const char *const known[] = {"h5", "json", "csv", "html", "png", "txt"};
+    for (size_t i = 0; f && i < sizeof known / sizeof known[0]; i++)
+        if (!strcmp(f, known[i])) return 1;
+    return 0;
+}
+
 int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, char *err, size_t n)
 {
     char what[1200], why[512];
@@ -202,9 +214,9 @@ int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, ch
                     p->type ? p->type : "(null)");
             return GP_EINVAL;
         }
-        if (!p->format || (strcmp(p->format, "h5") && strcmp(p->format, "json"))) {
-            gp__fmt(err, n, "%s: port '%s' has format '%s'; expected 'h5' or 'json'", what, p->name,
-                    p->format ? p->format : "(null)");
+        if (!known_format(p->format)) {
+            gp__fmt(err, n, "%s: port '%s' has format '%s'; expected one of %s", what, p->name,
+                    p->format ? p->format : "(null)", GP_PORT_FORMATS);
             return GP_EINVAL;
         }
         if (p->dir == GP_PORT_OUT && (p->flags & GP_PORT_MANY)) {

@@ -159,6 +159,15 @@ json_t *gp_plugins_scalar_json(const char *text, size_t len, int plain)
 json_t *gp_plugins_parse_scalar_text(const char *text)
 {
     if (!text) return NULL;
+    /* Fast path: a plain scalar (no indicators, quotes, collections or comments) is typed
+     * directly; defaults are parsed once per parameter per task, and a libyaml parser costs
+     * tens of kilobytes of set-up each time. */
+    size_t len = strlen(text);
+    if (len && !strpbrk(text, "[]{},:#'\"&*!|>%@`\n\r\t") && text[0] != ' ' && text[0] != '-' &&
+        text[0] != '?' && text[len - 1] != ' ')
+        return gp__scalar_to_json(text, len, 1);
+    if (len && text[0] == '-' && !strpbrk(text + 1, "[]{},:#'\"&*!|>%@` \n\r\t"))
+        return gp__scalar_to_json(text, len, 1); /* a negative number like -1e-3 */
     yaml_parser_t parser;
     yaml_document_t doc;
     if (!yaml_parser_initialize(&parser)) return NULL;

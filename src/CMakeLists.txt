@@ -5,7 +5,7 @@ pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 
 add_library(gp_exec STATIC
   exec/exec_status.c exec/exec_task_run.c exec/exec_child.c exec/exec_progress.c
-  exec/exec_classify.c exec/exec_local.c)
+  exec/exec_classify.c exec/exec_spawner.c exec/exec_local.c)
 target_include_directories(gp_exec PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/exec)
 target_compile_definitions(gp_exec PRIVATE GP_VERSION="${PROJECT_VERSION}")
 target_link_libraries(gp_exec PUBLIC gp_pipeline gp_plugins gp_store gp_stage_api
@@ -13,7 +13,7 @@ target_link_libraries(gp_exec PUBLIC gp_pipeline gp_plugins gp_store gp_stage_ap
 
 add_executable(granpipe
   cli/cli_main.c cli/cli_common.c cli/cmd_run.c cli/cmd_query.c cli/cmd_show.c
-  cli/cmd_results.c cli/cmd_stages.c cli/cmd_store.c)
-target_link_libraries(granpipe PRIVATE gp_exec gp_warnings)
+  cli/cmd_results.c cli/cmd_stages.c cli/cmd_store.c cli/cmd_design.c)
+target_link_libraries(granpipe PRIVATE gp_exec gp_contours gp_warnings)
 set_target_properties(granpipe PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS granpipe RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

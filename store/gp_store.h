@@ -135,6 +135,15 @@ enum gp_status gp_store_append_json(struct gp_store *s, const char *run_id, cons
                                     const char *task_key, struct json_t *payload, int64_t *seq_out,
                                     struct gp_store_err *err);
 
+/*
+ * Group sync (for a coordinator that ingests many small artifacts): with `on`, the fsyncs of
+ * gp_store_object_put() are deferred, and the next gp_store_commit() first flushes the store's
+ * file system once (syncfs) and only then commits. The guarantee is unchanged: when commit
+ * returns, every object its events name is durable. Objects put outside a transaction are not
+ * durable until some later commit. WRITE handles; default off.
+ */
+void gp_store_set_group_sync(struct gp_store *s, int on);
+
 /* Drop the contents of every projection table and replay all events in seq order, in one
  * transaction. WRITE handles only. *n_events (if not NULL) receives the number replayed. */
 enum gp_status gp_store_rebuild(struct gp_store *s, int64_t *n_events, struct gp_store_err *err);

@@ -2,11 +2,14 @@
  * store_events.c: appending events (insert into the log + project, atomically) and the group
  * commit transactions the coordinator batches them in.
  */
+#define _GNU_SOURCE /* syncfs() */
 #include "store_internal.h"
 
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 static enum gp_status need_writer(struct gp_store *s, const char *what, struct gp_store_err *err)
 {
@@ -34,6 +37,17 @@ enum gp_status gp_store_commit(struct gp_store *s, struct gp_store_err *err)
         s->txn_failed = 0;
         return gp_store_fail_(err, GP_ESTORE,
                               "store: the transaction was rolled back after an earlier error");
+    }
+    if (s->unsynced) {
+        /* Objects first: one syncfs() makes every object put since the last commit durable
+         * (data, rename and directory entries) before any event naming them commits. */
+        if (syncfs(s->lock_fd) != 0) {
+            int e = errno;
+            sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
+            return gp_store_fail_(err, GP_EIO, "store: cannot flush the objects to disk: %s",
+                                  strerror(e));
+        }
+        s->unsynced = 0;
     }
     enum gp_status st = gp_store_exec_(s, "COMMIT", err);
     if (st != GP_OK && !sqlite3_get_autocommit(s->db))
@@ -154,4 +168,9 @@ enum gp_status gp_store_append_json(struct gp_store *s, const char *run_id, cons
     enum gp_status st = append(s, run_id, kind, task_key, text, payload, seq_out, err);
     free(text);
     return st;
+}
+
+void gp_store_set_group_sync(struct gp_store *s, int on)
+{
+    s->group_sync = on != 0;
 }

@@ -14,6 +14,7 @@
 enum gp_stmt_id {
     GP_ST_INSERT_EVENT,
     GP_ST_TASK_ENSURE,
+    GP_ST_TASK_EXISTS,
     GP_ST_RUN_TASK,
     GP_ST_TASK_PLANNED,
     GP_ST_DEL_PARAMS,
@@ -54,6 +55,8 @@ struct gp_store {
     int in_txn;        /* inside gp_store_begin() */
     int txn_failed;    /* an append failed inside the transaction: it was rolled back */
     int authorizer_on; /* the read-only authorizer is installed permanently (READ_ONLY) */
+    int group_sync;    /* object_put defers its fsyncs to one syncfs() at the next commit */
+    int unsynced;      /* objects were put since the last syncfs() */
     struct gp_store_auth auth;
     sqlite3_stmt *st[GP_ST_COUNT];
 };

@@ -71,7 +71,9 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
     char hex[GP_SHA256_HEX_LEN + 1];
     uint64_t size = 0;
     struct stat sb;
-    if (fsync(fd) != 0) {
+    if (s->group_sync) {
+        s->unsynced = 1; /* gp_store_commit() flushes the file system before it commits */
+    } else if (fsync(fd) != 0) {
         st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", tmp_path, strerror(errno));
         goto out;
     }
@@ -111,11 +113,11 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
             goto out;
         }
     }
-    if (gp_store_fsync_dir_(dir) != 0) {
+    if (!s->group_sync && gp_store_fsync_dir_(dir) != 0) {
         st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", dir, strerror(errno));
         goto out;
     }
-    if (made_dir) {
+    if (made_dir && !s->group_sync) {
         char objects[4200];
         snprintf(objects, sizeof objects, "%s/objects", s->dir);
         if (gp_store_fsync_dir_(objects) != 0) {

@@ -70,6 +70,21 @@ static enum gp_status ensure_task(struct ev *e)
     return run(e, st, "updating p_tasks");
 }
 
+/* A cache hit changes nothing about the task itself: make sure its row exists (a log replayed
+ * from another store may start with one) without rewriting it. A no-op resume appends one such
+ * event per task, so this must stay an index probe. */
+static enum gp_status ensure_task_exists(struct ev *e)
+{
+    STMT(e, GP_ST_TASK_EXISTS,
+         "INSERT INTO p_tasks(task_key, status, attempts, run_id, first_seq, first_time, last_seq, "
+         "last_time) VALUES(?1, 'planned', 0, ?2, ?3, ?4, ?3, ?4) ON CONFLICT(task_key) DO NOTHING");
+    bind_text(st, 1, e->key);
+    bind_text(st, 2, e->run_id);
+    sqlite3_bind_int64(st, 3, e->seq);
+    sqlite3_bind_double(st, 4, e->time);
+    return run(e, st, "updating p_tasks");
+}
+
 static enum gp_status run_task(struct ev *e, const char *outcome)
 {
     if (!e->run_id) return GP_OK;
@@ -388,7 +403,8 @@ enum gp_status gp_store_project_(struct gp_store *s, int64_t seq, double time, c
     enum gp_status r;
     if (rule->outcome) {
         if (!task_key) return GP_OK; /* a task event without a task: nothing to project */
-        if ((r = ensure_task(&e)) != GP_OK) return r;
+        r = rule->apply == task_cached ? ensure_task_exists(&e) : ensure_task(&e);
+        if (r != GP_OK) return r;
         if ((r = run_task(&e, rule->outcome)) != GP_OK) return r;
     }
     return rule->apply(&e);

@@ -170,7 +170,8 @@ enum gp_port_dir { GP_PORT_IN = 1, GP_PORT_OUT = 2 };
  * One declared port. Tables end with an entry whose name is NULL.
  *   type    what flows: "species", "particles", "trajectory", "deposit", "fields", "table",
  *           "scalars", ... An edge is valid only between an output and an input of equal type.
- *   format  the artifact's file format and extension: "h5" (HDF5) or "json".
+ *   format  the artifact's file format and extension: "h5" (HDF5: the host checks the signature),
+ *           "json" (the host checks it parses), or "csv", "html", "png", "txt" (stored as is).
  */
 struct gp_port_spec {
     const char *name;

@@ -63,6 +63,7 @@ int cmd_describe(int argc, char **argv);
 int cmd_verify(int argc, char **argv);
 int cmd_gc(int argc, char **argv);
 int cmd_store(int argc, char **argv);
+int cmd_design(int argc, char **argv);
 
 extern const struct gp_cli_command gp_cli_commands[];
 

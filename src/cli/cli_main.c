@@ -21,6 +21,8 @@ const struct gp_cli_command gp_cli_commands[] = {
     {"gc", cmd_gc, "[FILE...] [--keep-runs N] [--dry-run]",
      "remove artifacts no listed pipeline or recent run uses"},
     {"store", cmd_store, "rebuild", "replay the event log into the projection tables"},
+    {"design", cmd_design, "--R-rho Y --c C | --R-d X --R-rho Y | --min-seg --R-rho Y",
+     "design queries over the stored c_eq contours (the R_d of a non-segregating mixture)"},
     {NULL, NULL, NULL, NULL},
 };
 

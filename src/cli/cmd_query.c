@@ -25,7 +25,7 @@ int cmd_query(int argc, char **argv)
     const char *dir = NULL;
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'c') fmt = GP_STORE_FORMAT_CSV;
         else if (c == 'J') fmt = GP_STORE_FORMAT_JSON;
         else if (c == 'S') dir = optarg;
@@ -51,7 +51,7 @@ static int run_simple(int argc, char **argv, const char *text, const char **dir)
     };
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'S') *dir = optarg;
         else if (c == 'h') return gp_cli_usage(stdout, argv[0], text), 0;
         else return gp_cli_usage(stderr, argv[0], text), 2;
@@ -134,7 +134,7 @@ int cmd_log(int argc, char **argv)
     int follow = 0;
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+fn:h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "fn:h", opts, NULL)) != -1) {
         if (c == 'f') follow = 1;
         else if (c == 'n') n = strtol(optarg, NULL, 10);
         else if (c == 'K') kind = optarg;

@@ -190,7 +190,7 @@ int cmd_results(int argc, char **argv)
     const char *dir = NULL;
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'c') fmt = 1;
         else if (c == 'J') fmt = 2;
         else if (c == 'S') dir = optarg;

@@ -46,7 +46,7 @@ static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *r
     a->cores = ncpu > 0 ? (int)ncpu : 1;
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, is_run ? "+j:kh" : "+vh", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, is_run ? "j:kh" : "vh", opts, NULL)) != -1) {
         switch (c) {
         case 'j': {
             char *end;

@@ -17,7 +17,7 @@ static int parse_task_args(int argc, char **argv, const char *text, const char *
     };
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'd' && dot) *dot = 1;
         else if (c == 'S') *dir = optarg;
         else if (c == 'h') return gp_cli_usage(stdout, argv[0], text), 0;

@@ -9,7 +9,7 @@ static int parse_help(int argc, char **argv, const char *text, int n_args)
     static const struct option opts[] = {{"help", no_argument, NULL, 'h'}, {NULL, 0, NULL, 0}};
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'h') return gp_cli_usage(stdout, argv[0], text), 0;
         return gp_cli_usage(stderr, argv[0], text), 2;
     }

@@ -27,7 +27,7 @@ int cmd_verify(int argc, char **argv)
     unsigned flags = 0;
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'q') flags |= GP_STORE_VERIFY_QUICK;
         else if (c == 'S') dir = optarg;
         else if (c == 'h') return gp_cli_usage(stdout, "verify", verify_text), 0;
@@ -70,7 +70,7 @@ int cmd_gc(int argc, char **argv)
     struct gp_store_gc_opts g = {.keep_recent_runs = 1};
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'r') g.keep_recent_runs = atoi(optarg);
         else if (c == 'n') g.dry_run = 1;
         else if (c == 'S') dir = optarg;
@@ -132,7 +132,7 @@ int cmd_store(int argc, char **argv)
     const char *dir = NULL;
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, "+h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'S') dir = optarg;
         else if (c == 'h') return gp_cli_usage(stdout, "store", store_text), 0;
         else return gp_cli_usage(stderr, "store", store_text), 2;

@@ -9,8 +9,8 @@
  * point leaves either no success record (the task runs again; its objects are reused by hash)
  * or a complete one.
  */
-#include "exec_child.h"
 #include "exec_progress.h"
+#include "exec_spawner.h"
 #include "exec_task.h"
 #include "gp_exec.h"
 
@@ -41,12 +41,17 @@ struct job {
     size_t n_down;
     pid_t pid;
     int fd; /* progress pipe, -1 when closed */
-    char buf[512];
-    size_t buf_len;
     double started, deadline, kill_at;
     int timed_out, term_sent;
     int attempt;
-    size_t slot;
+    size_t slot; /* while running: index into coord.slots */
+};
+
+/* What a running task needs beyond its job: kept per slot (a handful), not per task (10^4+). */
+struct slot {
+    int used;
+    char buf[512]; /* partial progress line */
+    size_t buf_len;
     char attempt_dir[4096];
 };
 
@@ -55,13 +60,16 @@ struct coord {
     struct gp_store *store;
     const struct gp_exec_options *opt;
     struct gp_progress *progress;
+    struct gp_spawner *spawner;
+    int spawner_gone;
     struct job *jobs;
     size_t n;
-    int *slot_used;
+    struct slot *slots;
     size_t n_slots;
     int cores_busy;
     size_t n_running;
     int in_txn;
+    double txn_started;
     int store_failed;
     int failure_seen;
     char run_id[64];
@@ -70,10 +78,9 @@ struct coord {
 };
 
 static volatile sig_atomic_t stop_signal;
-
 static void on_stop_signal(int sig)
 {
-    stop_signal = sig;
+    stop_signal = sig; /* poll() returns EINTR: the loop sees it at once */
 }
 
 static double mono(void)
@@ -98,6 +105,7 @@ static void emit(struct coord *c, const char *kind, const char *key, json_t *pay
     if (!c->in_txn && !c->store_failed) {
         if (gp_store_begin(c->store, &err) == GP_OK) {
             c->in_txn = 1;
+            c->txn_started = mono();
         } else {
             gp_progress_note(c->progress, "granpipe: error: %s", err.msg);
             c->store_failed = 1;
@@ -111,9 +119,12 @@ static void emit(struct coord *c, const char *kind, const char *key, json_t *pay
     json_decref(payload);
 }
 
-static void flush(struct coord *c)
+/* Commit the open transaction if it is older than `max_age` seconds (0: now). Batching the
+ * events and object flushes of many short tasks into one commit every 50 ms is what keeps the
+ * per-task overhead far below the cost of two fsyncs. */
+static void flush(struct coord *c, double max_age)
 {
-    if (!c->in_txn) return;
+    if (!c->in_txn || mono() - c->txn_started < max_age) return;
     struct gp_store_err err = {{0}};
     c->in_txn = 0;
     if (gp_store_commit(c->store, &err) != GP_OK) {
@@ -294,91 +305,29 @@ static int mkdir_p1(const char *path)
     return mkdir(path, 0755) == 0 || errno == EEXIST ? 0 : -1;
 }
 
-/* Everything the child needs, allocated in the parent and freed after fork. */
-struct launch {
-    struct gp_exec_task_spec spec;
-    struct gp_exec_input *inputs;
-    struct gp_exec_output *outputs;
-    char **strings; /* every string allocated for this launch */
-    size_t n_strings;
-    const char **paths_flat;
-    const struct gp_exec_sweepval **sweep_flat;
-    size_t *n_sweep_flat;
-    struct gp_exec_sweepval *values;
-};
-
-static char *keep(struct launch *l, char *s)
-{
-    if (s) l->strings[l->n_strings++] = s;
-    return s;
-}
-
-static void launch_free(struct launch *l)
-{
-    for (size_t i = 0; i < l->n_strings; i++) free(l->strings[i]);
-    free(l->strings);
-    free(l->inputs);
-    free(l->outputs);
-    free(l->paths_flat);
-    free(l->sweep_flat);
-    free(l->n_sweep_flat);
-    free(l->values);
-}
-
 static char *path_join(const char *dir, const char *name, const char *ext)
 {
-    size_t n = strlen(dir) + strlen(name) + (ext ? strlen(ext) : 0) + 3;
+    size_t n = strlen(dir) + strlen(name) + strlen(ext) + 3;
     char *p = malloc(n);
-    if (p) snprintf(p, n, "%s/%s%s%s", dir, name, ext ? "." : "", ext ? ext : "");
+    if (p) snprintf(p, n, "%s/%s.%s", dir, name, ext);
     return p;
 }
 
-/* Fill l for job j; returns NULL on success or a message for a task failure. */
-static const char *launch_prepare(struct coord *c, struct job *j, struct launch *l)
+/* The request for job j: its attempt directory, scratch directory, log and the object paths of
+ * its inputs. Returns NULL, or a message for a task failure. */
+static const char *launch_prepare(struct coord *c, struct job *j, struct gp_spawn_request *r,
+                                  char (**paths)[4096], char *scratch, char *log_path)
 {
     const struct gp_plan_task *t = j->t;
-    const struct gp_stage_desc *d = t->desc;
-    size_t n_out = 0, n_in_art = 0, n_vals = 0;
-    for (const struct gp_port_spec *p = d->ports; p->name; p++) n_out += p->dir == GP_PORT_OUT;
-    for (size_t i = 0; i < t->n_inputs; i++) {
-        n_in_art += t->inputs[i].n;
-        for (size_t k = 0; k < t->inputs[i].n; k++)
-            n_vals += gp_plan_task(c->plan, t->inputs[i].tasks[k])->n_values;
-    }
-    l->strings = calloc(n_out + n_in_art + 8, sizeof *l->strings);
-    l->outputs = calloc(n_out + 1, sizeof *l->outputs);
-    l->inputs = calloc(t->n_inputs + 1, sizeof *l->inputs);
-    l->paths_flat = calloc(n_in_art + 1, sizeof *l->paths_flat);
-    l->sweep_flat = calloc(n_in_art + 1, sizeof *l->sweep_flat);
-    l->n_sweep_flat = calloc(n_in_art + 1, sizeof *l->n_sweep_flat);
-    l->values = calloc(n_vals + 1, sizeof *l->values);
-    if (!l->strings || !l->outputs || !l->inputs || !l->paths_flat || !l->sweep_flat ||
-        !l->n_sweep_flat || !l->values)
-        return "out of memory";
-
-    j->attempt++;
-    char name[128];
-    snprintf(name, sizeof name, "%s-%d", t->key, j->attempt);
-    if (gp_store_tmp_path(c->store, name, j->attempt_dir, sizeof j->attempt_dir) != GP_OK ||
-        mkdir_p1(j->attempt_dir) != 0)
-        return "cannot create the task's temporary directory";
-
-    size_t o = 0;
-    for (const struct gp_port_spec *p = d->ports; p->name; p++) {
-        if (p->dir != GP_PORT_OUT) continue;
-        l->outputs[o].port = p->name;
-        l->outputs[o].path = keep(l, path_join(j->attempt_dir, p->name, p->format));
-        if (!l->outputs[o++].path) return "out of memory";
-    }
-
-    size_t a = 0, v = 0;
+    size_t n_art = 0;
+    for (size_t i = 0; i < t->n_inputs; i++) n_art += t->inputs[i].n;
+    *paths = calloc(n_art + 1, sizeof **paths);
+    const char **ptrs = calloc(n_art + 1, sizeof *ptrs);
+    r->input_paths = ptrs;
+    if (!*paths || !ptrs) return "out of memory";
+    size_t a = 0;
     for (size_t i = 0; i < t->n_inputs; i++) {
         const struct gp_plan_input *in = &t->inputs[i];
-        l->inputs[i].port = in->port;
-        l->inputs[i].n = in->n;
-        l->inputs[i].paths = &l->paths_flat[a];
-        l->inputs[i].sweep = &l->sweep_flat[a];
-        l->inputs[i].n_sweep = &l->n_sweep_flat[a];
         for (size_t k = 0; k < in->n; k++, a++) {
             const struct job *up = &c->jobs[in->tasks[k]];
             const struct gp_store_artifact *art = artifact_of(up, in->from_port);
@@ -388,49 +337,39 @@ static const char *launch_prepare(struct coord *c, struct job *j, struct launch 
                          up->t->label, in->from_port);
                 return msg;
             }
-            char *path = malloc(4096);
-            if (!keep(l, path)) return "out of memory";
-            gp_store_object_path(c->store, art->sha256, path, 4096);
-            l->paths_flat[a] = path;
-            l->sweep_flat[a] = &l->values[v];
-            l->n_sweep_flat[a] = up->t->n_values;
-            for (size_t s = 0; s < up->t->n_values; s++, v++) {
-                l->values[v].name = up->t->values[s].name;
-                l->values[v].is_number = up->t->values[s].is_number;
-                l->values[v].value = up->t->values[s].number;
-            }
+            gp_store_object_path(c->store, art->sha256, (*paths)[a], sizeof(*paths)[a]);
+            ptrs[a] = (*paths)[a];
         }
     }
-
-    char scratch[4096];
-    snprintf(scratch, sizeof scratch, "%s/scratch/%s", gp_store_dir(c->store), t->key);
+    j->attempt++;
+    char name[128];
+    snprintf(name, sizeof name, "%s-%d", t->key, j->attempt);
+    char *dir = c->slots[j->slot].attempt_dir;
+    if (gp_store_tmp_path(c->store, name, dir, sizeof c->slots[j->slot].attempt_dir) != GP_OK ||
+        mkdir_p1(dir) != 0)
+        return "cannot create the task's temporary directory";
+    snprintf(scratch, 4096, "%s/scratch/%s", gp_store_dir(c->store), t->key);
     if (mkdir_p1(scratch) != 0) return "cannot create the task's scratch directory";
-
-    l->spec.key = t->key;
-    l->spec.label = t->label;
-    l->spec.desc = d;
-    l->spec.cfg = t->cfg;
-    l->spec.inputs = l->inputs;
-    l->spec.n_inputs = t->n_inputs;
-    l->spec.outputs = l->outputs;
-    l->spec.n_outputs = n_out;
-    l->spec.scratch_dir = keep(l, strdup(scratch));
-    l->spec.outcome_path = keep(l, path_join(j->attempt_dir, "outcome", "json"));
-    l->spec.threads = t->threads > 0 ? t->threads : 1;
-    l->spec.progress_fd = -1;
-    l->spec.host_version = GP_VERSION;
-    if (!l->spec.scratch_dir || !l->spec.outcome_path) return "out of memory";
+    if (gp_store_log_path(c->store, t->key, log_path, 4096) != GP_OK)
+        return "cannot name the task's log file";
+    r->task = t->index;
+    r->attempt = j->attempt;
+    r->attempt_dir = dir;
+    r->scratch_dir = scratch;
+    r->log_path = log_path;
+    r->n_input_paths = n_art;
     return NULL;
 }
 
 static size_t take_slot(struct coord *c)
 {
     for (size_t i = 0; i < c->n_slots; i++)
-        if (!c->slot_used[i]) {
-            c->slot_used[i] = 1;
+        if (!c->slots[i].used) {
+            c->slots[i].used = 1;
+            c->slots[i].buf_len = 0;
             return i;
         }
-    return 0;
+    return 0; /* not reached: n_slots exceeds the most tasks that can run at once */
 }
 
 static void fail_job(struct coord *c, struct job *j, json_t *payload, const char *message,
@@ -438,49 +377,37 @@ static void fail_job(struct coord *c, struct job *j, json_t *payload, const char
 
 static void launch(struct coord *c, struct job *j)
 {
-    struct launch l = {0};
-    j->slot = (size_t)-1;
-    const char *problem = launch_prepare(c, j, &l);
-    char log_path[4096];
-    if (!problem && gp_store_log_path(c->store, j->t->key, log_path, sizeof log_path) != GP_OK)
-        problem = "cannot name the task's log file";
+    struct gp_spawn_request r = {0};
+    char(*paths)[4096] = NULL;
+    char scratch[4096], log_path[4096];
+    j->slot = take_slot(c);
+    const char *problem = launch_prepare(c, j, &r, &paths, scratch, log_path);
     int pfd[2] = {-1, -1};
     if (!problem && pipe(pfd) != 0) problem = "cannot create a pipe";
+    if (!problem) {
+        fcntl(pfd[0], F_SETFD, FD_CLOEXEC);
+        fcntl(pfd[0], F_SETFL, O_NONBLOCK);
+        r.progress_fd = pfd[1];
+        if (gp_spawner_request(c->spawner, &r) != 0) problem = "the task spawner is gone";
+        close(pfd[1]);
+    }
+    free(paths);
+    free((void *)r.input_paths);
     if (problem) {
-        launch_free(&l);
+        if (pfd[0] >= 0) close(pfd[0]);
+        c->slots[j->slot].used = 0;
         fail_job(c, j, json_pack("{s:s,s:s}", "status", "EINTERNAL", "error", problem), problem, 0);
         return;
     }
-    fcntl(pfd[0], F_SETFD, FD_CLOEXEC);
-    fcntl(pfd[0], F_SETFL, O_NONBLOCK);
-    l.spec.progress_fd = pfd[1];
-    fflush(NULL);
-    pid_t pid = fork();
-    if (pid == 0) {
-        close(pfd[0]);
-        gp_exec_child_main(&l.spec, log_path, j->attempt); /* never returns */
-    }
-    close(pfd[1]);
-    launch_free(&l);
-    if (pid < 0) {
-        close(pfd[0]);
-        fail_job(c, j, json_pack("{s:s,s:s}", "status", "EINTERNAL", "error", strerror(errno)),
-                 "cannot fork", 0);
-        return;
-    }
-    j->pid = pid;
+    j->pid = 0; /* known when the spawner says STARTED */
     j->fd = pfd[0];
-    j->buf_len = 0;
     j->state = JOB_RUNNING;
     j->started = mono();
     j->deadline = j->t->timeout > 0 ? j->started + j->t->timeout : 0;
     j->kill_at = 0;
     j->timed_out = j->term_sent = 0;
-    j->slot = take_slot(c);
     c->cores_busy += j->t->threads > 0 ? j->t->threads : 1;
     c->n_running++;
-    emit(c, "task_started", j->t->key,
-         json_pack("{s:i,s:I,s:s}", "attempt", j->attempt, "pid", (json_int_t)pid, "host", c->host));
     gp_progress_started(c->progress, j->slot, j->t->desc->name, j->t->label);
 }
 
@@ -583,7 +510,7 @@ static void succeed_job(struct coord *c, struct job *j, json_t *outcome, double 
     j->n_arts = 0;
     for (const struct gp_port_spec *p = d->ports; p->name && j->arts; p++) {
         if (p->dir != GP_PORT_OUT) continue;
-        char *path = path_join(j->attempt_dir, p->name, p->format);
+        char *path = path_join(c->slots[j->slot].attempt_dir, p->name, p->format);
         struct stat st;
         if (!path || stat(path, &st) != 0) {
             free(path);
@@ -650,18 +577,24 @@ static const char *signal_name(int sig)
     return "signal";
 }
 
-static void ingest(struct coord *c, struct job *j, int wstatus)
+/* A running job ends: give back its cores, its progress pipe and its slot. */
+static void release_running(struct coord *c, struct job *j)
 {
-    double wall = mono() - j->started;
     c->cores_busy -= j->t->threads > 0 ? j->t->threads : 1;
     c->n_running--;
-    c->slot_used[j->slot] = 0;
     if (j->fd >= 0) {
         close(j->fd);
         j->fd = -1;
     }
+    c->slots[j->slot].used = 0;
+}
+
+static void ingest(struct coord *c, struct job *j, int wstatus)
+{
+    double wall = mono() - j->started;
     char outcome_path[4200], log_path[4096];
-    snprintf(outcome_path, sizeof outcome_path, "%s/outcome.json", j->attempt_dir);
+    const char *attempt_dir = c->slots[j->slot].attempt_dir;
+    snprintf(outcome_path, sizeof outcome_path, "%s/outcome.json", attempt_dir);
     gp_store_log_path(c->store, j->t->key, log_path, sizeof log_path);
     json_t *outcome = json_load_file(outcome_path, 0, NULL);
     const char *status = outcome ? json_string_value(json_object_get(outcome, "status")) : NULL;
@@ -705,15 +638,17 @@ static void ingest(struct coord *c, struct job *j, int wstatus)
         fail_job(c, j, p, shown, wall);
     }
     json_decref(outcome);
-    rm_tree_shallow(j->attempt_dir);
+    rm_tree_shallow(attempt_dir);
+    release_running(c, j);
 }
 
 /* --- the loop ----------------------------------------------------------------------------- */
 
 static void read_progress(struct coord *c, struct job *j)
 {
+    struct slot *sl = &c->slots[j->slot];
     for (;;) {
-        ssize_t got = read(j->fd, j->buf + j->buf_len, sizeof j->buf - 1 - j->buf_len);
+        ssize_t got = read(j->fd, sl->buf + sl->buf_len, sizeof sl->buf - 1 - sl->buf_len);
         if (got <= 0) {
             if (got == 0 || (errno != EAGAIN && errno != EINTR)) {
                 close(j->fd);
@@ -721,9 +656,9 @@ static void read_progress(struct coord *c, struct job *j)
             }
             return;
         }
-        j->buf_len += (size_t)got;
-        j->buf[j->buf_len] = '\0';
-        char *line = j->buf, *nl;
+        sl->buf_len += (size_t)got;
+        sl->buf[sl->buf_len] = '\0';
+        char *line = sl->buf, *nl;
         while ((nl = strchr(line, '\n'))) {
             *nl = '\0';
             double f;
@@ -732,9 +667,9 @@ static void read_progress(struct coord *c, struct job *j)
                 gp_progress_fraction(c->progress, j->slot, f, line + used);
             line = nl + 1;
         }
-        j->buf_len = strlen(line);
-        memmove(j->buf, line, j->buf_len + 1);
-        if (j->buf_len == sizeof j->buf - 1) j->buf_len = 0; /* overlong line: drop */
+        sl->buf_len = strlen(line);
+        memmove(sl->buf, line, sl->buf_len + 1);
+        if (sl->buf_len == sizeof sl->buf - 1) sl->buf_len = 0; /* overlong line: drop */
     }
 }
 
@@ -749,6 +684,7 @@ static void check_deadlines(struct coord *c)
     for (size_t i = 0; i < c->n; i++) {
         struct job *j = &c->jobs[i];
         if (j->state != JOB_RUNNING) continue;
+        if (j->pid <= 0) continue; /* not started yet: handled once the spawner says STARTED */
         if (!j->term_sent && ((j->deadline && now >= j->deadline) || stop_signal)) {
             j->timed_out = !stop_signal;
             j->term_sent = 1;
@@ -760,27 +696,50 @@ static void check_deadlines(struct coord *c)
     }
 }
 
-static void wait_children(struct coord *c, int block)
+/* Replies of the spawner: a task's pid once it runs, its exit status when it ends. */
+static void read_spawner(struct coord *c)
 {
-    for (;;) {
-        int ws = 0;
-        pid_t pid = waitpid(-1, &ws, block ? 0 : WNOHANG);
-        if (pid <= 0) return;
-        block = 0;
+    struct gp_spawn_reply r;
+    int got;
+    while ((got = gp_spawner_read(c->spawner, &r)) == 1) {
+        if (r.task >= c->n) continue;
+        struct job *j = &c->jobs[r.task];
+        if (j->state != JOB_RUNNING) continue;
+        if (r.kind == GP_SPAWN_STARTED) {
+            j->pid = r.pid;
+            emit(c, "task_started", j->t->key,
+                 json_pack("{s:i,s:I,s:s}", "attempt", j->attempt, "pid", (json_int_t)r.pid,
+                           "host", c->host));
+        } else if (r.kind == GP_SPAWN_EXITED) {
+            if (j->fd >= 0) read_progress(c, j);
+            j->pid = 0;
+            ingest(c, j, r.status);
+        } else {
+            char msg[256];
+            snprintf(msg, sizeof msg, "cannot start the task: %s", strerror(r.status));
+            j->pid = 0;
+            release_running(c, j);
+            fail_job(c, j, json_pack("{s:s,s:s}", "status", "EINTERNAL", "error", msg), msg, 0);
+        }
+    }
+    if (got < 0 && !c->spawner_gone) {
+        c->spawner_gone = 1;
+        gp_progress_note(c->progress, "granpipe: error: the task spawner exited unexpectedly");
         for (size_t i = 0; i < c->n; i++)
-            if (c->jobs[i].state == JOB_RUNNING && c->jobs[i].pid == pid) {
-                if (c->jobs[i].fd >= 0) read_progress(c, &c->jobs[i]);
-                c->jobs[i].pid = 0;
-                ingest(c, &c->jobs[i], ws);
-                break;
+            if (c->jobs[i].state == JOB_RUNNING) {
+                release_running(c, &c->jobs[i]);
+                fail_job(c, &c->jobs[i],
+                         json_pack("{s:s,s:s}", "status", "EINTERNAL", "error", "spawner died"),
+                         "the task spawner died", mono() - c->jobs[i].started);
             }
+        c->store_failed = 1;
     }
 }
 
 static void loop(struct coord *c)
 {
-    struct pollfd *fds = calloc(c->n_slots + 1, sizeof *fds);
-    size_t *who = calloc(c->n_slots + 1, sizeof *who);
+    struct pollfd *fds = calloc(c->n_slots + 2, sizeof *fds);
+    size_t *who = calloc(c->n_slots + 2, sizeof *who);
     if (!fds || !who) {
         free(fds);
         free(who);
@@ -789,7 +748,7 @@ static void loop(struct coord *c)
     }
     for (;;) {
         launch_ready(c);
-        flush(c);
+        flush(c, c->n_running ? 0.05 : 0.0);
         if (!c->n_running) break;
         size_t nf = 0;
         for (size_t i = 0; i < c->n && nf < c->n_slots; i++)
@@ -799,11 +758,13 @@ static void loop(struct coord *c)
                 fds[nf].revents = 0;
                 who[nf++] = i;
             }
-        int timeout_ms = nf ? 100 : 20;
-        int rc = poll(fds, nf, timeout_ms);
+        fds[nf].fd = gp_spawner_fd(c->spawner);
+        fds[nf].events = POLLIN;
+        fds[nf].revents = 0;
+        int rc = poll(fds, nf + 1, c->in_txn ? 50 : 100);
         for (size_t k = 0; rc > 0 && k < nf; k++)
             if (fds[k].revents) read_progress(c, &c->jobs[who[k]]);
-        wait_children(c, 0);
+        read_spawner(c);
         check_deadlines(c);
         gp_progress_tick(c->progress);
     }
@@ -834,14 +795,18 @@ int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
     c.n = gp_plan_task_count(plan);
     c.n_slots = (size_t)(opt->cores > 0 ? opt->cores : 1) + 1;
     c.jobs = calloc(c.n ? c.n : 1, sizeof *c.jobs);
-    c.slot_used = calloc(c.n_slots, sizeof *c.slot_used);
+    c.slots = calloc(c.n_slots, sizeof *c.slots);
     c.progress = gp_progress_create(opt->out, opt->tty, c.n, c.n_slots);
     host_name(c.host, sizeof c.host);
     make_run_id(&c);
     double t0 = mono();
     int rc = 2;
-    if (!c.jobs || !c.slot_used || !c.progress || build_graph(&c) != 0) goto out;
+    if (!c.jobs || !c.slots || !c.progress || build_graph(&c) != 0) goto out;
 
+    if (!(c.spawner = gp_spawner_start(plan))) {
+        fprintf(opt->out, "granpipe: error: cannot start the task spawner: %s\n", strerror(errno));
+        goto out;
+    }
     struct sigaction sa = {0}, old_int, old_term, old_hup;
     sa.sa_handler = on_stop_signal;
     sigemptyset(&sa.sa_mask);
@@ -854,6 +819,7 @@ int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
          json_pack("{s:s,s:s,s:o,s:s,s:I,s:s,s:I}", "pipeline", gp_plan_name(plan), "file",
                    gp_plan_path(plan), "argv", argv_json(opt), "host", c.host, "pid",
                    (json_int_t)getpid(), "granpipe", GP_VERSION, "n_tasks", (json_int_t)c.n));
+    gp_store_set_group_sync(store, 1);
     if (reconcile_unfinished(&c) == 0 && plan_cache(&c) == 0) {
         load_estimates(&c);
         loop(&c);
@@ -861,9 +827,9 @@ int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
     /* a signal during the loop: children were sent SIGTERM; wait for all of them */
     while (c.n_running) {
         check_deadlines(&c);
-        wait_children(&c, 0);
-        struct timespec ts = {0, 20 * 1000 * 1000};
-        nanosleep(&ts, NULL);
+        struct pollfd pf = {gp_spawner_fd(c.spawner), POLLIN, 0};
+        poll(&pf, 1, 50);
+        read_spawner(&c);
     }
     const char *status = stop_signal ? "interrupted"
                          : (c.sum.failed || c.sum.skipped || c.store_failed) ? "failed"
@@ -875,7 +841,7 @@ int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
                    (json_int_t)c.sum.ran, "cached", (json_int_t)c.sum.cached, "failed",
                    (json_int_t)c.sum.failed, "skipped", (json_int_t)c.sum.skipped, "not_run",
                    (json_int_t)not_run, "wall_s", mono() - t0));
-    flush(&c);
+    flush(&c, 0.0);
     gp_progress_finish(c.progress, mono() - t0);
     if (not_run && !stop_signal && c.failure_seen && !opt->keep_going)
         fprintf(opt->out, "granpipe: stopped after the first failure; %zu task%s did not run "
@@ -888,6 +854,7 @@ int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
     sigaction(SIGTERM, &old_term, NULL);
     sigaction(SIGHUP, &old_hup, NULL);
 out:
+    gp_spawner_stop(c.spawner);
     snprintf(c.sum.run_id, sizeof c.sum.run_id, "%s", c.run_id);
     if (sum) *sum = c.sum;
     for (size_t i = 0; i < c.n; i++) {
@@ -895,7 +862,7 @@ out:
         free(c.jobs[i].down);
     }
     free(c.jobs);
-    free(c.slot_used);
+    free(c.slots);
     gp_progress_destroy(c.progress);
     return rc;
 }

@@ -8,6 +8,7 @@
 
 #define GP_PROGRESS_MAX_STAGES 64
 #define GP_PROGRESS_SHOW_RUNNING 8
+#define GP_PROGRESS_PLAIN_EACH   200 /* plain mode: a line per task up to this many tasks */
 
 struct stage_stats {
     char name[64];
@@ -77,7 +78,7 @@ struct gp_progress *gp_progress_create(FILE *out, int tty, size_t total, size_t 
     p->tty = tty;
     p->total = total;
     p->n_slots = n_slots;
-    p->t0 = mono();
+    p->t0 = p->last_draw = mono();
     return p;
 }
 
@@ -211,7 +212,7 @@ void gp_progress_started(struct gp_progress *p, size_t slot, const char *stage, 
     s->started = s->last_plain = mono();
     struct stage_stats *st = stats_of(p, stage);
     if (st->n_pending) st->n_pending--;
-    if (!p->tty) plain_line(p, "start   %s", label);
+    if (!p->tty && p->total <= GP_PROGRESS_PLAIN_EACH) plain_line(p, "start   %s", label);
 }
 
 void gp_progress_fraction(struct gp_progress *p, size_t slot, double fraction, const char *note)
@@ -238,7 +239,8 @@ void gp_progress_finished(struct gp_progress *p, size_t slot, const char *stage,
         p->ran++;
         st->sum_s += wall_s;
         st->n_done++;
-        if (!p->tty) plain_line(p, "done    %s (%s)", label, el);
+        if (!p->tty && (p->total <= GP_PROGRESS_PLAIN_EACH || wall_s >= 1.0))
+            plain_line(p, "done    %s (%s)", label, el);
         return;
     case GP_PROGRESS_CACHED:
         p->cached++;
@@ -282,7 +284,19 @@ void gp_progress_note(struct gp_progress *p, const char *fmt, ...)
 
 void gp_progress_tick(struct gp_progress *p)
 {
-    if (p->tty && mono() - p->last_draw >= 0.1) draw(p);
+    double now = mono();
+    if (p->tty) {
+        if (now - p->last_draw >= 0.1) draw(p);
+        return;
+    }
+    if (now - p->last_draw < 10.0) return;
+    p->last_draw = now;
+    size_t done = p->ran + p->cached + p->failed + p->skipped, running = 0;
+    for (size_t i = 0; i < p->n_slots; i++) running += p->slots[i].running != 0;
+    char eta[32];
+    format_duration(eta_seconds(p), eta, sizeof eta);
+    plain_line(p, "progress %zu/%zu (ran %zu, cached %zu, failed %zu), %zu running, ETA %s", done,
+               p->total, p->ran, p->cached, p->failed, running, eta);
 }
 
 void gp_progress_finish(struct gp_progress *p, double wall_s)

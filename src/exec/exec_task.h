@@ -50,13 +50,16 @@ struct gp_exec_task_spec {
     const char *outcome_path; /* where the outcome JSON is written (atomically) */
     int threads;              /* >= 1 */
     int progress_fd;          /* pipe to the coordinator, or -1 */
+    int durable_outcome;      /* fsync the outcome file (a worker whose coordinator may be gone);
+                                 the local coordinator reads it at once and needs no fsync */
     const char *host_version;
 };
 
 /* Outcome file (JSON, written to a temporary name, fsynced and renamed to outcome_path):
  *   {"status": "OK"|"EINVAL"|..., "error": "message"|null, "wall_s": x,
  *    "metrics": [{"name": n, "value": x, "unit": u}, ...],
- *    "outputs": [{"port": p, "path": file}, ...]}            (outputs that exist after run) */
+ *    "outputs": [{"port": p, "path": file}, ...]}            (outputs that exist after run)
+ * With durable_outcome the outputs and the outcome file are fsynced before the rename. */
 
 /*
  * Run the stage lifecycle (create, run, destroy) for `spec` in this process, record metrics

@@ -304,7 +304,9 @@ static int write_outcome(const struct gp_task *t, int status, double wall)
     if (fd >= 0) {
         char *text = json_dumps(root, JSON_INDENT(1) | JSON_REAL_PRECISION(17));
         size_t len = text ? strlen(text) : 0;
-        if (text && write(fd, text, len) == (ssize_t)len && fsync(fd) == 0) rc = 0;
+        if (text && write(fd, text, len) == (ssize_t)len &&
+            (!spec->durable_outcome || fsync(fd) == 0))
+            rc = 0;
         free(text);
         if (close(fd) != 0) rc = -1;
         if (rc == 0 && rename(tmp, spec->outcome_path) != 0) rc = -1;

@@ -40,14 +40,17 @@ static struct gp_plan_task *new_task(struct gp_plan *p)
 
 static void keep_cfg(struct gp_plan *p, struct gp_plugins_cfg *cfg)
 {
-    struct gp_plugins_cfg **c = gp__alloc(&p->arena, (p->n_cfgs + 1) * sizeof *c);
-    if (!c) {
-        gp_plugins_cfg_destroy(cfg);
-        return;
+    if (p->n_cfgs == p->cap_cfgs) { /* doubling: a 10^4-task sweep stays linear */
+        size_t cap = p->cap_cfgs ? 2 * p->cap_cfgs : 64;
+        struct gp_plugins_cfg **c = realloc(p->cfgs, cap * sizeof *c);
+        if (!c) {
+            gp_plugins_cfg_destroy(cfg);
+            return;
+        }
+        p->cfgs = c;
+        p->cap_cfgs = cap;
     }
-    if (p->n_cfgs) memcpy(c, p->cfgs, p->n_cfgs * sizeof *c);
-    c[p->n_cfgs++] = cfg;
-    p->cfgs = c;
+    p->cfgs[p->n_cfgs++] = cfg;
 }
 
 /* The points of node n: an array of idx arrays (n_vars longs each). */

@@ -1,6 +1,6 @@
 # stages/continuum: the numerics core (gp_continuum, no granpipe headers), its tests and the
 # heap benchmark program (source in bench/continuum, run by bench/continuum-heap).
-# The stage plugin wrapper is added here later; it links gp_continuum.
+# The stage plugin wrapper (below) links gp_continuum.
 find_package(GSL REQUIRED)
 
 add_library(gp_continuum STATIC core/continuum_flux.c core/continuum_heap.c
@@ -23,4 +23,14 @@ if(BUILD_TESTING)
               LABELS numerics TIMEOUT 30)
   gp_add_test(test_continuum_tumbler tests/test_continuum_tumbler.c LIBS gp_continuum
               LABELS numerics TIMEOUT 60)
+endif()
+
+# The continuum stage plugin (fit [+ fields] -> fields).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+gp_add_stage(continuum continuum_stage.c)
+target_link_libraries(gpstage_continuum PRIVATE gp_continuum gp_stageio PkgConfig::JANSSON m)
+if(BUILD_TESTING)
+  gp_add_test(test_stage_continuum tests/test_stage_continuum.c LIBS gp_mock_host gp_stageio
+              LABELS analysis TIMEOUT 120)
 endif()

@@ -1,5 +1,5 @@
 # stages/contours: the numerics core (gp_contours, no granpipe headers) and its tests.
-# The stage plugin wrapper is added here later; it links gp_contours.
+# The stage plugin wrapper (below) links gp_contours.
 find_package(GSL REQUIRED)
 
 add_library(gp_contours STATIC core/contours_model.c core/contours_iso.c core/contours_design.c)
@@ -11,4 +11,14 @@ set_target_properties(gp_contours PROPERTIES POSITION_INDEPENDENT_CODE ON C_STAN
 if(BUILD_TESTING)
   gp_add_test(test_contours_core tests/test_contours_core.c LIBS gp_contours LABELS numerics
               TIMEOUT 30)
+endif()
+
+# The contours stage plugin (fit MANY -> table json).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+gp_add_stage(contours contours_stage.c)
+target_link_libraries(gpstage_contours PRIVATE gp_contours PkgConfig::JANSSON m)
+if(BUILD_TESTING)
+  gp_add_test(test_stage_contours tests/test_stage_contours.c LIBS gp_mock_host gp_contours
+              PkgConfig::JANSSON LABELS analysis TIMEOUT 60)
 endif()

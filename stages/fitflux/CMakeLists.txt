@@ -1,5 +1,5 @@
 # stages/fitflux: the numerics core (gp_fitflux, no granpipe headers) and its tests.
-# The stage plugin wrapper is added here later; it links gp_fitflux.
+# The stage plugin wrapper (below) links gp_fitflux.
 find_package(GSL REQUIRED)
 
 add_library(gp_fitflux STATIC core/fitflux_bin.c core/fitflux_fit.c core/fitflux_sigma.c)
@@ -10,4 +10,14 @@ set_target_properties(gp_fitflux PROPERTIES POSITION_INDEPENDENT_CODE ON C_STAND
 
 if(BUILD_TESTING)
   gp_add_test(test_fitflux_core tests/test_fitflux_core.c LIBS gp_fitflux LABELS numerics TIMEOUT 30)
+endif()
+
+# The fitflux stage plugin (fields MANY -> fit json).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+gp_add_stage(fitflux fitflux_stage.c)
+target_link_libraries(gpstage_fitflux PRIVATE gp_fitflux gp_stageio PkgConfig::JANSSON m)
+if(BUILD_TESTING)
+  gp_add_test(test_stage_fitflux tests/test_stage_fitflux.c LIBS gp_mock_host gp_stageio
+              PkgConfig::JANSSON LABELS analysis TIMEOUT 60)
 endif()

@@ -1,0 +1,220 @@
+/*
+ * test_stage_bin.c: the `bin` stage on a synthetic heap trajectory written as H5MD here: a
+ * flowing layer -h < z' < 0 in the rotated, rising frame with u = U0 (1 + z'/h) (shear U0/h),
+ * c_l = 0.2 + 0.6 (-z'/h), segregation velocities w_l = W0 (1 - c), w_s = -W0 c (mixture
+ * w = 0), over a bed with c_l = 0.3 + 0.4 x'/L. Checks recovered c, shear, the flux samples (a
+ * joint fit gives A = W0/(U0/h d_s), B = 0), the measured frame angle and the deposit sigma_hat.
+ */
+#include "gp_mock_host.h"
+#include "gp_stageio.h"
+#include "gp_test.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+#define D_S   1.0e-3
+#define D_L   2.0e-3
+#define H     0.01
+#define U0    0.2
+#define W0    0.002
+#define ALPHA 0.3
+#define W_    0.2
+#define WF    0.02
+#define TT    0.01
+#define VR    0.004
+#define NF    16
+
+static double rnd(unsigned long long *s)
+{
+    *s = *s * 6364136223846793005ull + 1442695040888963407ull;
+    return (double)(*s >> 11) / 9007199254740992.0;
+}
+
+static double gauss(unsigned long long *s)
+{
+    double a = rnd(s) + 1e-300, b = rnd(s);
+    return sqrt(-2 * log(a)) * cos(2 * M_PI * b);
+}
+
+static void write_heap(const char *path, size_t n)
+{
+    double L = (W_ - WF) / cos(ALPHA);
+    hid_t f = gp_h5_create(path);
+    float *pos = malloc(NF * n * 3 * sizeof(float)), *vel = malloc(NF * n * 3 * sizeof(float));
+    int *sp = malloc(n * sizeof(int));
+    double *dia = malloc(n * sizeof(double)), time[NF];
+    unsigned long long s = 42;
+    double vl = M_PI * D_L * D_L * D_L / 6, vs = M_PI * D_S * D_S * D_S / 6;
+    /* equal volume of both species overall (the mean of c over the domain is 1/2), so the
+     * rows are 1/9 large, 8/9 small; each frame draws a row's position from the density of its
+     * species, c(x) for large and 1 - c(x) for small (rejection sampling) */
+    for (size_t i = 0; i < n; i++) sp[i] = i % 9 == 0 ? 0 : 1;
+    (void)vl, (void)vs;
+    for (int t = 0; t < NF; t++) {
+        time[t] = 1.0 + 0.1 * t;
+        double I = 0.1 + VR * time[t];
+        for (size_t i = 0; i < n; i++) {
+            int spec = sp[i];
+            double xp, zp, c;
+            for (;;) {
+                xp = rnd(&s) * L, zp = -2 * H * rnd(&s);
+                c = zp > -H ? 0.2 + 0.6 * (-zp / H) : 0.3 + 0.4 * xp / L;
+                if (rnd(&s) < (spec == 0 ? c : 1 - c)) break;
+            }
+            double u = zp > -H ? U0 * (1 + zp / H) : 0, w = 0;
+            if (zp > -H) w = spec == 0 ? W0 * (1 - c) : -W0 * c;
+            u += 1e-4 * gauss(&s), w += 1e-4 * gauss(&s);
+            double ca = cos(ALPHA), sa = sin(ALPHA);
+            float *p = pos + ((size_t)t * n + i) * 3, *v = vel + ((size_t)t * n + i) * 3;
+            p[0] = (float)(WF + xp * ca + zp * sa);
+            p[1] = (float)(rnd(&s) * TT);
+            p[2] = (float)(I - xp * sa + zp * ca);
+            v[0] = (float)(u * ca + w * sa);
+            v[1] = 0;
+            v[2] = (float)(-u * sa + w * ca + VR);
+        }
+    }
+    for (size_t i = 0; i < n; i++) dia[i] = sp[i] == 0 ? D_L : D_S;
+    hsize_t d3[3] = {NF, n, 3}, d1 = n, dt = NF;
+    gp_h5_write(f, "/particles/all/position/value", H5T_NATIVE_FLOAT, 3, d3, pos, "m");
+    gp_h5_write(f, "/particles/all/position/time", H5T_NATIVE_DOUBLE, 1, &dt, time, "s");
+    gp_h5_write(f, "/particles/all/velocity/value", H5T_NATIVE_FLOAT, 3, d3, vel, "m s-1");
+    gp_h5_write(f, "/particles/all/species", H5T_NATIVE_INT32, 1, &d1, sp, NULL);
+    gp_h5_write(f, "/particles/all/diameter", H5T_NATIVE_DOUBLE, 1, &d1, dia, "m");
+    double fst[NF], fsa[NF], fsi[NF];
+    for (int t = 0; t < NF; t++) fst[t] = time[t], fsa[t] = ALPHA, fsi[t] = 0.1 + VR * time[t];
+    gp_h5_write_1d(f, "/observables/free_surface/time", NF, fst, "s");
+    gp_h5_write_1d(f, "/observables/free_surface/angle", NF, fsa, "rad");
+    gp_h5_write_1d(f, "/observables/free_surface/intercept", NF, fsi, "m");
+    gp_h5_provenance(f, "dem.heap", "k", "v", "granpipe.trajectory/1");
+    const char *g = "/parameters/granpipe";
+    gp_h5_set_attr_string(f, g, "flow", "heap");
+    gp_h5_set_attr_double(f, g, "W", W_);
+    gp_h5_set_attr_double(f, g, "W_f", WF);
+    gp_h5_set_attr_double(f, g, "T", TT);
+    gp_h5_set_attr_double(f, g, "beta", 0.49);
+    gp_h5_set_attr_double(f, g, "q", 0.002);
+    gp_h5_set_attr_double(f, g, "feed_c_l", 0.5);
+    gp_h5_set_attr_double(f, g, "d_s", D_S);
+    gp_h5_set_attr_double(f, g, "d_l", D_L);
+    gp_h5_set_attr_double(f, g, "R_rho", 2.0);
+    H5Fclose(f);
+    free(pos);
+    free(vel);
+    free(sp);
+    free(dia);
+}
+
+static void check_fields(int *gp_test_failed_, const char *path, double tol_c)
+{
+    hid_t f = gp_h5_open(path);
+    GP_ASSERT(f >= 0);
+    double *c = NULL, *sh = NULL, *x = NULL, *z = NULL, *sf = NULL;
+    int *sel = NULL;
+    hsize_t dims[4];
+    size_t nx, nz, n;
+    GP_ASSERT(gp_h5_read_double(f, "/fields/c", &c, dims, NULL, &n) == 0);
+    GP_ASSERT(gp_h5_read_double(f, "/fields/shear", &sh, NULL, NULL, NULL) == 0);
+    GP_ASSERT(gp_h5_read_double(f, "/fields/solid_fraction", &sf, NULL, NULL, NULL) == 0);
+    GP_ASSERT(gp_h5_read_double(f, "/fields/x", &x, NULL, NULL, &nx) == 0);
+    GP_ASSERT(gp_h5_read_double(f, "/fields/z", &z, NULL, NULL, &nz) == 0);
+    GP_ASSERT(gp_h5_read_int(f, "/fields/selected", &sel, NULL, NULL, NULL) == 0);
+    GP_ASSERT_EQ_INT(n, nx * nz);
+    size_t nsel = 0;
+    double err_c = 0, err_g = 0;
+    for (size_t j = 0; j < nz; j++)
+        for (size_t i = 0; i < nx; i++) {
+            size_t k = j * nx + i;
+            if (!sel[k] || z[j] < -H + 2 * D_S || z[j] > -2 * D_S) continue;
+            nsel++;
+            double ce = 0.2 + 0.6 * (-z[j] / H);
+            err_c = fmax(err_c, fabs(c[k] - ce));
+            err_g = fmax(err_g, fabs(sh[k] - U0 / H) / (U0 / H));
+        }
+    printf("  selected interior cells %zu, max |dc| %.4f, max rel shear error %.4f\n", nsel, err_c,
+           err_g);
+    GP_ASSERT(nsel > 50);
+    GP_ASSERT(err_c < tol_c);
+    GP_ASSERT(err_g < 0.05);
+    free(c);
+    free(sh);
+    free(x);
+    free(z);
+    free(sf);
+    free(sel);
+    H5Fclose(f);
+}
+
+GP_TEST(bin_heap_centre)
+{
+    struct gp_mock *m = gp_mock_new("bin");
+    GP_ASSERT(m);
+    const char *traj = gp_mock_path(m, "traj.h5", 0);
+    write_heap(traj, 60000);
+    gp_mock_input(m, "trajectory", traj, NULL, 0);
+    const char *ov[] = {"deposit_depth=0.012", "min_count=20", "feed_margin=0.01",
+                        "end_margin=0.01", NULL};
+    int rc = gp_mock_run(m, "bin", ov);
+    GP_ASSERT_MSG(rc == GP_OK, "bin failed: %d %s", rc, gp_mock_error(m));
+    const char *out = gp_mock_output(m, "fields");
+    check_fields(gp_test_failed_, out, 0.08);
+    struct gp_fields_file ff;
+    char err[256];
+    GP_ASSERT_MSG(gp_fields_load(out, &ff, err, sizeof err) == 0, "%s", err);
+    GP_ASSERT(ff.n_samples > 100);
+    GP_ASSERT_STREQ(ff.frame, "heap");
+    GP_ASSERT_ABS(ff.R_d, 2.0, 1e-12);
+    GP_ASSERT_ABS(ff.R_rho, 2.0, 1e-12);
+    GP_ASSERT_ABS(ff.c_bar, 0.5, 1e-12);
+    /* joint fit of the scaled flux: Phi = A c(1-c) with A = W0 h/(U0 d_s) = 0.1, B = 0 */
+    double s11 = 0, s12 = 0, s22 = 0, r1 = 0, r2 = 0;
+    for (size_t i = 0; i < ff.n_samples; i++) {
+        double cc = ff.s_c[i], ph = ff.s_species[i] == 0 ? ff.s_phi[i] : -ff.s_phi[i];
+        double g1 = cc * (1 - cc), g2 = g1 * (1 - cc);
+        s11 += g1 * g1, s12 += g1 * g2, s22 += g2 * g2, r1 += g1 * ph, r2 += g2 * ph;
+    }
+    double det = s11 * s22 - s12 * s12, A = (r1 * s22 - r2 * s12) / det,
+           B = (s11 * r2 - s12 * r1) / det;
+    printf("  flux fit A = %.4f (0.1), B = %.4f (0)\n", A, B);
+    GP_ASSERT_ABS(A, 0.1, 0.02);
+    GP_ASSERT_ABS(B, 0.0, 0.04);
+    /* deposit: linear 0.3 -> 0.7 along x: rms 0.4/sqrt(12), sign +, <c> = 0.5 */
+    GP_ASSERT(ff.n_dep == 50);
+    printf("  sigma_hat %.4f (0.462), sigma_hat_sqrt %.4f (0.231)\n", ff.sigma_hat,
+           ff.sigma_hat_sqrt);
+    GP_ASSERT_ABS(ff.sigma_hat, 0.4 / sqrt(12.0) / 0.25, 0.06);
+    GP_ASSERT_ABS(ff.sigma_hat_sqrt, 0.4 / sqrt(12.0) / 0.5, 0.03);
+    GP_ASSERT_ABS(gp_mock_metric(m, "angle"), ALPHA, 1e-9);
+    GP_ASSERT(isfinite(gp_mock_metric(m, "delta")));
+    printf("  delta %.4f m (h %.3f), k %.3f\n", ff.delta, H, ff.k);
+    GP_ASSERT_ABS(ff.delta, 0.9 * H, 0.2 * H);
+    gp_fields_release(&ff);
+    gp_mock_free(m);
+}
+
+GP_TEST(bin_heap_overlap)
+{
+    struct gp_mock *m = gp_mock_new("binov");
+    const char *traj = gp_mock_path(m, "traj.h5", 0);
+    write_heap(traj, 60000);
+    gp_mock_input(m, "trajectory", traj, NULL, 0);
+    const char *ov[] = {"volume=overlap", "deposit_depth=0.012", NULL};
+    int rc = gp_mock_run(m, "bin", ov);
+    GP_ASSERT_MSG(rc == GP_OK, "bin failed: %d %s", rc, gp_mock_error(m));
+    check_fields(gp_test_failed_, gp_mock_output(m, "fields"), 0.08);
+    gp_mock_free(m);
+}
+
+GP_TEST(bin_bad_window)
+{
+    struct gp_mock *m = gp_mock_new("binbad");
+    const char *traj = gp_mock_path(m, "traj.h5", 0);
+    write_heap(traj, 2000);
+    gp_mock_input(m, "trajectory", traj, NULL, 0);
+    const char *ov[] = {"t_start=50", "t_end=60", NULL};
+    GP_ASSERT_EQ_INT(gp_mock_run(m, "bin", ov), GP_EINVAL);
+    GP_ASSERT_CONTAINS(gp_mock_error(m), "no trajectory frame");
+    gp_mock_free(m);
+}
+
+GP_TEST_MAIN(bin_heap_centre, bin_heap_overlap, bin_bad_window)
