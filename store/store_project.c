@@ -313,6 +313,26 @@ static enum gp_status task_cached(struct ev *e)
     return GP_OK; /* ensure_task + run_task did everything */
 }
 
+/* tasks_cached {"keys": [...]}: the cache hits of a run in one event (a no-op resume of 10^4
+ * tasks appends one event, not 10^4); each key is projected as a task_cached. */
+static enum gp_status tasks_cached(struct ev *e)
+{
+    json_t *keys = json_object_get(e->p, "keys");
+    if (!json_is_array(keys)) return GP_OK;
+    size_t i;
+    json_t *k;
+    json_array_foreach(keys, i, k)
+    {
+        if (!json_is_string(k)) continue;
+        struct ev one = *e;
+        one.key = json_string_value(k);
+        enum gp_status r = ensure_task_exists(&one);
+        if (r == GP_OK) r = run_task(&one, "cached");
+        if (r != GP_OK) return r;
+    }
+    return GP_OK;
+}
+
 static enum gp_status run_started(struct ev *e)
 {
     if (!e->run_id) return GP_OK;
@@ -377,6 +397,7 @@ struct kind_rule {
 
 static const struct kind_rule rules[] = {
     {"task_cached", "cached", task_cached}, /* the most frequent kind first */
+    {"tasks_cached", NULL, tasks_cached},
     {"task_planned", "planned", task_planned},
     {"task_started", "running", task_started},
     {"task_succeeded", "ran", task_succeeded},
