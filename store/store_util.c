@@ -1,5 +1,6 @@
 /* store_util.c: error messages, the prepared-statement cache and small helpers of the store. */
 #include "store_internal.h"
+#include "gp_canon_json.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -70,12 +71,7 @@ enum gp_status gp_store_exec_(struct gp_store *s, const char *sql, struct gp_sto
 
 void gp_store_fmt_real_(double v, char *buf, size_t size)
 {
-    for (int prec = 15; prec <= 17; prec++) {
-        snprintf(buf, size, "%.*g", prec, v);
-        if (strtod(buf, NULL) == v) break;
-    }
-    /* keep a visible decimal point or exponent so the value reads back as a real */
-    if (!strpbrk(buf, ".eEn") && strlen(buf) + 3 <= size) strcat(buf, ".0");
+    gp_canon_double(v, buf, size);
 }
 
 int gp_store_fsync_dir_(const char *path)
@@ -104,90 +100,7 @@ int gp_store_bind_json_(sqlite3_stmt *st, int i, const json_t *v)
     return sqlite3_bind_text(st, i, text, -1, free);
 }
 
-/* Growable string for gp_store_json_text_. */
-struct sbuf {
-    char *p;
-    size_t n, cap;
-    int oom;
-};
-
-static void sb_add(struct sbuf *b, const char *s, size_t k)
-{
-    if (b->oom) return;
-    if (b->n + k + 1 > b->cap) {
-        size_t cap = b->cap ? b->cap : 64;
-        while (cap < b->n + k + 1) cap *= 2;
-        char *np = realloc(b->p, cap);
-        if (!np) {
-            b->oom = 1;
-            return;
-        }
-        b->p = np;
-        b->cap = cap;
-    }
-    memcpy(b->p + b->n, s, k);
-    b->n += k;
-    b->p[b->n] = '\0';
-}
-
-static int cmp_key(const void *a, const void *b)
-{
-    return strcmp(*(const char *const *)a, *(const char *const *)b);
-}
-
-static void json_text(struct sbuf *b, const json_t *v)
-{
-    char num[48];
-    if (json_is_object(v)) {
-        size_t n = json_object_size(v), i = 0;
-        const char **keys = malloc((n + 1) * sizeof *keys);
-        if (!keys) {
-            b->oom = 1;
-            return;
-        }
-        const char *k;
-        json_t *x;
-        json_object_foreach((json_t *)v, k, x) keys[i++] = k;
-        qsort(keys, n, sizeof *keys, cmp_key);
-        sb_add(b, "{", 1);
-        for (i = 0; i < n; i++) {
-            if (i) sb_add(b, ",", 1);
-            json_t *ks = json_string(keys[i]);
-            json_text(b, ks);
-            json_decref(ks);
-            sb_add(b, ":", 1);
-            json_text(b, json_object_get(v, keys[i]));
-        }
-        sb_add(b, "}", 1);
-        free(keys);
-    } else if (json_is_array(v)) {
-        sb_add(b, "[", 1);
-        for (size_t i = 0; i < json_array_size(v); i++) {
-            if (i) sb_add(b, ",", 1);
-            json_text(b, json_array_get(v, i));
-        }
-        sb_add(b, "]", 1);
-    } else if (json_is_real(v)) {
-        gp_store_fmt_real_(json_real_value(v), num, sizeof num);
-        sb_add(b, num, strlen(num));
-    } else {
-        char *t = json_dumps(v, JSON_COMPACT | JSON_ENCODE_ANY);
-        if (!t) {
-            b->oom = 1;
-            return;
-        }
-        sb_add(b, t, strlen(t));
-        free(t);
-    }
-}
-
 char *gp_store_json_text_(const json_t *v)
 {
-    struct sbuf b = {0};
-    json_text(&b, v);
-    if (b.oom) {
-        free(b.p);
-        return NULL;
-    }
-    return b.p;
+    return gp_canon_json(v);
 }

@@ -13,6 +13,7 @@
 
 #include <stdio.h>
 
+#include "gp_canon_json.h"
 #include "gp_plugins.h"
 #include <jansson.h>
 
@@ -66,20 +67,7 @@ const struct gp_diag *gp_diags_get(const struct gp_diags *d, size_t i);
  */
 void gp_diags_print(const struct gp_diags *d, FILE *out, int color);
 
-/* ---------------------------------------------------------------------------------------------
- * Canonical JSON (the key pre-image encoding)
- * ------------------------------------------------------------------------------------------- */
-
-/*
- * Encode v canonically: object keys sorted (bytewise), no whitespace, integers as integers,
- * reals in the shortest of %.15g/%.16g/%.17g that reads back exactly, always with '.' or 'e'
- * ("2.0", "-0.0", "1e-300"), strings with JSON escapes (", \, control characters; other bytes
- * as is). Non-finite reals cannot occur (jansson refuses them). Returns a malloc'd string the
- * caller frees, or NULL when out of memory. Thread-safe.
- */
-char *gp_canon_json(const json_t *v);
-/* The shortest round-trip text of a double, as used above, into buf (at least 32 bytes). */
-void gp_canon_double(double x, char *buf, size_t size);
+/* Canonical JSON (gp_canon_json, gp_canon_double): src/util/gp_canon_json.h. */
 
 /* ---------------------------------------------------------------------------------------------
  * Plan
