@@ -44,7 +44,7 @@ GP_TEST(bad_corpus)
     int failures = 0;
     for (size_t i = 0; i < n; i++) {
         char path[1024];
-        snprintf(path, sizeof path, "%s/bad/%s", GP_CORPUS_DIR, names[i]);
+        snprintf(path, sizeof path, "%s/bad/%.255s", GP_CORPUS_DIR, names[i]);
         FILE *f = fopen(path, "r");
         char first[512] = "";
         if (f) {
@@ -89,7 +89,7 @@ GP_TEST(good_corpus)
     int failures = 0;
     for (size_t i = 0; i < n; i++) {
         char path[1024];
-        snprintf(path, sizeof path, "%s/good/%s", GP_CORPUS_DIR, names[i]);
+        snprintf(path, sizeof path, "%s/good/%.255s", GP_CORPUS_DIR, names[i]);
         struct gp_diags *d = gp_diags_create(0);
         struct gp_plan *p = gp_plan_load(path, reg, NULL, d);
         if (!p || gp_plan_task_count(p) == 0) {
