@@ -343,7 +343,7 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
 
 enum gp_store_format {
     GP_STORE_FORMAT_TABLE = 0, /* aligned columns for humans, numbers right-aligned */
-    GP_STORE_FORMAT_CSV,       /* RFC 4180: header line, CRLF, quoted when needed */
+    GP_STORE_FORMAT_CSV,       /* RFC 4180 quoting, header line, LF line ends */
     GP_STORE_FORMAT_JSON,      /* an array of objects, one per row, typed values */
 };
 

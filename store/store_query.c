@@ -434,7 +434,7 @@ static int print_begin(void *ctx, const struct gp_store_row *row)
             if (i) fputc(',', p->out);
             csv_field(p->out, row->names[i]);
         }
-        fputs("\r\n", p->out);
+        fputs("\n", p->out);
         break;
     case GP_STORE_FORMAT_JSON:
         fputc('[', p->out);
@@ -463,7 +463,7 @@ static int print_row(void *ctx, const struct gp_store_row *row)
             if (i) fputc(',', p->out);
             csv_field(p->out, row->text[i]);
         }
-        fputs("\r\n", p->out);
+        fputs("\n", p->out);
         break;
     case GP_STORE_FORMAT_JSON:
         fputs(p->n_rows ? ",\n  {" : "\n  {", p->out);

@@ -92,7 +92,7 @@ static enum gp_status objects(struct gp_store *s, unsigned flags, struct verify 
     sqlite3_finalize(q);
     if (rc == SQLITE_NOMEM) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
     if (rc != SQLITE_DONE) return gp_store_dbfail_(s, err, rc, "reading artifacts");
-    qsort(*refs, *n_refs, sizeof **refs, cmp_str);
+    if (*n_refs) qsort(*refs, *n_refs, sizeof **refs, cmp_str); /* qsort(NULL, 0): UB */
     return GP_OK;
 }
 
@@ -113,7 +113,7 @@ static void orphans(struct gp_store *s, struct verify *v, char **refs, size_t n_
         while ((f = readdir(d2))) {
             if (strlen(f->d_name) != 64 || f->d_name[0] == '.') continue;
             const char *name = f->d_name;
-            if (bsearch(&name, refs, n_refs, sizeof *refs, cmp_str)) continue;
+            if (n_refs && bsearch(&name, refs, n_refs, sizeof *refs, cmp_str)) continue;
             char msg[512];
             snprintf(msg, sizeof msg, "objects/%s/%.80s is not used by any task (gc removes it)",
                      e->d_name, name);

@@ -64,6 +64,9 @@ int cmd_verify(int argc, char **argv);
 int cmd_gc(int argc, char **argv);
 int cmd_store(int argc, char **argv);
 int cmd_design(int argc, char **argv);
+int cmd_export(int argc, char **argv);
+int cmd_report(int argc, char **argv);
+int cmd_worker(int argc, char **argv);
 
 extern const struct gp_cli_command gp_cli_commands[];
 

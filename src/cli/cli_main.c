@@ -5,7 +5,7 @@
 #include <string.h>
 
 const struct gp_cli_command gp_cli_commands[] = {
-    {"run", cmd_run, "FILE [-j N] [--set K=V]... [--keep-going] [--wait]",
+    {"run", cmd_run, "FILE [-j N] [--set K=V]... [--keep-going] [--wait] [--executor local|slurm]",
      "run or resume a pipeline; only what is not cached runs"},
     {"plan", cmd_plan, "FILE [--set K=V]...", "what would run, what is cached, and why"},
     {"status", cmd_status, "", "recent runs and the tasks running, failed or interrupted"},
@@ -23,6 +23,10 @@ const struct gp_cli_command gp_cli_commands[] = {
     {"store", cmd_store, "rebuild", "replay the event log into the projection tables"},
     {"design", cmd_design, "--R-rho Y --c C | --R-d X --R-rho Y | --min-seg --R-rho Y",
      "design queries over the stored c_eq contours (the R_d of a non-segregating mixture)"},
+    {"export", cmd_export, "TASK --xdmf [-o FILE]",
+     "an XDMF sidecar (ParaView, VisIt) for a task's H5MD trajectory"},
+    {"report", cmd_report, "PIPELINE [-o FILE]", "the HTML page of a pipeline's report stage"},
+    {"worker", cmd_worker, "TASK|SPEC", "run one task of a Slurm job (used by --executor slurm)"},
     {NULL, NULL, NULL, NULL},
 };
 

@@ -11,14 +11,16 @@ static const char query_options[] =
     "The views are tasks, params, metrics, lineage, runs, artifacts, sweep, run_tasks and the\n"
     "events table (docs/store.md lists their columns). Writes are refused.\n\n"
     "options:\n"
-    "  --csv           RFC 4180 CSV with a header line\n"
+    "  --csv           CSV (RFC 4180 quoting, LF line ends) with a header line\n"
     "  --json          a JSON array of objects\n";
 
 int cmd_query(int argc, char **argv)
 {
     static const struct option opts[] = {
-        {"csv", no_argument, NULL, 'c'},         {"json", no_argument, NULL, 'J'},
-        {"store", required_argument, NULL, 'S'}, {"help", no_argument, NULL, 'h'},
+        {"csv", no_argument, NULL, 'c'},
+        {"json", no_argument, NULL, 'J'},
+        {"store", required_argument, NULL, 'S'},
+        {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     enum gp_store_format fmt = GP_STORE_FORMAT_TABLE;
@@ -26,11 +28,16 @@ int cmd_query(int argc, char **argv)
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        if (c == 'c') fmt = GP_STORE_FORMAT_CSV;
-        else if (c == 'J') fmt = GP_STORE_FORMAT_JSON;
-        else if (c == 'S') dir = optarg;
-        else if (c == 'h') return gp_cli_usage(stdout, "query", query_options), 0;
-        else return gp_cli_usage(stderr, "query", query_options), 2;
+        if (c == 'c')
+            fmt = GP_STORE_FORMAT_CSV;
+        else if (c == 'J')
+            fmt = GP_STORE_FORMAT_JSON;
+        else if (c == 'S')
+            dir = optarg;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, "query", query_options), 0;
+        else
+            return gp_cli_usage(stderr, "query", query_options), 2;
     }
     if (optind != argc - 1) return gp_cli_usage(stderr, "query", query_options), 2;
     struct gp_store_err err = {{0}};
@@ -52,12 +59,21 @@ static int run_simple(int argc, char **argv, const char *text, const char **dir)
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        if (c == 'S') *dir = optarg;
-        else if (c == 'h') return gp_cli_usage(stdout, argv[0], text), 0;
-        else return gp_cli_usage(stderr, argv[0], text), 2;
+        if (c == 'S')
+            *dir = optarg;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, argv[0], text), 0;
+        else
+            return gp_cli_usage(stderr, argv[0], text), 2;
     }
     if (optind != argc) return gp_cli_usage(stderr, argv[0], text), 2;
     return -1;
+}
+
+static int count_row(void *ctx, const struct gp_store_row *row)
+{
+    *(long *)ctx = row->n > 0 ? (long)row->ival[0] : 0;
+    return 0;
 }
 
 int cmd_status(int argc, char **argv)
@@ -89,6 +105,27 @@ int cmd_status(int argc, char **argv)
             "SELECT substr(key, 1, 12) AS key, label, status, attempts, host, pid, "
             "coalesce(error, '') AS error FROM tasks WHERE status IN ('running', 'failed', "
             "'interrupted') ORDER BY last_seq DESC LIMIT 20",
+            GP_STORE_FORMAT_TABLE, stdout, &err);
+    }
+    long n_slurm = 0;
+    if (rc == GP_OK &&
+        gp_store_query_rows(s,
+                            "SELECT count(*) FROM tasks t JOIN events e ON e.seq = (SELECT "
+                            "max(seq) FROM events WHERE task_key = t.key AND kind = "
+                            "'task_started') WHERE t.status IN ('running', 'failed', "
+                            "'interrupted') AND json_extract(e.payload, '$.slurm_job') IS NOT NULL",
+                            NULL, count_row, &n_slurm, NULL) == GP_OK &&
+        n_slurm > 0) {
+        printf("\nSlurm jobs of those tasks (latest 20):\n");
+        rc = gp_store_query_print(
+            s,
+            "SELECT substr(t.key, 1, 12) AS key, t.label, t.status, json_extract(e.payload, "
+            "'$.slurm_job') AS slurm_job, coalesce((SELECT json_extract(payload, "
+            "'$.slurm_state') FROM events WHERE task_key = t.key AND kind = 'task_failed' AND "
+            "seq > e.seq), '') AS slurm_state FROM tasks t JOIN events e ON e.seq = (SELECT "
+            "max(seq) FROM events WHERE task_key = t.key AND kind = 'task_started') WHERE "
+            "t.status IN ('running', 'failed', 'interrupted') AND json_extract(e.payload, "
+            "'$.slurm_job') IS NOT NULL ORDER BY t.last_seq DESC LIMIT 20",
             GP_STORE_FORMAT_TABLE, stdout, &err);
     }
     gp_store_close(s);
@@ -125,8 +162,10 @@ static const char log_options[] = "options:\n"
 int cmd_log(int argc, char **argv)
 {
     static const struct option opts[] = {
-        {"follow", no_argument, NULL, 'f'},      {"kind", required_argument, NULL, 'K'},
-        {"store", required_argument, NULL, 'S'}, {"help", no_argument, NULL, 'h'},
+        {"follow", no_argument, NULL, 'f'},
+        {"kind", required_argument, NULL, 'K'},
+        {"store", required_argument, NULL, 'S'},
+        {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     const char *dir = NULL, *kind = NULL;
@@ -135,12 +174,18 @@ int cmd_log(int argc, char **argv)
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, "fn:h", opts, NULL)) != -1) {
-        if (c == 'f') follow = 1;
-        else if (c == 'n') n = strtol(optarg, NULL, 10);
-        else if (c == 'K') kind = optarg;
-        else if (c == 'S') dir = optarg;
-        else if (c == 'h') return gp_cli_usage(stdout, "log", log_options), 0;
-        else return gp_cli_usage(stderr, "log", log_options), 2;
+        if (c == 'f')
+            follow = 1;
+        else if (c == 'n')
+            n = strtol(optarg, NULL, 10);
+        else if (c == 'K')
+            kind = optarg;
+        else if (c == 'S')
+            dir = optarg;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, "log", log_options), 0;
+        else
+            return gp_cli_usage(stderr, "log", log_options), 2;
     }
     if (optind != argc) return gp_cli_usage(stderr, "log", log_options), 2;
     if (kind)

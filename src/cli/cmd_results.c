@@ -176,7 +176,7 @@ static void print_json_string(const char *s)
 }
 
 static const char results_text[] = "options:\n"
-                                   "  --csv           RFC 4180 CSV with a header line\n"
+                                   "  --csv           CSV (RFC 4180 quoting, LF line ends) with a header line\n"
                                    "  --json          a JSON array of objects\n";
 
 int cmd_results(int argc, char **argv)
@@ -262,13 +262,13 @@ int cmd_results(int argc, char **argv)
             if (col) putchar(',');
             print_csv_field(r.columns[col]);
         }
-        printf("\r\n");
+        printf("\n");
         for (size_t p = 0; p < n_pts; p++) {
             for (size_t col = 0; col < r.n_columns; col++) {
                 if (col) putchar(',');
                 print_csv_field(m[p * r.n_columns + col] ? m[p * r.n_columns + col] : "");
             }
-            printf("\r\n");
+            printf("\n");
         }
     } else if (fmt == 2) {
         printf("[");

@@ -14,6 +14,8 @@ struct run_args {
     size_t n_sets;
     int cores;
     int keep_going, wait, deep;
+    enum gp_exec_executor executor;
+    struct gp_exec_slurm slurm;
 };
 
 static const char run_options[] =
@@ -23,7 +25,16 @@ static const char run_options[] =
     "                    (mix.R_d=2); repeatable\n"
     "  -k, --keep-going  after a failure, go on with independent tasks\n"
     "  --wait            wait for another run on the same store instead of refusing\n"
-    "  --verify-cache    re-hash cached artifacts before reusing them\n";
+    "  --verify-cache    re-hash cached artifacts before reusing them\n"
+    "  --executor E      local (default; or $GRANPIPE_EXECUTOR) or slurm: one Slurm job\n"
+    "                    array per node (docs/slurm.md); with slurm:\n"
+    "  --partition P, --account A, --time T, --mem M, --cpus-per-task N\n"
+    "                    sbatch options for every job (default --time: resources.timeout\n"
+    "                    plus a minute; --cpus-per-task: resources.threads)\n"
+    "  --throttle N      at most N elements of each array at once (%N)\n"
+    "  --no-requeue      Slurm never requeues a job itself (the default; --requeue allows\n"
+    "                    it); granpipe resubmits after NODE_FAIL, PREEMPTED or a vanished job\n"
+    "  --resubmit N      at most N such resubmissions per task (default 2)\n";
 
 static const char plan_options[] =
     "options:\n"
@@ -34,16 +45,33 @@ static const char plan_options[] =
 static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *rc)
 {
     static const struct option opts[] = {
-        {"jobs", required_argument, NULL, 'j'}, {"set", required_argument, NULL, 's'},
-        {"keep-going", no_argument, NULL, 'k'}, {"wait", no_argument, NULL, 'w'},
-        {"verify-cache", no_argument, NULL, 'V'}, {"store", required_argument, NULL, 'S'},
-        {"verbose", no_argument, NULL, 'v'},     {"help", no_argument, NULL, 'h'},
+        {"jobs", required_argument, NULL, 'j'},
+        {"set", required_argument, NULL, 's'},
+        {"keep-going", no_argument, NULL, 'k'},
+        {"wait", no_argument, NULL, 'w'},
+        {"verify-cache", no_argument, NULL, 'V'},
+        {"store", required_argument, NULL, 'S'},
+        {"verbose", no_argument, NULL, 'v'},
+        {"help", no_argument, NULL, 'h'},
+        {"executor", required_argument, NULL, 'E'},
+        {"partition", required_argument, NULL, 'P'},
+        {"account", required_argument, NULL, 'A'},
+        {"time", required_argument, NULL, 'T'},
+        {"mem", required_argument, NULL, 'M'},
+        {"cpus-per-task", required_argument, NULL, 'C'},
+        {"throttle", required_argument, NULL, 'R'},
+        {"no-requeue", no_argument, NULL, 'n'},
+        {"requeue", no_argument, NULL, 'q'},
+        {"resubmit", required_argument, NULL, 'B'},
         {NULL, 0, NULL, 0},
     };
     const int is_run = strcmp(argv[0], "run") == 0;
     a->sets = calloc((size_t)argc + 1, sizeof *a->sets);
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     a->cores = ncpu > 0 ? (int)ncpu : 1;
+    a->slurm.max_resubmit = -1;
+    const char *env_exec = getenv("GRANPIPE_EXECUTOR");
+    if (env_exec && !strcmp(env_exec, "slurm")) a->executor = GP_EXEC_SLURM;
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, is_run ? "j:kh" : "vh", opts, NULL)) != -1) {
@@ -76,6 +104,49 @@ static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *r
         case 'v':
             *verbose = 1;
             break;
+        case 'E':
+            if (!strcmp(optarg, "local") || !strcmp(optarg, "slurm")) {
+                a->executor = strcmp(optarg, "slurm") ? GP_EXEC_LOCAL : GP_EXEC_SLURM;
+                break;
+            }
+            *rc = gp_cli_fail("--executor is 'local' or 'slurm', not '%s'", optarg);
+            return -1;
+        case 'P':
+            a->slurm.partition = optarg;
+            break;
+        case 'A':
+            a->slurm.account = optarg;
+            break;
+        case 'T':
+            a->slurm.time = optarg;
+            break;
+        case 'M':
+            a->slurm.mem = optarg;
+            break;
+        case 'n':
+            a->slurm.requeue = 0;
+            break;
+        case 'q':
+            a->slurm.requeue = 1;
+            break;
+        case 'C':
+        case 'R':
+        case 'B': {
+            char *end;
+            long v = strtol(optarg, &end, 10);
+            if (*end || v < 0 || v > 100000 || (c == 'C' && v < 1)) {
+                *rc = gp_cli_fail("--%s takes a number, not '%s'",
+                                  c == 'C'   ? "cpus-per-task"
+                                  : c == 'R' ? "throttle"
+                                             : "resubmit",
+                                  optarg);
+                return -1;
+            }
+            if (c == 'C') a->slurm.cpus_per_task = (int)v;
+            if (c == 'R') a->slurm.throttle = (int)v;
+            if (c == 'B') a->slurm.max_resubmit = (int)v;
+            break;
+        }
         case 'h':
             gp_cli_usage(stdout, argv[0], is_run ? run_options : plan_options);
             *rc = 0;
@@ -120,6 +191,12 @@ int cmd_run(int argc, char **argv)
         };
         const char *grace = getenv("GRANPIPE_KILL_GRACE");
         if (grace) opt.kill_grace_s = atof(grace);
+        /* tuning for tests and slow file systems (docs/slurm.md) */
+        const char *poll = getenv("GRANPIPE_SLURM_POLL"), *sg = getenv("GRANPIPE_SLURM_GRACE");
+        if (poll) sscanf(poll, "%lf,%lf", &a.slurm.poll_min_s, &a.slurm.poll_max_s);
+        if (sg) a.slurm.grace_s = atof(sg);
+        opt.executor = a.executor;
+        opt.slurm = &a.slurm;
         rc = gp_exec_run(plan, store, &opt, NULL);
     }
     gp_store_close(store);
@@ -171,8 +248,8 @@ int cmd_plan(int argc, char **argv)
     struct gp_plan *plan = reg ? gp_cli_plan(a.file, reg, a.sets) : NULL;
     if (!plan) goto out;
     size_t n = gp_plan_task_count(plan);
-    printf("pipeline '%s' (%s): %zu task%s in %zu node%s\n", gp_plan_name(plan),
-           gp_plan_path(plan), n, n == 1 ? "" : "s", gp_plan_node_count(plan),
+    printf("pipeline '%s' (%s): %zu task%s in %zu node%s\n", gp_plan_name(plan), gp_plan_path(plan),
+           n, n == 1 ? "" : "s", gp_plan_node_count(plan),
            gp_plan_node_count(plan) == 1 ? "" : "s");
     struct gp_store *store = NULL;
     struct gp_store_err err = {{0}};

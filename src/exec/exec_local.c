@@ -9,12 +9,12 @@
  * point leaves either no success record (the task runs again; its objects are reused by hash)
  * or a complete one.
  */
+#include "exec_coord.h"
 #include "exec_progress.h"
 #include "exec_spawner.h"
 #include "exec_task.h"
 #include "gp_exec.h"
 
-#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <jansson.h>
@@ -85,9 +85,7 @@ static void on_stop_signal(int sig)
 
 static double mono(void)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    return gp_coord_mono();
 }
 
 const char *gp_exec_version(void)
@@ -133,43 +131,7 @@ static void flush(struct coord *c, double max_age)
     }
 }
 
-static json_t *sweep_json(const struct gp_plan_task *t)
-{
-    json_t *o = json_object();
-    for (size_t i = 0; i < t->n_values; i++)
-        json_object_set(o, t->values[i].name, t->values[i].json);
-    return o;
-}
-
-static json_t *planned_payload(const struct coord *c, const struct gp_plan_task *t)
-{
-    json_t *inputs = json_object();
-    for (size_t i = 0; i < t->n_inputs; i++) {
-        json_t *keys = json_array();
-        for (size_t j = 0; j < t->inputs[i].n; j++)
-            json_array_append_new(keys, json_string(gp_plan_task(c->plan, t->inputs[i].tasks[j])->key));
-        json_object_set_new(inputs, t->inputs[i].port, keys);
-    }
-    return json_pack("{s:s,s:s,s:s,s:s,s:o,s:o,s:o,s:o,s:s}", "stage", t->desc->name,
-                     "stage_version", t->desc->version, "node", t->node, "label", t->label,
-                     "preimage", json_loads(t->preimage_json, 0, NULL), "params",
-                     json_loads(t->params_json, 0, NULL), "sweep", sweep_json(t), "inputs",
-                     inputs, "library", t->library ? t->library : "");
-}
-
 /* --- start of a run: reconcile, classify, cache ------------------------------------------- */
-
-static void make_run_id(struct coord *c)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    struct tm tm;
-    gmtime_r(&ts.tv_sec, &tm);
-    char stamp[32];
-    strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &tm);
-    snprintf(c->run_id, sizeof c->run_id, "%s-%05ld-%04lx", stamp, (long)getpid() % 100000,
-             (long)(ts.tv_nsec >> 10) & 0xffff);
-}
 
 static int reconcile_unfinished(struct coord *c)
 {
@@ -263,7 +225,7 @@ static int plan_cache(struct coord *c)
             break;
         }
         j->attempt = rec.attempts;
-        if (rec.status == GP_STORE_TASK_UNKNOWN) emit(c, "task_planned", j->t->key, planned_payload(c, j->t));
+        if (rec.status == GP_STORE_TASK_UNKNOWN) emit(c, "task_planned", j->t->key, gp_coord_planned_payload(c->plan, j->t));
         gp_store_task_rec_free(&rec);
         gp_progress_add_pending(c->progress, j->t->desc->name);
     }
@@ -303,14 +265,6 @@ static const struct gp_store_artifact *artifact_of(const struct job *j, const ch
 static int mkdir_p1(const char *path)
 {
     return mkdir(path, 0755) == 0 || errno == EEXIST ? 0 : -1;
-}
-
-static char *path_join(const char *dir, const char *name, const char *ext)
-{
-    size_t n = strlen(dir) + strlen(name) + strlen(ext) + 3;
-    char *p = malloc(n);
-    if (p) snprintf(p, n, "%s/%s.%s", dir, name, ext);
-    return p;
 }
 
 /* The request for job j: its attempt directory, scratch directory, log and the object paths of
@@ -460,87 +414,16 @@ static void fail_job(struct coord *c, struct job *j, json_t *payload, const char
     if (c->opt->keep_going) skip_downstream(c, j);
 }
 
-static char *log_tail(const char *path, size_t max_lines)
-{
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return strdup("");
-    char buf[4096];
-    off_t end = lseek(fd, 0, SEEK_END);
-    off_t start = end > (off_t)sizeof buf - 1 ? end - (off_t)sizeof buf + 1 : 0;
-    ssize_t got = pread(fd, buf, sizeof buf - 1, start);
-    close(fd);
-    if (got < 0) got = 0;
-    buf[got] = '\0';
-    size_t lines = 0;
-    char *p = buf + got;
-    while (p > buf) {
-        p--;
-        if (*p == '\n' && p != buf + got - 1 && ++lines == max_lines) {
-            p++;
-            break;
-        }
-    }
-    return strdup(p);
-}
-
-/* Remove a directory that holds only files (attempt and scratch directories). */
-static void rm_tree_shallow(const char *dir)
-{
-    char path[4200];
-    DIR *d = opendir(dir);
-    if (d) {
-        struct dirent *e;
-        while ((e = readdir(d)))
-            if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) {
-                snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-                unlink(path);
-            }
-        closedir(d);
-    }
-    rmdir(dir);
-}
-
 static void succeed_job(struct coord *c, struct job *j, json_t *outcome, double wall)
 {
     const struct gp_stage_desc *d = j->t->desc;
-    json_t *arts = json_array();
-    size_t n_out = 0;
-    for (const struct gp_port_spec *p = d->ports; p->name; p++) n_out += p->dir == GP_PORT_OUT;
-    j->arts = calloc(n_out ? n_out : 1, sizeof *j->arts);
-    j->n_arts = 0;
-    for (const struct gp_port_spec *p = d->ports; p->name && j->arts; p++) {
-        if (p->dir != GP_PORT_OUT) continue;
-        char *path = path_join(c->slots[j->slot].attempt_dir, p->name, p->format);
-        struct stat st;
-        if (!path || stat(path, &st) != 0) {
-            free(path);
-            if (p->flags & GP_PORT_OPTIONAL) continue;
-            char msg[256];
-            snprintf(msg, sizeof msg, "the stage did not write its output '%s'", p->name);
-            json_decref(arts);
-            fail_job(c, j, json_pack("{s:s,s:s}", "status", "EFORMAT", "error", msg), msg, wall);
-            return;
-        }
-        struct gp_store_artifact *a = &j->arts[j->n_arts];
-        struct gp_store_err err = {{0}};
-        int rc = gp_store_object_put(c->store, path, p->format, a->sha256, &a->size, &err);
-        free(path);
-        if (rc != GP_OK) {
-            char msg[700];
-            snprintf(msg, sizeof msg, "output '%s': %s", p->name, err.msg);
-            json_decref(arts);
-            fail_job(c, j,
-                     json_pack("{s:s,s:s}", "status", rc == GP_EFORMAT ? "EFORMAT" : "EIO", "error",
-                               msg),
-                     msg, wall);
-            return;
-        }
-        snprintf(a->port, sizeof a->port, "%s", p->name);
-        snprintf(a->format, sizeof a->format, "%s", p->format);
-        j->n_arts++;
-        json_array_append_new(arts, json_pack("{s:s,s:s,s:I,s:s}", "port", a->port, "sha256",
-                                              a->sha256, "size", (json_int_t)a->size, "format",
-                                              a->format));
+    json_t *arts = NULL;
+    const char *status = NULL;
+    char msg[700];
+    if (gp_coord_collect_outputs(c->store, d, c->slots[j->slot].attempt_dir, &j->arts, &j->n_arts,
+                                 &arts, &status, msg, sizeof msg) != 0) {
+        fail_job(c, j, json_pack("{s:s,s:s}", "status", status, "error", msg), msg, wall);
+        return;
     }
     json_t *metrics = json_object_get(outcome, "metrics");
     emit(c, "task_succeeded", j->t->key,
@@ -551,30 +434,7 @@ static void succeed_job(struct coord *c, struct job *j, json_t *outcome, double 
     gp_progress_finished(c->progress, j->slot, d->name, j->t->label, GP_PROGRESS_RAN, wall, NULL);
     char scratch[4096];
     snprintf(scratch, sizeof scratch, "%s/scratch/%s", gp_store_dir(c->store), j->t->key);
-    rm_tree_shallow(scratch);
-}
-
-static const char *signal_name(int sig)
-{
-    switch (sig) {
-    case SIGSEGV:
-        return "SIGSEGV";
-    case SIGABRT:
-        return "SIGABRT";
-    case SIGBUS:
-        return "SIGBUS";
-    case SIGFPE:
-        return "SIGFPE";
-    case SIGILL:
-        return "SIGILL";
-    case SIGKILL:
-        return "SIGKILL";
-    case SIGTERM:
-        return "SIGTERM";
-    case SIGINT:
-        return "SIGINT";
-    }
-    return "signal";
+    gp_coord_rm_tree_shallow(scratch);
 }
 
 /* A running job ends: give back its cores, its progress pipe and its slot. */
@@ -619,10 +479,10 @@ static void ingest(struct coord *c, struct job *j, int wstatus)
             json_object_set_new(p, "status", json_string("ETIMEDOUT"));
         } else if (WIFSIGNALED(wstatus)) {
             int sig = WTERMSIG(wstatus);
-            snprintf(msg, sizeof msg, "crashed with %s%s%s", signal_name(sig), err ? ": " : "",
+            snprintf(msg, sizeof msg, "crashed with %s%s%s", gp_coord_signal_name(sig), err ? ": " : "",
                      err ? err : "");
             json_object_set_new(p, "signal", json_integer(sig));
-            json_object_set_new(p, "signal_name", json_string(signal_name(sig)));
+            json_object_set_new(p, "signal_name", json_string(gp_coord_signal_name(sig)));
             json_object_set_new(p, "status", json_string("EINTERNAL"));
         } else {
             snprintf(msg, sizeof msg, "%s", err ? err : "the task exited without an outcome");
@@ -630,7 +490,7 @@ static void ingest(struct coord *c, struct job *j, int wstatus)
             json_object_set_new(p, "status", json_string(status ? status : "EINTERNAL"));
         }
         json_object_set_new(p, "error", json_string(msg));
-        char *tail = log_tail(log_path, 20);
+        char *tail = gp_coord_log_tail(log_path, 20);
         json_object_set_new(p, "log_tail", json_string(tail ? tail : ""));
         free(tail);
         char shown[5200];
@@ -638,7 +498,7 @@ static void ingest(struct coord *c, struct job *j, int wstatus)
         fail_job(c, j, p, shown, wall);
     }
     json_decref(outcome);
-    rm_tree_shallow(attempt_dir);
+    gp_coord_rm_tree_shallow(attempt_dir);
     release_running(c, j);
 }
 
@@ -772,22 +632,10 @@ static void loop(struct coord *c)
     free(who);
 }
 
-static void host_name(char *buf, size_t size)
-{
-    if (gethostname(buf, size) != 0) snprintf(buf, size, "localhost");
-    buf[size - 1] = '\0';
-}
-
-static json_t *argv_json(const struct gp_exec_options *opt)
-{
-    json_t *a = json_array();
-    for (int i = 0; i < opt->argc; i++) json_array_append_new(a, json_string(opt->argv[i]));
-    return a;
-}
-
 int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
                 const struct gp_exec_options *opt, struct gp_exec_summary *sum)
 {
+    if (opt->executor == GP_EXEC_SLURM) return gp_exec_run_slurm(plan, store, opt, sum);
     struct coord c = {0};
     c.plan = plan;
     c.store = store;
@@ -797,8 +645,8 @@ int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
     c.jobs = calloc(c.n ? c.n : 1, sizeof *c.jobs);
     c.slots = calloc(c.n_slots, sizeof *c.slots);
     c.progress = gp_progress_create(opt->out, opt->tty, c.n, c.n_slots);
-    host_name(c.host, sizeof c.host);
-    make_run_id(&c);
+    gp_coord_host(c.host, sizeof c.host);
+    gp_coord_run_id(c.run_id, sizeof c.run_id);
     double t0 = mono();
     int rc = 2;
     if (!c.jobs || !c.slots || !c.progress || build_graph(&c) != 0) goto out;
@@ -817,7 +665,7 @@ int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
 
     emit(&c, "run_started", NULL,
          json_pack("{s:s,s:s,s:o,s:s,s:I,s:s,s:I}", "pipeline", gp_plan_name(plan), "file",
-                   gp_plan_path(plan), "argv", argv_json(opt), "host", c.host, "pid",
+                   gp_plan_path(plan), "argv", gp_coord_argv_json(opt->argc, opt->argv), "host", c.host, "pid",
                    (json_int_t)getpid(), "granpipe", GP_VERSION, "n_tasks", (json_int_t)c.n));
     gp_store_set_group_sync(store, 1);
     if (reconcile_unfinished(&c) == 0 && plan_cache(&c) == 0) {

@@ -10,6 +10,7 @@
 #define GP_EXEC_H
 
 #include "gp_pipeline.h"
+#include "gp_plugins.h"
 #include "gp_store.h"
 
 #include <stdio.h>
@@ -34,7 +35,31 @@ const char *gp_exec_reason_text(enum gp_exec_reason r);
 int gp_exec_classify(const struct gp_plan *plan, struct gp_store *store, int deep,
                      enum gp_exec_reason *reasons, struct gp_store_err *err);
 
+/* Where tasks run. */
+enum gp_exec_executor {
+    GP_EXEC_LOCAL = 0, /* forked processes on this machine (exec_local.c) */
+    GP_EXEC_SLURM = 1, /* one `granpipe worker` per task in Slurm job arrays (exec_slurm.c) */
+};
+
+/* Slurm submission and tracking (docs/slurm.md). Zero/NULL fields take the defaults noted. */
+struct gp_exec_slurm {
+    const char *partition; /* --partition (NULL: the cluster's default) */
+    const char *account;   /* --account (NULL: none) */
+    const char *mem;       /* --mem, e.g. "4G" (NULL: the partition's default) */
+    const char *time;      /* --time for every job (NULL: resources.timeout + 1 min, else none) */
+    int cpus_per_task;     /* --cpus-per-task (0: the task's resources.threads) */
+    int throttle;          /* at most N elements of an array at once (`%N`; 0: no limit) */
+    int requeue;           /* let Slurm requeue jobs itself (default 0: --no-requeue) */
+    int max_resubmit;      /* resubmissions after NODE_FAIL/PREEMPTED/BOOT_FAIL/vanished (-1: 2) */
+    double poll_min_s;     /* squeue polling backoff: first interval (0: 1 s) ... */
+    double poll_max_s;     /* ... growing to this while nothing changes (0: 30 s) */
+    double grace_s;        /* wait for an outcome file after a job ended or vanished (0: 60 s) */
+    const char *worker;    /* the granpipe executable jobs run (NULL: this process's own) */
+};
+
 struct gp_exec_options {
+    enum gp_exec_executor executor;
+    const struct gp_exec_slurm *slurm; /* with GP_EXEC_SLURM; NULL: all defaults */
     int cores;           /* core budget (-j); a task takes resources.threads of it; >= 1 */
     int keep_going;      /* on failure, go on with independent tasks; dependents are skipped */
     int deep_verify;     /* re-hash cached artifacts before reusing them */
@@ -58,6 +83,22 @@ struct gp_exec_summary {
  */
 int gp_exec_run(const struct gp_plan *plan, struct gp_store *store,
                 const struct gp_exec_options *opt, struct gp_exec_summary *sum);
+
+/*
+ * The Slurm coordinator behind gp_exec_run(): the same contract and exit statuses, except that
+ * a signal stops the coordinator only: queued and running jobs go on, and the next run adopts
+ * them (130 is returned).
+ */
+int gp_exec_run_slurm(const struct gp_plan *plan, struct gp_store *store,
+                      const struct gp_exec_options *opt, struct gp_exec_summary *sum);
+
+/*
+ * `granpipe worker`: run the task described by the spec file at spec_path (written by the Slurm
+ * coordinator) in a child process, write its outcome file and, last, its exit file (both
+ * atomically and fsynced), and return the process exit status (0 when the task succeeded).
+ * Never opens the store. Messages go to err.
+ */
+int gp_exec_worker(const char *spec_path, const struct gp_plugins *reg, FILE *err);
 
 /* The granpipe version string recorded in events and artifacts. */
 const char *gp_exec_version(void);

@@ -122,8 +122,8 @@ GP_TEST(csv_output)
                           "FROM params WHERE name = 'R_rho'",
                           GP_STORE_FORMAT_CSV, &st, &err);
     GP_ASSERT_MSG(st == GP_OK, "%s", err.msg);
-    GP_ASSERT_STREQ(out, "label,name,value,one,nul,q\r\n"
-                         "\"mix[R_rho=2,c=0.1]\",R_rho,2.0,1,,\"a\"\"b\"\r\n");
+    GP_ASSERT_STREQ(out, "label,name,value,one,nul,q\n"
+                         "\"mix[R_rho=2,c=0.1]\",R_rho,2.0,1,,\"a\"\"b\"\n");
     free(out);
 }
 

@@ -1,0 +1,4 @@
+# expect: 5:1 YAML syntax error
+name: broken
+stages:
+  a: { use: test.toy

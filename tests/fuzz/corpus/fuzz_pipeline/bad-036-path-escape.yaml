@@ -1,0 +1,5 @@
+# expect: 5:19 is outside the workspace
+stages:
+  a:
+    use: test.toy
+    with: { file: ../../../etc/passwd }
