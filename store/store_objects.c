@@ -60,6 +60,14 @@ static enum gp_status check_format(int fd, const char *path, const char *format,
     return GP_OK;
 }
 
+/* Was the file written after it was stored? Storing writes, then chmods and renames, so an
+ * untouched object has mtime < ctime; a later write moves both to the same instant. */
+static int modified_after_store(const struct stat *sb)
+{
+    return sb->st_mtim.tv_sec > sb->st_ctim.tv_sec ||
+           (sb->st_mtim.tv_sec == sb->st_ctim.tv_sec && sb->st_mtim.tv_nsec >= sb->st_ctim.tv_nsec);
+}
+
 enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, const char *format,
                                    char out_hex[65], uint64_t *out_size, struct gp_store_err *err)
 {
@@ -97,8 +105,9 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
         goto out;
     }
     struct stat ob;
-    if (stat(dst, &ob) == 0 && S_ISREG(ob.st_mode) && (uint64_t)ob.st_size == size) {
-        /* dedup: the same content is already stored */
+    if (stat(dst, &ob) == 0 && S_ISREG(ob.st_mode) && (uint64_t)ob.st_size == size &&
+        !modified_after_store(&ob)) {
+        /* dedup: the same content is already stored (a modified copy is replaced below) */
         unlink(tmp_path);
     } else {
         if (fchmod(fd, 0444) != 0) {
@@ -148,7 +157,10 @@ enum gp_status gp_store_object_check(const struct gp_store *s, const char *hex, 
         return gp_store_fail_(err, GP_EFORMAT,
                               "store: object %s has %llu bytes, %llu were recorded", hex,
                               (unsigned long long)sb.st_size, (unsigned long long)size);
-    if (!deep) return GP_OK;
+    /* A modified object (or any on a file system with coarse timestamps) is re-hashed even
+     * without `deep`: a corrupted artifact of the right size is never reused silently, at no
+     * cost for untouched ones. */
+    if (!deep && !modified_after_store(&sb)) return GP_OK;
     char got[GP_SHA256_HEX_LEN + 1];
     uint64_t n = 0;
     if (gp_sha256_file(path, got, &n) != 0)

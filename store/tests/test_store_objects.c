@@ -131,10 +131,11 @@ GP_TEST(verify_finds_corrupt_truncated_and_missing)
     GP_ASSERT_EQ_INT(k.n[GP_STORE_PROBLEM_HASH], 1);
     GP_ASSERT_EQ_INT(k.n[GP_STORE_PROBLEM_SIZE], 1);
     GP_ASSERT_EQ_INT(k.n[GP_STORE_PROBLEM_MISSING], 1);
-    /* quick mode does not re-hash */
+    /* quick mode re-hashes only objects modified after they were stored: the corrupted one was */
     memset(&k, 0, sizeof k);
     GP_ASSERT_EQ_INT(gp_store_verify(s, GP_STORE_VERIFY_QUICK, on_problem, &k, &n, &err), GP_OK);
-    GP_ASSERT_EQ_INT(n, 2);
+    GP_ASSERT_EQ_INT(n, 3);
+    GP_ASSERT_EQ_INT(k.n[GP_STORE_PROBLEM_HASH], 1);
     /* a damaged object is replaced by the next put of the right content */
     GP_ASSERT_EQ_INT(st_put_text(s, "again.json", texts[1], hex[1]), 0);
     GP_ASSERT_EQ_INT(gp_store_object_check(s, hex[1], strlen(texts[1]), 1, &err), GP_OK);

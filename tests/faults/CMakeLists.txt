@@ -23,16 +23,8 @@ if(NOT GP_SANITIZE)
 endif()
 add_custom_target(gp_fault_tools ALL DEPENDS gp_iofail gpfaultstage_test_allocs)
 
-# Known bug (reported, owned by src/exec): `granpipe run` reuses a cached artifact whose content
-# was damaged without changing its size (the cache check compares sizes unless --deep). While it is
-# open, test_security.sh reports it as KNOWN BUG instead of failing; set OFF to see it fail.
-option(GP_TOLERATE_KNOWN_BUGS "report known, open bugs in the fault tests instead of failing" ON)
-set(gp_known_bugs "")
-if(GP_TOLERATE_KNOWN_BUGS)
-  set(gp_known_bugs ";GP_KNOWN_BUG_SAME_SIZE_REUSE=1")
-endif()
 foreach(t alloc_faults io_faults security)
   add_test(NAME faults_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.sh)
   set_tests_properties(faults_${t} PROPERTIES LABELS faults TIMEOUT 600
-    ENVIRONMENT "GP=$<TARGET_FILE:granpipe>;GRANPIPE_STAGE_PATH=${GP_FAULT_STAGE_DIR}:${GP_TEST_STAGE_DIR}:${GP_STAGE_BUILD_DIR};GP_TEST_SRC=${PROJECT_SOURCE_DIR}/tests/exec;GP_IOFAIL_SO=$<TARGET_FILE:gp_iofail>;GP_TEST_STAGE_DIR=${GP_TEST_STAGE_DIR};GP_STAGE_BUILD_DIR=${GP_STAGE_BUILD_DIR}${gp_known_bugs}")
+    ENVIRONMENT "GP=$<TARGET_FILE:granpipe>;GRANPIPE_STAGE_PATH=${GP_FAULT_STAGE_DIR}:${GP_TEST_STAGE_DIR}:${GP_STAGE_BUILD_DIR};GP_TEST_SRC=${PROJECT_SOURCE_DIR}/tests/exec;GP_IOFAIL_SO=$<TARGET_FILE:gp_iofail>;GP_TEST_STAGE_DIR=${GP_TEST_STAGE_DIR};GP_STAGE_BUILD_DIR=${GP_STAGE_BUILD_DIR}")
 endforeach()

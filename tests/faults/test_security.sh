@@ -94,14 +94,9 @@ printf 'X' | dd of="$o" bs=1 seek=3 conv=notrunc 2>/dev/null
 grep -Eqi "hash|sha|corrupt|damaged" v.out || fail "verify: unclear message for a corrupted artifact: $(cat v.out)"
 ok "a corrupted same-size artifact: verify reports it"
 "$GP" run m.yaml >m3.log 2>&1 || fail "run after corruption: $(tail -3 m3.log)"
-if grep -q "1 ran" m3.log; then
-  store_ok "after the corrupted artifact was recomputed"
-  ok "a corrupted same-size artifact is recomputed by run, not reused"
-elif [ -n "${GP_KNOWN_BUG_SAME_SIZE_REUSE:-}" ]; then
-  echo "  KNOWN BUG: run reused a same-size corrupted artifact (cache check is size-only without --deep)"
-else
-  fail "run reused a corrupted artifact of the right size (the cache check only compares sizes): $(tail -1 m3.log)"
-fi
+grep -q "1 ran" m3.log || fail "run reused a corrupted artifact of the right size: $(tail -1 m3.log)"
+store_ok "after the corrupted artifact was recomputed"
+ok "a corrupted same-size artifact is recomputed by run, not reused"
 
 # --- damaged database: reported, never a crash
 "$GP" run m.yaml >/dev/null 2>&1
