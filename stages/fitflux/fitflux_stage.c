@@ -116,10 +116,12 @@ static int fitflux_run(void *state)
                 goto done;
             }
         }
-        memcpy(c + n, ff.s_c, ff.n_samples * sizeof *c);
-        memcpy(phi + n, ff.s_phi, ff.n_samples * sizeof *phi);
-        memcpy(sp + n, ff.s_species, ff.n_samples * sizeof *sp);
-        n += ff.n_samples;
+        if (ff.n_samples) { /* c is still NULL when no input has samples yet */
+            memcpy(c + n, ff.s_c, ff.n_samples * sizeof *c);
+            memcpy(phi + n, ff.s_phi, ff.n_samples * sizeof *phi);
+            memcpy(sp + n, ff.s_species, ff.n_samples * sizeof *sp);
+            n += ff.n_samples;
+        }
         json_array_append_new(feeds, json_pack("{s:f, s:I, s:s}", "c_bar",
                                                isfinite(ff.c_bar) ? ff.c_bar : -1.0,
                                                (const char *)"n_samples", (json_int_t)ff.n_samples,

@@ -264,8 +264,11 @@ GP_TEST(lookup_cache_and_unfinished)
     GP_ASSERT_EQ_INT(gp_store_preimage_diff("{\"a\":{\"b\":[1,2]},\"c\":1}",
                                             "{\"a\":{\"b\":[1,3]},\"d\":1}", NULL, NULL),
                      3);
+    free(ck);
+    free(cpre);
     GP_ASSERT_EQ_INT(gp_store_closest(s, "nostage", pre, NULL, &ck, &cpre, &nd, &err),
                      GP_ENOTFOUND);
+    free(pre);
     GP_ASSERT_EQ_INT(gp_store_preimage(s, "nokey", &pre, NULL, &err), GP_ENOTFOUND);
     free(pre);
     free(stage);

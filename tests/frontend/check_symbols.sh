@@ -10,7 +10,9 @@ for dir in "$@"; do
     count=$((count + 1))
     extra=$(nm -D --defined-only "$so" | awk '{print $NF}' | grep -v '^gp_stage_descriptor$' \
             | grep -v '^_init$' | grep -v '^_fini$' | grep -v '^_edata$' | grep -v '^_end$' \
-            | grep -v '^__bss_start$')
+            | grep -v '^__bss_start$' | grep -v '^__st[a-z]*___sancov_')
+    # (__start/__stop___sancov_*: section bounds the linker emits in coverage-instrumented
+    # fuzzing builds, not symbols of ours)
     if [ -n "$extra" ]; then
       echo "$so exports more than gp_stage_descriptor:" $extra
       status=1

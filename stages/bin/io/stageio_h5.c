@@ -157,6 +157,8 @@ int gp_h5_write_1d(hid_t f, const char *path, size_t n, const double *v, const c
     return gp_h5_write(f, path, H5T_NATIVE_DOUBLE, 1, &d, v, unit);
 }
 
+#define GP_H5_MAX_BYTES ((size_t)1 << 36) /* 64 GiB */
+
 static int stageio_read(hid_t f, const char *path, hid_t mtype, size_t esize, void **out,
                         hsize_t dims[4], int *rank, size_t *count)
 {
@@ -170,9 +172,15 @@ static int stageio_read(hid_t f, const char *path, hid_t mtype, size_t esize, vo
     int rc = -1;
     if (r >= 0 && r <= 4) {
         H5Sget_simple_extent_dims(s, dd, NULL);
+        /* The dimensions come from the file: refuse element counts whose byte size would
+         * overflow or exceed what any artifact of ours holds (a hostile or damaged file). */
         size_t n = 1;
-        for (int i = 0; i < r; i++) n *= (size_t)dd[i];
-        void *buf = malloc(n ? n * esize : 1);
+        int ok = 1;
+        for (int i = 0; i < r && ok; i++) {
+            if (dd[i] && n > GP_H5_MAX_BYTES / esize / (size_t)dd[i]) ok = 0;
+            n *= (size_t)dd[i];
+        }
+        void *buf = ok ? malloc(n ? n * esize : 1) : NULL;
         if (buf && H5Dread(d, mtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf) >= 0) {
             *out = buf;
             if (dims) memcpy(dims, dd, sizeof dd);

@@ -257,6 +257,24 @@ static int mock_set(const struct gp_param_spec *p, char *cfg, const char *text)
     }
 }
 
+/* Free what mock_set allocated into cfg (strings and lists), then cfg itself. */
+static void cfg_free(const struct gp_stage_desc *d, char *cfg)
+{
+    for (const struct gp_param_spec *p = d->params; cfg && p && p->name; p++) {
+        if (p->type == GP_PARAM_LIST) {
+            struct gp_double_list l;
+            memcpy(&l, cfg + p->offset, sizeof l);
+            free((void *)l.v);
+        } else if (p->type == GP_PARAM_STRING || p->type == GP_PARAM_ENUM ||
+                   p->type == GP_PARAM_PATH) {
+            char *v;
+            memcpy(&v, cfg + p->offset, sizeof v);
+            free(v);
+        }
+    }
+    free(cfg);
+}
+
 int gp_mock_run(struct gp_mock *m, const char *lib, const char *const *overrides)
 {
     const char *dir = getenv("GRANPIPE_STAGE_PATH");
@@ -274,9 +292,11 @@ int gp_mock_run(struct gp_mock *m, const char *lib, const char *const *overrides
         size_t n = strlen(p->name);
         for (const char *const *o = overrides; o && *o; o++)
             if (!strncmp(*o, p->name, n) && (*o)[n] == '=') val = *o + n + 1;
-        if (!val) return mk_error((struct gp_task *)m, GP_EINTERNAL, "required '%s'", p->name);
-        if (mock_set(p, cfg, val))
-            return mk_error((struct gp_task *)m, GP_EINTERNAL, "bad value for '%s'", p->name);
+        if (!val || mock_set(p, cfg, val)) {
+            cfg_free(d, cfg);
+            return mk_error((struct gp_task *)m, GP_EINTERNAL, "%s '%s'",
+                            val ? "bad value for" : "required", p->name);
+        }
     }
     for (const char *const *o = overrides; o && *o; o++) {
         int known = 0;
@@ -284,16 +304,23 @@ int gp_mock_run(struct gp_mock *m, const char *lib, const char *const *overrides
             size_t n = strlen(p->name);
             known |= !strncmp(*o, p->name, n) && (*o)[n] == '=';
         }
-        if (!known) return mk_error((struct gp_task *)m, GP_EINTERNAL, "unknown '%s'", *o);
+        if (!known) {
+            cfg_free(d, cfg);
+            return mk_error((struct gp_task *)m, GP_EINTERNAL, "unknown '%s'", *o);
+        }
     }
     char msg[512] = "";
-    if (d->check && d->check(cfg, msg, sizeof msg) != GP_OK)
+    if (d->check && d->check(cfg, msg, sizeof msg) != GP_OK) {
+        cfg_free(d, cfg);
         return mk_error((struct gp_task *)m, GP_EINVAL, "check: %s", msg);
+    }
     void *st = NULL;
     int rc = d->create(&mock_api, (struct gp_task *)m, cfg, &st);
-    if (rc != GP_OK) return rc;
-    rc = d->run(st);
-    d->destroy(st);
+    if (rc == GP_OK) {
+        rc = d->run(st);
+        d->destroy(st);
+    }
+    cfg_free(d, cfg);
     /* the module stays loaded: stages may have registered atexit-free globals (HDF5) */
     return rc;
 }
