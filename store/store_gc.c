@@ -40,7 +40,7 @@ static enum gp_status keep_set(struct gp_store *s, const struct gp_store_gc_opts
     if (st != GP_OK) return st;
     if (o->keep_recent_runs > 0) {
         if ((st = prep(s,
-                       "INSERT OR IGNORE INTO gc_keep SELECT task_key FROM p_run_tasks WHERE "
+                       "INSERT OR IGNORE INTO gc_keep SELECT key FROM run_tasks WHERE "
                        "run_id IN (SELECT run_id FROM p_runs ORDER BY first_seq DESC LIMIT ?1)",
                        &q, err)) != GP_OK)
             return st;

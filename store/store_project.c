@@ -314,22 +314,11 @@ static enum gp_status task_cached(struct ev *e)
 }
 
 /* tasks_cached {"keys": [...]}: the cache hits of a run in one event (a no-op resume of 10^4
- * tasks appends one event, not 10^4); each key is projected as a task_cached. */
+ * tasks appends three, not 10^4). It changes no task and adds no p_run_tasks rows: the run_tasks
+ * view reads the keys from the event itself (schema v2). */
 static enum gp_status tasks_cached(struct ev *e)
 {
-    json_t *keys = json_object_get(e->p, "keys");
-    if (!json_is_array(keys)) return GP_OK;
-    size_t i;
-    json_t *k;
-    json_array_foreach(keys, i, k)
-    {
-        if (!json_is_string(k)) continue;
-        struct ev one = *e;
-        one.key = json_string_value(k);
-        enum gp_status r = ensure_task_exists(&one);
-        if (r == GP_OK) r = run_task(&one, "cached");
-        if (r != GP_OK) return r;
-    }
+    (void)e;
     return GP_OK;
 }
 

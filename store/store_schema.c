@@ -4,7 +4,7 @@
  * The schema version is PRAGMA user_version. migrations[i] takes the database from version i to
  * i + 1; a WRITE open applies every pending one in one transaction. A migration that changes how
  * events are projected sets `rebuild`, and the projections are then replayed from the events.
- * To add v2: append {2, "ALTER TABLE ...; DROP VIEW x; CREATE VIEW x ...", 1}, bump
+ * To add v3: append {3, "ALTER TABLE ...; DROP VIEW x; CREATE VIEW x ...", 1}, bump
  * GP_STORE_SCHEMA_VERSION in gp_store.h, and update docs/store.md.
  */
 #include "store_internal.h"
@@ -121,6 +121,22 @@ const char *const gp_store_projection_tables_[] = {
     "p_artifacts", "p_metrics", "p_run_tasks",   NULL,
 };
 
+/* v2: a run's cache hits (tasks_cached events, one per up to 4096 keys) are no longer copied
+ * into p_run_tasks row by row: the run_tasks view reads them from the events, so a no-op resume
+ * of 10^4 tasks writes three events instead of 10^4 index entries. Projections are replayed so
+ * rows that v1 derived from tasks_cached disappear. */
+#define GP_SCHEMA_V2                                                                               \
+    "CREATE INDEX events_kind ON events(kind);\n"                                                 \
+    "DROP VIEW run_tasks;\n"                                                                      \
+    "CREATE VIEW run_tasks AS SELECT\n"                                                           \
+    "  r.run_id, r.task_key AS key, t.label, t.stage, r.outcome, r.seq\n"                         \
+    "FROM p_run_tasks r LEFT JOIN p_tasks t ON t.task_key = r.task_key\n"                         \
+    "UNION ALL SELECT\n"                                                                          \
+    "  e.run_id, j.value AS key, t.label, t.stage, 'cached' AS outcome, e.seq\n"                  \
+    "FROM events e JOIN json_each(e.payload, '$.keys') j\n"                                       \
+    "  LEFT JOIN p_tasks t ON t.task_key = j.value\n"                                             \
+    "WHERE e.kind = 'tasks_cached';\n"
+
 struct gp_migration {
     int to_version;
     const char *sql;
@@ -129,6 +145,7 @@ struct gp_migration {
 
 static const struct gp_migration migrations[] = {
     {1, GP_SCHEMA_EVENTS GP_SCHEMA_PROJECTIONS GP_SCHEMA_VIEWS, 0},
+    {2, GP_SCHEMA_V2, 1},
 };
 #define GP_N_MIGRATIONS ((int)(sizeof migrations / sizeof migrations[0]))
 
