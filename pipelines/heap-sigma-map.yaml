@@ -1,0 +1,26 @@
+# heap-sigma-map: the signed scaled deviation sigma_hat of the deposit (SCIENCE.md eq. 3) over
+# (R_d, R_rho) at c_bar = 0.1 and 0.6 (the paper's Fig. 7 maps): one paper-size heap per point,
+# binned for the deposit profile; sigma_hat is the bin metric (granpipe results).
+name: heap-sigma-map
+sweep:
+  R_d: [1.0, 1.33, 1.67, 2.0, 2.33, 2.67, 3.0]
+  R_rho: [1.0, 1.67, 2.33, 3.0, 3.67, 4.33, 5.0]
+  c_bar: [0.1, 0.6]
+stages:
+  mix:
+    use: mixture
+    with: { d_l: 3.0e-3, R_d: ${R_d}, R_rho: ${R_rho}, c_l: ${c_bar} }
+  heap:
+    use: dem.heap
+    needs: { species: mix.species }
+    preset: paper
+    resources: { threads: 2 }
+  binned:
+    use: bin
+    needs: { trajectory: heap.trajectory, deposit: heap.deposit }
+    with: { t_start: 20 }
+  report:
+    use: report
+    needs: { fields: binned.fields }
+    over: [R_d, R_rho, c_bar]
+    with: { title: "sigma_hat maps" }

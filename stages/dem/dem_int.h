@@ -1,0 +1,176 @@
+/*
+ * dem_int.h: private interface of the DEM stage library (dem.so: dem.tumbler and dem.heap).
+ * The pieces: the species table reader (species_read.c), the frame log kept in the task's
+ * scratch directory (framelog.c), the H5MD trajectory and deposit writers (h5md_write.c), the
+ * heap free-surface tracker (surface.c), scratch checkpoints (checkpointing.c) and the shared
+ * run loop with progress, stop requests and checkpoints (dem_loop.c).
+ */
+#ifndef GP_DEM_STAGE_INT_H
+#define GP_DEM_STAGE_INT_H
+
+#include <granpipe/stage.h>
+
+#include "gp_dem.h"
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+/* ---- species table (docs/formats.md `species`) ---- */
+struct dem_species {
+    double c_l, R_d, R_rho;
+    double d[2], rho[2]; /* 0 = large, 1 = small */
+};
+int dem_species_read(const char *path, struct dem_species *sp, char *err, size_t esz);
+
+/* ---- frame log: binary frames appended in scratch, converted to H5MD at the end ---- */
+struct dem_frame_hdr {
+    double time;
+    int64_t step;
+    uint32_t n; /* rows 0..n-1 exist (row = particle id) */
+    uint32_t pad;
+};
+/* Append the current state of the rows [0, n) (ids) to f: pos, vel float32[n][3], image
+ * int32[n][3], frozen uint8[n]. Scratch buffers in *buf (grown as needed). */
+struct dem_rows {
+    size_t cap, n;
+    float *pos, *vel;
+    int32_t *img;
+    uint8_t *frozen;
+};
+void dem_rows_free(struct dem_rows *r);
+int dem_rows_gather(struct dem_rows *r, const struct gp_dem *sim, size_t nrows,
+                    const double box_lo[3], const double box_len[3], const int periodic[3],
+                    int32_t *images_state, double *last_wrapped);
+int dem_framelog_append(FILE *f, double time, int64_t step, const struct dem_rows *r);
+
+/* ---- H5MD writer ---- */
+struct dem_archive;
+struct dem_h5_meta {
+    const char *stage, *task_key, *host_version;
+    int heap;
+    double edges[3];
+    int periodic[3];
+    const char *boundary[3];
+    /* geometry attributes written to /parameters/granpipe (NULL-name terminated) */
+    const char *attr_name[24];
+    double attr_value[24];
+    int n_attr;
+    /* per-row time-independent data (final count) */
+    size_t n;
+    const int32_t *species;
+    const float *diameter;
+};
+void dem_meta_attr(struct dem_h5_meta *m, const char *name, double v);
+/* Convert the frame log at log_path (nframes frames) to an H5MD trajectory at out. If fs is
+ * non-NULL the heap free-surface history is added under /observables/free_surface. */
+struct dem_surface_hist;
+int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
+                   const struct dem_h5_meta *m, const struct dem_surface_hist *fs, char *err,
+                   size_t esz);
+/* The deposit artifact: every particle at the end (id order; rows = m->n, so a tumbler passes
+ * its mobile count and the wall particles, whose IDs follow, are left out). */
+int dem_deposit_write(const char *out, const struct dem_h5_meta *m, const struct gp_dem *sim,
+                      const struct dem_archive *ar, double t_end, char *err, size_t esz);
+
+/* ---- heap free surface ---- */
+struct dem_surface_hist {
+    size_t k;       /* stations */
+    double *x;      /* k station centres */
+    size_t n, cap;  /* samples */
+    double *time;   /* n */
+    double *height; /* n*k */
+    double *angle;  /* n */
+    double *icpt;   /* n */
+};
+int dem_surface_init(struct dem_surface_hist *h, double W, double dx);
+void dem_surface_free(struct dem_surface_hist *h);
+/* Measure the surface now and append a sample. Fit over W_f + margin .. W - margin. */
+int dem_surface_sample(struct dem_surface_hist *h, const struct gp_dem *sim, double time, double W,
+                       double W_f, double margin);
+/* Save/restore to a file (checkpoints). */
+int dem_surface_save(const struct dem_surface_hist *h, FILE *f);
+int dem_surface_load(struct dem_surface_hist *h, FILE *f);
+
+/* ---- heap: deep deposit moved out of the engine (frozen, far below the surface) ---- */
+struct dem_archive {
+    size_t n, cap;
+    uint32_t *id;
+    double *pos; /* 3 per entry */
+    double *rad;
+    uint8_t *species;
+};
+void dem_archive_free(struct dem_archive *a);
+int dem_archive_push(struct dem_archive *a, uint32_t id, const double x[3], double r, int s);
+int dem_archive_save(const struct dem_archive *a, FILE *f);
+int dem_archive_load(struct dem_archive *a, FILE *f);
+
+/* ---- checkpoints in scratch ---- */
+struct dem_ckpt_state {
+    uint64_t magic;
+    uint64_t gen;
+    uint64_t step;      /* engine step count at the checkpoint */
+    uint64_t nframes;   /* frames in the log at the checkpoint */
+    uint64_t log_bytes; /* its length */
+    uint64_t nrows_img; /* entries of the image state */
+    double wall_used;   /* wall seconds spent before this checkpoint (all attempts) */
+    double next_frame;  /* simulated time of the next frame (stage clock) */
+    int64_t aux[8];     /* stage-specific counters */
+};
+#define DEM_CKPT_MAGIC 0x31504b434d454447ull /* "GDEMCKP1" */
+/* Write engine checkpoint + state (+ images and surface history) atomically into dir. */
+int dem_ckpt_save(const char *dir, struct dem_ckpt_state *st, const struct gp_dem *sim,
+                  const int32_t *img, const double *last_wrapped, const struct dem_surface_hist *fs,
+                  const struct dem_archive *ar, char *err, size_t esz);
+/* Load the latest checkpoint from dir: returns 1 if found (sim, img, fs filled), 0 if none,
+ * -1 on error. */
+int dem_ckpt_load(const char *dir, int nthreads, struct dem_ckpt_state *st, struct gp_dem **sim,
+                  int32_t **img, double **last_wrapped, size_t *nimg, struct dem_surface_hist *fs,
+                  struct dem_archive *ar, char *err, size_t esz);
+void dem_ckpt_clear(const char *dir);
+
+/* ---- shared run loop ---- */
+struct dem_loop;
+typedef int (*dem_hook)(struct dem_loop *L, void *user); /* per callback; GP status */
+struct dem_loop {
+    const struct gp_host_api *api;
+    struct gp_task *task;
+    struct gp_dem *sim;
+    const char *scratch;
+    char log_path[1024];
+    FILE *log;
+    struct dem_ckpt_state st;
+    /* frame geometry */
+    double box_lo[3], box_len[3];
+    int periodic[3];
+    size_t nrows_fixed;   /* tumbler: rows 0..n-1 written; 0 = every particle (heap) */
+    int32_t *img;         /* image per id */
+    double *last_wrapped; /* last wrapped coordinate per id (3 per id) */
+    size_t nimg;
+    struct dem_rows rows;
+    struct dem_surface_hist *fs;
+    struct dem_archive *archive; /* heap: rows not in the engine any more (NULL: none) */
+    /* schedule */
+    uint64_t step0;        /* engine step at which the stage clock starts (t = 0) */
+    uint64_t nsteps_total; /* engine step count at the end */
+    uint64_t every;        /* callback interval (steps) */
+    uint64_t frame_every;  /* frame interval (steps), a multiple of every */
+    double ckpt_wall;      /* checkpoint interval, wall seconds */
+    double wall_start, wall_last_ckpt;
+    dem_hook hook;
+    void *user;
+    int status;
+};
+/* Run from the engine's current step to nsteps_total, writing frames every frame_every steps
+ * past step0 (frame at step0 included), progress, checkpoints and stop requests. */
+int dem_loop_run(struct dem_loop *L);
+int dem_loop_frame(struct dem_loop *L);
+int dem_loop_images_grow(struct dem_loop *L, size_t n);
+double dem_wall_now(void);
+void dem_loop_release(struct dem_loop *L);
+
+/* the two descriptors */
+extern const struct gp_stage_desc dem_tumbler_desc;
+extern const struct gp_stage_desc dem_heap_desc;
+
+#endif /* GP_DEM_STAGE_INT_H */

@@ -1,0 +1,456 @@
+/*
+ * cells.c: the cell grid and the neighbour-list rebuild. Cells are ranked along a Morton
+ * (Z-order) curve; at every rebuild particles are wrapped into the periodic box, sorted by cell
+ * rank (counting sort, stable) so that neighbours are close in memory, and a half neighbour list
+ * (partners j > i within r_i + r_j + skin) is built from the 27 surrounding cells. Tangential
+ * contact history survives the reordering: before the sort it is gathered keyed by the pair's
+ * particle IDs (lower ID first) and looked up again for each new list entry. Also computes the
+ * per-thread work partition used by the step.
+ */
+#include "dem_int.h"
+
+#include <math.h>
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+static uint64_t spread3(uint64_t v)
+{
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+}
+
+struct cell_code {
+    uint64_t code;
+    uint32_t lin;
+};
+
+static int cmp_code(const void *a, const void *b)
+{
+    const struct cell_code *x = a, *y = b;
+    return x->code < y->code ? -1 : x->code > y->code;
+}
+
+int gp__grid_setup(struct gp_dem *sim)
+{
+    struct gp__grid *g = &sim->grid;
+    double dmax = 0;
+    for (int s = 0; s < sim->nspecies; s++)
+        if (sim->sp_diam[s] > dmax) dmax = sim->sp_diam[s];
+    double hmin = dmax + sim->p.skin;
+    /* cap the grid at ~2M cells (a large, mostly empty box): grow the cells uniformly */
+    for (;;) {
+        double c = 1;
+        for (int k = 0; k < 3; k++) {
+            double nk = floor((sim->p.box_hi[k] - sim->p.box_lo[k]) / hmin);
+            c *= nk < 1 ? 1 : nk;
+        }
+        if (c <= 2e6) break;
+        hmin *= 1.1;
+    }
+    size_t nc = 1;
+    for (int k = 0; k < 3; k++) {
+        g->len[k] = sim->p.box_hi[k] - sim->p.box_lo[k];
+        double nk = floor(g->len[k] / hmin);
+        if (nk < 1) nk = 1;
+        if (nk > 1 << 20) nk = 1 << 20;
+        if (sim->p.periodic[k] && nk < 3)
+            return gp__error(sim, GP_DEM_EINVAL, "periodic axis %d is shorter than 3 cells of %g m",
+                             k, hmin);
+        g->n[k] = (int)nk;
+        g->h[k] = g->len[k] / nk;
+        g->inv_h[k] = 1.0 / g->h[k];
+        nc *= (size_t)nk;
+    }
+    if (nc > (size_t)1 << 28)
+        return gp__error(sim, GP_DEM_EINVAL, "cell grid of %zu cells is too large", nc);
+    struct cell_code *cc = malloc(nc * sizeof *cc);
+    uint32_t *rank = malloc(nc * sizeof *rank);
+    uint32_t *start = malloc((nc + 2) * sizeof *start);
+    if (!cc || !rank || !start) {
+        free(cc);
+        free(rank);
+        free(start);
+        return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate a grid of %zu cells", nc);
+    }
+    for (int cz = 0; cz < g->n[2]; cz++)
+        for (int cy = 0; cy < g->n[1]; cy++)
+            for (int cx = 0; cx < g->n[0]; cx++) {
+                size_t lin = (size_t)cx + (size_t)g->n[0] * ((size_t)cy + (size_t)g->n[1] * cz);
+                cc[lin].code =
+                    spread3((uint64_t)cx) | spread3((uint64_t)cy) << 1 | spread3((uint64_t)cz) << 2;
+                cc[lin].lin = (uint32_t)lin;
+            }
+    qsort(cc, nc, sizeof *cc, cmp_code);
+    for (size_t r = 0; r < nc; r++) rank[cc[r].lin] = (uint32_t)r;
+    free(cc);
+    free(g->rank);
+    free(g->start);
+    g->rank = rank;
+    g->start = start;
+    g->ncells = nc;
+    memset(start, 0, (nc + 2) * sizeof *start);
+    for (int c = 0; c < 27; c++) {
+        int s[3] = {c % 3 - 1, (c / 3) % 3 - 1, c / 9 - 1};
+        for (int k = 0; k < 3; k++) sim->shift[c][k] = sim->p.periodic[k] ? s[k] * g->len[k] : 0.0;
+    }
+    return GP_DEM_OK;
+}
+
+/* Linear cell index of position x (clamped into the grid); cell coordinates in c. */
+size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3])
+{
+    const struct gp__grid *g = &sim->grid;
+    for (int k = 0; k < 3; k++) {
+        double u = (x[k] - sim->p.box_lo[k]) * g->inv_h[k];
+        int ck = u < 0 ? 0 : (u >= g->n[k] ? g->n[k] - 1 : (int)u);
+        c[k] = ck;
+    }
+    return (size_t)c[0] + (size_t)g->n[0] * ((size_t)c[1] + (size_t)g->n[1] * (size_t)c[2]);
+}
+
+static int ensure(struct gp_dem *sim, void **p, size_t elem, size_t n)
+{
+    void *q = realloc(*p, elem * (n ? n : 1));
+    if (!q) return gp__error(sim, GP_DEM_ENOMEM, "cannot grow a neighbour buffer to %zu", n);
+    *p = q;
+    return GP_DEM_OK;
+}
+
+/* Gather the non-zero tangential histories of the current list keyed by the lower particle ID. */
+static int gather_history(struct gp_dem *sim)
+{
+    const size_t n = sim->n, nid = sim->next_id;
+    uint32_t *hs = sim->hk_start;
+    memset(hs, 0, (nid + 1) * sizeof *hs);
+    size_t total = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (sim->kind[i] == GP__KIND_DEAD) continue;
+        for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++) {
+            const double *h = sim->nb_hist + 3 * (size_t)k;
+            uint32_t j = sim->nb_j[k];
+            if ((h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0) || sim->kind[j] == GP__KIND_DEAD)
+                continue;
+            uint32_t a = sim->id[i], b = sim->id[j];
+            hs[(a < b ? a : b) + 1]++;
+            total++;
+        }
+    }
+    if (total > sim->hk_cap) {
+        size_t cap = total + total / 2 + 1024;
+        if (ensure(sim, (void **)&sim->hk_hi, sizeof(uint32_t), cap) ||
+            ensure(sim, (void **)&sim->hk_hist, 3 * sizeof(double), cap))
+            return GP_DEM_ENOMEM;
+        sim->hk_cap = cap;
+    }
+    for (size_t q = 0; q < nid; q++) hs[q + 1] += hs[q];
+    for (size_t i = 0; i < n; i++) {
+        if (sim->kind[i] == GP__KIND_DEAD) continue;
+        for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++) {
+            const double *h = sim->nb_hist + 3 * (size_t)k;
+            uint32_t j = sim->nb_j[k];
+            if ((h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0) || sim->kind[j] == GP__KIND_DEAD)
+                continue;
+            uint32_t a = sim->id[i], b = sim->id[j];
+            uint32_t lo = a < b ? a : b, pos = hs[lo]++;
+            double sg = a < b ? 1.0 : -1.0;
+            sim->hk_hi[pos] = a < b ? b : a;
+            for (int c = 0; c < 3; c++) sim->hk_hist[3 * (size_t)pos + c] = sg * h[c];
+        }
+    }
+    for (size_t q = nid; q > 0; q--) hs[q] = hs[q - 1];
+    hs[0] = 0;
+    return GP_DEM_OK;
+}
+
+static void permute_d(struct gp_dem *sim, double *a, int dim, size_t n)
+{
+    double *s = sim->scratch;
+    const uint32_t *perm = sim->perm;
+    if (dim == 3) {
+        for (size_t q = 0; q < n; q++) {
+            const double *src = a + 3 * (size_t)perm[q];
+            s[3 * q] = src[0];
+            s[3 * q + 1] = src[1];
+            s[3 * q + 2] = src[2];
+        }
+    } else {
+        for (size_t q = 0; q < n; q++) s[q] = a[perm[q]];
+    }
+    memcpy(a, s, (size_t)dim * n * sizeof(double));
+}
+
+static void permute_u8(struct gp_dem *sim, uint8_t *a, size_t n)
+{
+    uint8_t *s = sim->scratch;
+    for (size_t q = 0; q < n; q++) s[q] = a[sim->perm[q]];
+    memcpy(a, s, n);
+}
+
+static void permute_u32(struct gp_dem *sim, uint32_t *a, size_t n)
+{
+    uint32_t *s = sim->scratch;
+    for (size_t q = 0; q < n; q++) s[q] = a[sim->perm[q]];
+    memcpy(a, s, n * sizeof *a);
+}
+
+/* Append the neighbour-list row of particle i (partners j > i within r_i + r_j + skin, not both
+ * fixed) to the thread's scratch; returns the row length (the scratch grows when full). */
+static uint32_t build_row(struct gp_dem *sim, size_t i, struct gp__thread *th)
+{
+    const struct gp__grid *g = &sim->grid;
+    const double *x = sim->x, *rad = sim->rad, *invm = sim->invm;
+    const double skin = sim->p.skin;
+    const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2], ri = rad[i];
+    const int fixed_i = invm[i] == 0.0;
+    int c[3];
+    gp__cell_linear(sim, x + 3 * i, c);
+    uint32_t cnt = 0;
+    for (int dz = -1; dz <= 1; dz++) {
+        int cz = c[2] + dz, sz = 0;
+        if (cz < 0 || cz >= g->n[2]) {
+            if (!sim->p.periodic[2]) continue;
+            sz = cz < 0 ? -1 : 1;
+            cz -= sz * g->n[2];
+        }
+        for (int dy = -1; dy <= 1; dy++) {
+            int cy = c[1] + dy, sy = 0;
+            if (cy < 0 || cy >= g->n[1]) {
+                if (!sim->p.periodic[1]) continue;
+                sy = cy < 0 ? -1 : 1;
+                cy -= sy * g->n[1];
+            }
+            for (int dx = -1; dx <= 1; dx++) {
+                int cx = c[0] + dx, sx = 0;
+                if (cx < 0 || cx >= g->n[0]) {
+                    if (!sim->p.periodic[0]) continue;
+                    sx = cx < 0 ? -1 : 1;
+                    cx -= sx * g->n[0];
+                }
+                size_t lin = (size_t)cx + (size_t)g->n[0] * ((size_t)cy + (size_t)g->n[1] * cz);
+                uint32_t r = g->rank[lin];
+                uint32_t j0 = g->start[r], j1 = g->start[r + 1];
+                if (j1 <= i + 1) continue;
+                if (j0 <= i) j0 = (uint32_t)i + 1;
+                const int code = (sx + 1) + 3 * (sy + 1) + 9 * (sz + 1);
+                const double *s = sim->shift[code];
+                for (uint32_t j = j0; j < j1; j++) {
+                    if (fixed_i && invm[j] == 0.0) continue;
+                    const double d0 = xi0 - x[3 * j] - s[0], d1 = xi1 - x[3 * j + 1] - s[1],
+                                 d2 = xi2 - x[3 * j + 2] - s[2];
+                    const double rc = ri + rad[j] + skin;
+                    if (d0 * d0 + d1 * d1 + d2 * d2 >= rc * rc) continue;
+                    if (th->tmp_used == th->tmp_cap) { /* rare: grow the scratch */
+                        size_t cap = th->tmp_cap ? 2 * th->tmp_cap : 4096;
+                        uint32_t *nj = realloc(th->tmp_j, cap * sizeof *nj);
+                        if (nj) th->tmp_j = nj;
+                        uint8_t *ni = realloc(th->tmp_img, cap);
+                        if (ni) th->tmp_img = ni;
+                        if (!nj || !ni) {
+                            th->tmp_err = 1;
+                            return cnt;
+                        }
+                        th->tmp_cap = cap;
+                    }
+                    th->tmp_j[th->tmp_used] = j;
+                    th->tmp_img[th->tmp_used] = (uint8_t)code;
+                    th->tmp_used++;
+                    cnt++;
+                }
+            }
+        }
+    }
+    return cnt;
+}
+
+/* Copy thread th's scratch rows [a, b) into the list and restore their tangential history. */
+static void place_rows(struct gp_dem *sim, struct gp__thread *th, size_t a, size_t b)
+{
+    size_t q = 0;
+    for (size_t i = a; i < b; i++) {
+        const uint32_t ida = sim->id[i];
+        for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++, q++) {
+            const uint32_t j = th->tmp_j[q];
+            uint8_t code = th->tmp_img[q];
+            double *h = sim->nb_hist + 3 * (size_t)k;
+            h[0] = h[1] = h[2] = 0.0;
+            const uint32_t idb = sim->id[j], lo = ida < idb ? ida : idb, hi = ida < idb ? idb : ida;
+            for (uint32_t e = sim->hk_start[lo]; e < sim->hk_start[lo + 1]; e++) {
+                if (sim->hk_hi[e] != hi) continue;
+                const double sg = ida < idb ? 1.0 : -1.0;
+                for (int c = 0; c < 3; c++) h[c] = sg * sim->hk_hist[3 * (size_t)e + c];
+                code |= 0x80; /* history is set */
+                break;
+            }
+            sim->nb_j[k] = j;
+            sim->nb_img[k] = code;
+        }
+    }
+}
+
+int gp__rebuild(struct gp_dem *sim)
+{
+    int rc = gp__ensure_ids(sim, (size_t)sim->next_id + 1);
+    if (!rc) rc = gp__ensure_particles(sim, sim->n + 1);
+    if (!rc) rc = gather_history(sim);
+    if (rc) return rc;
+    const struct gp__grid *g = &sim->grid;
+    const size_t n = sim->n, nc = g->ncells;
+    double *x = sim->x;
+
+    /* wrap periodic axes into [lo, hi) */
+    for (int k = 0; k < 3; k++) {
+        if (!sim->p.periodic[k]) continue;
+        const double lo = sim->p.box_lo[k], len = g->len[k], hi = sim->p.box_hi[k];
+        for (size_t i = 0; i < n; i++) {
+            double u = x[3 * i + k];
+            if (u < lo || u >= hi) {
+                u -= len * floor((u - lo) / len);
+                if (u >= hi) u -= len;
+                if (u < lo) u = lo;
+                x[3 * i + k] = u;
+            }
+        }
+    }
+    /* counting sort by Morton cell rank; dead particles (key nc) go last */
+    uint32_t *start = g->start;
+    memset(start, 0, (nc + 2) * sizeof *start);
+    for (size_t i = 0; i < n; i++) {
+        int c[3];
+        uint32_t key = sim->kind[i] == GP__KIND_DEAD ? (uint32_t)nc
+                                                     : g->rank[gp__cell_linear(sim, x + 3 * i, c)];
+        sim->key[i] = key;
+        start[key + 1]++;
+    }
+    for (size_t r = 0; r <= nc; r++) start[r + 1] += start[r];
+    for (size_t i = 0; i < n; i++) sim->perm[start[sim->key[i]]++] = (uint32_t)i;
+    for (size_t r = nc + 1; r > 0; r--) start[r] = start[r - 1];
+    start[0] = 0;
+    const size_t live = start[nc];
+
+    for (size_t i = 0; i < n; i++)
+        if (sim->kind[i] == GP__KIND_DEAD) sim->index_of[sim->id[i]] = -1;
+    permute_d(sim, sim->x, 3, live);
+    permute_d(sim, sim->v, 3, live);
+    permute_d(sim, sim->w, 3, live);
+    permute_d(sim, sim->f, 3, live);
+    permute_d(sim, sim->t, 3, live);
+    permute_d(sim, sim->rad, 1, live);
+    permute_d(sim, sim->invm, 1, live);
+    permute_d(sim, sim->invI, 1, live);
+    permute_d(sim, sim->slow, 1, live);
+    for (int k = 0; k < sim->nwalls; k++) permute_d(sim, sim->whist[k], 3, live);
+    permute_u8(sim, sim->sp, live);
+    permute_u8(sim, sim->kind, live);
+    permute_u8(sim, sim->motion, live);
+    permute_u32(sim, sim->id, live);
+    sim->n = live;
+    for (size_t i = 0; i < live; i++) sim->index_of[sim->id[i]] = (int32_t)i;
+    memcpy(sim->x0, sim->x, 3 * live * sizeof(double));
+
+    /* neighbour list: each thread builds the rows of its particle range into its scratch (in
+     * one pass), then the rows are placed at their prefix-sum offsets. Rows are independent, so
+     * the list does not depend on the thread count. */
+    const int T = sim->nthreads;
+    uint32_t *cnt = sim->row_count;
+    int fail = 0;
+#pragma omp parallel num_threads(T)
+    {
+        const int t = omp_get_thread_num();
+        struct gp__thread *th = &sim->th[t];
+        const size_t a = live * (size_t)t / (size_t)T, b = live * (size_t)(t + 1) / (size_t)T;
+        th->tmp_used = 0;
+        th->tmp_err = 0;
+        for (size_t i = a; i < b; i++) cnt[i] = build_row(sim, i, th);
+#pragma omp barrier
+#pragma omp single
+        {
+            size_t total = 0;
+            for (int u = 0; u < T; u++) fail |= sim->th[u].tmp_err;
+            for (size_t i = 0; i < live; i++) {
+                sim->nb_start[i] = (uint32_t)total;
+                total += cnt[i];
+            }
+            sim->nb_start[live] = (uint32_t)total;
+            if (total > UINT32_MAX) fail = 1;
+            if (!fail && total > sim->nb_cap) {
+                size_t cap = total + total / 4 + 1024;
+                if (ensure(sim, (void **)&sim->nb_j, sizeof(uint32_t), cap) ||
+                    ensure(sim, (void **)&sim->nb_img, 1, cap) ||
+                    ensure(sim, (void **)&sim->nb_hist, 3 * sizeof(double), cap))
+                    fail = 1;
+                else
+                    sim->nb_cap = cap;
+            }
+        }
+        if (!fail) place_rows(sim, th, a, b);
+    }
+    if (fail) return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the neighbour list");
+
+    gp__walls_mark(sim, sim->x);
+    sim->rebuilds++;
+    sim->need_rebuild = 0;
+    gp__partition(sim);
+    return GP_DEM_OK;
+}
+
+/* First index q in [lo, n] with pre[q] >= target (pre is non-decreasing, pre[0] = 0). */
+static size_t lower_bound(const uint32_t *pre, size_t lo, size_t n, double target)
+{
+    size_t a = lo, b = n;
+    while (a < b) {
+        size_t m = (a + b) / 2;
+        if ((double)pre[m] < target)
+            a = m + 1;
+        else
+            b = m;
+    }
+    return a;
+}
+
+/* Split the work among threads by estimated cost. Pair rows: 2 per row + 1 per entry + 6 per
+ * entry with a stored history (a touching pair costs several times a distance test). Particles:
+ * 2 per mobile particle + 3 if it tests walls, 1 per driven one. The cumulative weights use the
+ * key and row_count scratch arrays (free after the rebuild). Deterministic: depends only on the
+ * list and the particle kinds. */
+void gp__partition(struct gp_dem *sim)
+{
+    const int T = sim->nthreads;
+    const size_t n = sim->n;
+    const uint32_t *st = sim->nb_start;
+    uint32_t *pw = sim->row_count, *qw = sim->key;
+    uint32_t accp = 0, accq = 0;
+    for (size_t i = 0; i < n; i++) {
+        pw[i] = accp;
+        qw[i] = accq;
+        uint32_t h = 0;
+        for (uint32_t k = st[i]; k < st[i + 1]; k++) h += sim->nb_img[k] >> 7;
+        accp += 2 + (st[i + 1] - st[i]) + 6 * h;
+        accq +=
+            sim->kind[i] == GP_DEM_MOBILE ? 2 + 3 * sim->wnear[i] : sim->kind[i] == GP_DEM_DRIVEN;
+    }
+    pw[n] = accp;
+    qw[n] = accq;
+    size_t lo = 0, plo = 0;
+    for (int t = 0; t < T; t++) {
+        struct gp__thread *th = &sim->th[t];
+        size_t hi = t == T - 1 ? n : lower_bound(pw, lo, n, (double)accp * (t + 1) / T);
+        size_t phi = t == T - 1 ? n : lower_bound(qw, plo, n, (double)accq * (t + 1) / T);
+        th->pair_lo = lo;
+        th->pair_hi = hi;
+        size_t bhi = hi;
+        for (uint32_t k = st[lo]; k < st[hi]; k++)
+            if ((size_t)sim->nb_j[k] + 1 > bhi) bhi = (size_t)sim->nb_j[k] + 1;
+        th->buf_lo = lo;
+        th->buf_hi = bhi;
+        th->part_lo = plo;
+        th->part_hi = phi;
+        lo = hi;
+        plo = phi;
+    }
+}

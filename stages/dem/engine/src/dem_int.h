@@ -1,0 +1,235 @@
+/*
+ * dem_int.h: internal state of the DEM engine and the internal interfaces between its files
+ * (sub-model vtables, rebuild, insertion, freezing). Not installed; gp_dem.h is the public API.
+ *
+ * Layout: structure of arrays. Per-particle vectors are flat double arrays with 3 entries per
+ * particle (x,y,z interleaved). Every configuration struct is plain old data (no pointers) so the
+ * checkpoint can write it as bytes.
+ */
+#ifndef GP_DEM_INT_H
+#define GP_DEM_INT_H
+
+#include "gp_dem.h"
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define GP__KIND_DEAD 255 /* marked for removal at the next rebuild */
+#define GP__NOSHIFT   13  /* image code of "no periodic shift" (0,0,0) */
+
+/* xoshiro256** state (rng.c). */
+struct gp__rng {
+    uint64_t s[4];
+};
+void gp__rng_seed(struct gp__rng *r, uint64_t seed);
+uint64_t gp__rng_next(struct gp__rng *r);
+double gp__rng_uniform(struct gp__rng *r); /* [0,1) with 53 random bits */
+
+/* Contact coefficients per unit effective mass (contact.c). */
+struct gp__law {
+    double kn, gn;  /* k^_n [1/s^2], gamma^_n [1/s] (force = m_eff (kn d - 2 gn v_n)) */
+    double kt, gt;  /* k^_t, gamma^_t (force = -m_eff (kt xi + gt v_t)), gt = 0: no dashpot */
+    double mu;      /* particle-particle friction */
+    double mu_roll; /* rolling friction */
+    int clip;       /* clip attractive normal force */
+};
+
+enum gp__wall_type { GP__WALL_PLANE = 0, GP__WALL_CYLINDER = 1 };
+
+struct gp__wall {
+    int type;
+    double mu;
+    /* plane */
+    double point[3], normal[3], velocity[3];
+    /* cylinder */
+    int axis;
+    double center[3]; /* a point on the axis (axis component 0) */
+    double radius, omega;
+};
+
+/* A prescribed rigid rotation about a coordinate axis (drives GP_DEM_DRIVEN particles). */
+struct gp__motion {
+    int axis;
+    double center[3]; /* a point on the axis (axis component 0) */
+    double omega;
+};
+
+struct gp__feed {
+    int active;
+    struct gp_dem_region region;
+    struct gp_dem_mix mix;
+    double volume_rate;
+    int every;
+    double v0[3];
+    size_t max_count;
+    size_t inserted;
+    double budget;                  /* solid volume still to insert [m^3] */
+    int pending;                    /* species drawn but not yet placed, -1 if none */
+    double fed[GP_DEM_MAX_SPECIES]; /* solid volume fed per mix entry [m^3] */
+};
+
+/* The cell grid (cells.c). Cells are ranked along a Morton curve; particles are sorted by rank. */
+struct gp__grid {
+    int n[3];    /* cells per axis */
+    double h[3]; /* cell size per axis */
+    double inv_h[3];
+    double len[3]; /* box length per axis */
+    size_t ncells;
+    uint32_t *rank;  /* [ncells] Morton rank of the cell with linear index cx + n0 (cy + n1 cz) */
+    uint32_t *start; /* [ncells + 1] first sorted particle of each ranked cell */
+};
+
+/* Per-thread scratch: force/torque buffer (6 doubles per particle) and the touched range. */
+struct gp__thread {
+    double *buf;                  /* [6 * cap] f(3), torque(3) */
+    size_t pair_lo, pair_hi;      /* rows of the neighbour list this thread computes */
+    size_t buf_lo, buf_hi;        /* particle range its buffer covers (rows + partners) */
+    size_t part_lo, part_hi;      /* particles it integrates */
+    double max_disp2, max_disp2b; /* largest and second-largest squared displacement */
+    uint32_t *tmp_j; /* neighbour-build scratch: partners and image codes of this thread's rows */
+    uint8_t *tmp_img;
+    size_t tmp_cap, tmp_used;
+    int tmp_err;
+};
+
+struct gp_dem {
+    struct gp_dem_params p;
+    struct gp__law law;
+    char errmsg[256];
+
+    /* species */
+    int nspecies;
+    double sp_diam[GP_DEM_MAX_SPECIES], sp_rho[GP_DEM_MAX_SPECIES];
+
+    /* walls and motions */
+    int nwalls;
+    struct gp__wall walls[GP_DEM_MAX_WALLS];
+    int nmotions;
+    struct gp__motion motions[GP_DEM_MAX_MOTIONS];
+
+    /* feeds and freezing */
+    int nfeeds;
+    struct gp__feed feeds[GP_DEM_MAX_FEEDS];
+    struct gp_dem_freeze_rule freeze;
+
+    /* counters */
+    uint64_t step;
+    double time;
+    uint64_t rebuilds;
+    double wall_step, wall_rebuild; /* timers (not state) */
+    int need_rebuild;
+    int resolved; /* skin, grid, law are set */
+    int primed;   /* initial forces computed (velocity Verlet) */
+    struct gp__rng rng;
+
+    /* particles: n in use, cap allocated */
+    size_t n, cap;
+    uint32_t next_id;
+    double *x, *v, *w, *f, *t; /* position, velocity, angular velocity, force, torque [3 each] */
+    double *x0;                /* position at last rebuild [3] */
+    double *rad, *invm, *invI; /* radius, 1/mass, 1/moment of inertia (0 for frozen/driven) */
+    double *slow;              /* time spent slow (freezing rule) */
+    uint8_t *sp, *kind, *motion;
+    uint8_t *wnear; /* 1 if within skin of a wall at the last rebuild (not state) */
+    uint32_t *id;
+    double *whist[GP_DEM_MAX_WALLS]; /* wall tangential history, [3 cap] per wall */
+    size_t id_cap;
+    int32_t *index_of; /* [id_cap] id -> index, -1 if none */
+
+    /* neighbour list (half list, CSR): row i holds partners j > i */
+    size_t nb_cap;
+    uint32_t *nb_start;  /* [cap + 1] */
+    uint32_t *nb_j;      /* [nb_cap] */
+    uint8_t *nb_img;     /* [nb_cap] periodic image code (sx+1) + 3 (sy+1) + 9 (sz+1) */
+    double *nb_hist;     /* [3 nb_cap] tangential spring of pair (i, j) as seen by i */
+    double shift[27][3]; /* image code -> shift added to x_j */
+
+    /* history carried over a rebuild, keyed by the lower particle ID */
+    size_t hk_cap;
+    uint32_t *hk_start; /* [id_cap + 1] */
+    uint32_t *hk_hi;    /* [hk_cap] partner (higher) ID */
+    double *hk_hist;    /* [3 hk_cap] history as seen by the lower ID */
+
+    struct gp__grid grid;
+    void *scratch;       /* [cap * 24 bytes] permutation scratch */
+    uint32_t *perm;      /* [cap] */
+    uint32_t *key;       /* [cap] sort key of each particle */
+    uint32_t *row_count; /* [cap + 1] per-row counts during the neighbour build */
+
+    /* insertion binning (insert.c) and freezing columns (freeze.c): scratch, not state */
+    int32_t *ins_head; /* [grid.ncells] */
+    int32_t *ins_next; /* [ins_cap] */
+    size_t ins_cap;
+    double *col_h; /* [ncol] */
+    size_t col_cap;
+
+    int nthreads;
+    struct gp__thread th[64];
+};
+
+/* ---- sim.c ---- */
+int gp__error(struct gp_dem *sim, int status, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+int gp__ensure_particles(struct gp_dem *sim, size_t n);
+int gp__ensure_ids(struct gp_dem *sim, size_t n);
+int gp__resolve(struct gp_dem *sim);
+int gp__add_raw(struct gp_dem *sim, int s, const double x[3], const double v[3], int kind,
+                int motion, uint32_t *id);
+size_t gp__bytes(const struct gp_dem *sim);
+void gp__set_threads(struct gp_dem *sim, int nthreads);
+void gp__set_inertia(struct gp_dem *sim, size_t i);
+
+/* ---- contact.c: the contact law vtable ---- */
+struct gp__contact_model {
+    const char *name;
+    void (*setup)(struct gp__law *law, const struct gp_dem_params *p);
+    /* Pair forces of neighbour-list rows [i0, i1) into buffer buf (6 per particle). */
+    void (*pair_rows)(struct gp_dem *sim, struct gp__thread *th, size_t i0, size_t i1);
+    /* Force and torque of wall contact on particle i; adds to f, tq. */
+    void (*wall)(struct gp_dem *sim, size_t i, int wall, const double n[3], double delta,
+                 const double vwall[3], double mu, double f[3], double tq[3]);
+};
+extern const struct gp__contact_model gp__linear_model;
+
+/* ---- walls.c: wall geometry vtable ---- */
+struct gp__wall_type_ops {
+    const char *name;
+    /* Contact of sphere (x, r) with the wall: returns 1 and sets unit normal n (wall -> particle),
+     * overlap delta > 0 and wall velocity at the contact point; 0 if not touching. */
+    int (*contact)(const struct gp__wall *w, const double x[3], double r, double n[3],
+                   double *delta, double vwall[3]);
+    /* Advance the wall's motion by dt. */
+    void (*move)(struct gp__wall *w, double dt);
+};
+extern const struct gp__wall_type_ops *const gp__wall_ops[2];
+void gp__walls_apply(struct gp_dem *sim, size_t i, double f[3], double tq[3]);
+void gp__walls_mark(struct gp_dem *sim, const double *pos);
+void gp__motion_move(const struct gp__motion *m, double dt, double x[3], double v[3], double w[3]);
+
+/* ---- cells.c ---- */
+int gp__grid_setup(struct gp_dem *sim);
+int gp__rebuild(struct gp_dem *sim);
+int gp__rebuild_now(struct gp_dem *sim);
+void gp__partition(struct gp_dem *sim);
+size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3]);
+
+/* ---- integrate.c: integrator vtable ---- */
+struct gp__integrator {
+    const char *name;
+    void (*pre_force)(struct gp_dem *sim, struct gp__thread *th);  /* before forces */
+    void (*post_force)(struct gp_dem *sim, struct gp__thread *th); /* after forces */
+};
+extern const struct gp__integrator *const gp__integrators[2];
+
+/* ---- step.c ---- */
+void gp__reduce_forces(struct gp_dem *sim, size_t i, double f[3], double tq[3]);
+double gp__max_approach(const struct gp_dem *sim);
+
+/* ---- insert.c ---- */
+int gp__feeds_run(struct gp_dem *sim);
+double gp__region_volume(const struct gp_dem_region *r);
+
+/* ---- freeze.c ---- */
+int gp__freeze_run(struct gp_dem *sim);
+
+#endif /* GP_DEM_INT_H */

@@ -1,0 +1,117 @@
+/*
+ * integrate.c: the time integrators as const vtables (symplectic Euler, velocity Verlet). Each
+ * pass works on one thread's particle range: it sums the per-thread pair-force buffers in fixed
+ * thread order, adds wall forces and gravity, updates velocities and positions, moves driven
+ * particles along their prescribed motion, and records the largest displacement since the last
+ * neighbour-list rebuild.
+ */
+#include "dem_int.h"
+
+/* Contact + wall force and torque on mobile particle i (gravity excluded); stored in f, t. */
+static inline void total_force(struct gp_dem *sim, size_t i, double f[3], double tq[3])
+{
+    gp__reduce_forces(sim, i, f, tq);
+    if (sim->wnear[i]) gp__walls_apply(sim, i, f, tq);
+    for (int k = 0; k < 3; k++) {
+        sim->f[3 * i + k] = f[k];
+        sim->t[3 * i + k] = tq[k];
+    }
+}
+
+static inline double disp2(const struct gp_dem *sim, size_t i)
+{
+    const double *x = sim->x + 3 * i, *x0 = sim->x0 + 3 * i;
+    const double a = x[0] - x0[0], b = x[1] - x0[1], c = x[2] - x0[2];
+    return a * a + b * b + c * c;
+}
+
+static void euler_post(struct gp_dem *sim, struct gp__thread *th)
+{
+    const double dt = sim->p.dt, *g = sim->p.gravity;
+    double dmax = 0, dmax2 = 0;
+    for (size_t i = th->part_lo; i < th->part_hi; i++) {
+        const uint8_t kind = sim->kind[i];
+        if (kind == GP_DEM_MOBILE) {
+            double f[3], tq[3];
+            total_force(sim, i, f, tq);
+            const double im = sim->invm[i], iI = sim->invI[i];
+            double *v = sim->v + 3 * i, *w = sim->w + 3 * i, *x = sim->x + 3 * i;
+            for (int k = 0; k < 3; k++) {
+                v[k] += (f[k] * im + g[k]) * dt;
+                w[k] += tq[k] * iI * dt;
+                x[k] += v[k] * dt;
+            }
+        } else if (kind == GP_DEM_DRIVEN) {
+            gp__motion_move(&sim->motions[sim->motion[i]], dt, sim->x + 3 * i, sim->v + 3 * i,
+                            sim->w + 3 * i);
+        } else {
+            continue;
+        }
+        double d = disp2(sim, i);
+        if (d > dmax2) {
+            if (d > dmax) {
+                dmax2 = dmax;
+                dmax = d;
+            } else {
+                dmax2 = d;
+            }
+        }
+    }
+    th->max_disp2 = dmax;
+    th->max_disp2b = dmax2;
+}
+
+static void verlet_pre(struct gp_dem *sim, struct gp__thread *th)
+{
+    const double dt = sim->p.dt, hdt = 0.5 * dt, *g = sim->p.gravity;
+    double dmax = 0, dmax2 = 0;
+    for (size_t i = th->part_lo; i < th->part_hi; i++) {
+        const uint8_t kind = sim->kind[i];
+        if (kind == GP_DEM_MOBILE) {
+            const double im = sim->invm[i], iI = sim->invI[i];
+            double *v = sim->v + 3 * i, *w = sim->w + 3 * i, *x = sim->x + 3 * i;
+            const double *f = sim->f + 3 * i, *tq = sim->t + 3 * i;
+            for (int k = 0; k < 3; k++) {
+                v[k] += (f[k] * im + g[k]) * hdt;
+                w[k] += tq[k] * iI * hdt;
+                x[k] += v[k] * dt;
+            }
+        } else if (kind == GP_DEM_DRIVEN) {
+            gp__motion_move(&sim->motions[sim->motion[i]], dt, sim->x + 3 * i, sim->v + 3 * i,
+                            sim->w + 3 * i);
+        } else {
+            continue;
+        }
+        double d = disp2(sim, i);
+        if (d > dmax2) {
+            if (d > dmax) {
+                dmax2 = dmax;
+                dmax = d;
+            } else {
+                dmax2 = d;
+            }
+        }
+    }
+    th->max_disp2 = dmax;
+    th->max_disp2b = dmax2;
+}
+
+static void verlet_post(struct gp_dem *sim, struct gp__thread *th)
+{
+    const double hdt = 0.5 * sim->p.dt, *g = sim->p.gravity;
+    for (size_t i = th->part_lo; i < th->part_hi; i++) {
+        if (sim->kind[i] != GP_DEM_MOBILE) continue;
+        double f[3], tq[3];
+        total_force(sim, i, f, tq);
+        const double im = sim->invm[i], iI = sim->invI[i];
+        double *v = sim->v + 3 * i, *w = sim->w + 3 * i;
+        for (int k = 0; k < 3; k++) {
+            v[k] += (f[k] * im + g[k]) * hdt;
+            w[k] += tq[k] * iI * hdt;
+        }
+    }
+}
+
+static const struct gp__integrator euler = {"symplectic-euler", NULL, euler_post};
+static const struct gp__integrator verlet = {"velocity-verlet", verlet_pre, verlet_post};
+const struct gp__integrator *const gp__integrators[2] = {&euler, &verlet};

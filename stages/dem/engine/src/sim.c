@@ -1,0 +1,452 @@
+/*
+ * sim.c: the simulation handle: parameters, creation and destruction, species, particle storage
+ * (growth, insertion, kind changes), accessors and error reporting.
+ */
+#include "dem_int.h"
+
+#include <math.h>
+#include <omp.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *gp_dem_strerror(int status)
+{
+    switch (status) {
+    case GP_DEM_OK:
+        return "success";
+    case GP_DEM_EINVAL:
+        return "invalid argument";
+    case GP_DEM_ENOMEM:
+        return "out of memory";
+    case GP_DEM_EIO:
+        return "input/output error";
+    case GP_DEM_EFORMAT:
+        return "bad checkpoint format";
+    case GP_DEM_EFULL:
+        return "table full";
+    case GP_DEM_EPLACE:
+        return "could not place all particles";
+    default:
+        return "unknown status";
+    }
+}
+
+int gp__error(struct gp_dem *sim, int status, const char *fmt, ...)
+{
+    if (sim) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(sim->errmsg, sizeof sim->errmsg, fmt, ap);
+        va_end(ap);
+    }
+    return status;
+}
+
+const char *gp_dem_errmsg(const struct gp_dem *sim)
+{
+    return sim ? sim->errmsg : "";
+}
+
+void gp_dem_params_default(struct gp_dem_params *p)
+{
+    memset(p, 0, sizeof *p);
+    p->dt = 2.5e-5;
+    p->t_c = 5e-4;
+    p->e = 0.2;
+    p->mu = 0.4;
+    p->kt_ratio = 2.0 / 7.0;
+    p->gt_ratio = 0.0;
+    p->mu_roll = 0.0;
+    p->clip_normal = 0;
+    p->integrator = GP_DEM_SYMPLECTIC_EULER;
+    p->gravity[2] = -9.81;
+    p->skin = 0.0;
+    for (int k = 0; k < 3; k++) {
+        p->box_lo[k] = 0.0;
+        p->box_hi[k] = 1.0;
+    }
+    p->nthreads = 0;
+    p->seed = 1;
+}
+
+static int check_params(struct gp_dem *sim, const struct gp_dem_params *p)
+{
+    if (!(p->dt > 0) || !(p->t_c > 0) || !(p->e > 0 && p->e <= 1) || !(p->mu >= 0) ||
+        !(p->kt_ratio >= 0) || !(p->gt_ratio >= 0) || !(p->mu_roll >= 0) || !(p->skin >= 0))
+        return gp__error(sim, GP_DEM_EINVAL, "invalid contact or time-step parameter");
+    if (p->integrator != GP_DEM_SYMPLECTIC_EULER && p->integrator != GP_DEM_VELOCITY_VERLET)
+        return gp__error(sim, GP_DEM_EINVAL, "unknown integrator %d", p->integrator);
+    for (int k = 0; k < 3; k++)
+        if (!(p->box_hi[k] > p->box_lo[k]))
+            return gp__error(sim, GP_DEM_EINVAL, "empty box along axis %d", k);
+    if (p->nthreads < 0 || p->nthreads > 64)
+        return gp__error(sim, GP_DEM_EINVAL, "nthreads %d out of 0..64", p->nthreads);
+    return GP_DEM_OK;
+}
+
+void gp__set_threads(struct gp_dem *sim, int nthreads)
+{
+    int t = nthreads > 0 ? nthreads : omp_get_max_threads();
+    if (t > 64) t = 64;
+    if (t < 1) t = 1;
+    sim->nthreads = t;
+}
+
+struct gp_dem *gp_dem_create(const struct gp_dem_params *p, int *status)
+{
+    struct gp_dem *sim = calloc(1, sizeof *sim);
+    int rc;
+    if (!sim) {
+        if (status) *status = GP_DEM_ENOMEM;
+        return NULL;
+    }
+    if ((rc = check_params(sim, p)) != GP_DEM_OK) {
+        free(sim);
+        if (status) *status = rc;
+        return NULL;
+    }
+    sim->p = *p;
+    gp__rng_seed(&sim->rng, p->seed);
+    gp__set_threads(sim, p->nthreads);
+    sim->need_rebuild = 1;
+    if (status) *status = GP_DEM_OK;
+    return sim;
+}
+
+void gp_dem_destroy(struct gp_dem *sim)
+{
+    if (!sim) return;
+    double **d[] = {&sim->x,   &sim->v,    &sim->w,    &sim->f,    &sim->t,       &sim->x0,
+                    &sim->rad, &sim->invm, &sim->invI, &sim->slow, &sim->nb_hist, &sim->hk_hist};
+    for (size_t k = 0; k < sizeof d / sizeof d[0]; k++) free(*d[k]);
+    for (int k = 0; k < GP_DEM_MAX_WALLS; k++) free(sim->whist[k]);
+    for (int k = 0; k < 64; k++) {
+        free(sim->th[k].buf);
+        free(sim->th[k].tmp_j);
+        free(sim->th[k].tmp_img);
+    }
+    free(sim->sp);
+    free(sim->kind);
+    free(sim->motion);
+    free(sim->wnear);
+    free(sim->id);
+    free(sim->index_of);
+    free(sim->nb_start);
+    free(sim->nb_j);
+    free(sim->nb_img);
+    free(sim->hk_start);
+    free(sim->hk_hi);
+    free(sim->grid.rank);
+    free(sim->grid.start);
+    free(sim->scratch);
+    free(sim->perm);
+    free(sim->key);
+    free(sim->row_count);
+    free(sim->ins_head);
+    free(sim->ins_next);
+    free(sim->col_h);
+    free(sim);
+}
+
+static int grow(void **ptr, size_t elem, size_t n)
+{
+    void *q = realloc(*ptr, elem * (n ? n : 1));
+    if (!q) return GP_DEM_ENOMEM;
+    *ptr = q;
+    return GP_DEM_OK;
+}
+
+/* Grow every per-particle array to hold at least n particles (capacity doubles). */
+int gp__ensure_particles(struct gp_dem *sim, size_t n)
+{
+    if (n <= sim->cap) return GP_DEM_OK;
+    size_t cap = sim->cap ? sim->cap : 256;
+    while (cap < n) cap *= 2;
+    int rc = GP_DEM_OK;
+    double **v3[] = {&sim->x, &sim->v, &sim->w, &sim->f, &sim->t, &sim->x0};
+    for (size_t k = 0; k < sizeof v3 / sizeof v3[0] && !rc; k++)
+        rc = grow((void **)v3[k], 3 * sizeof(double), cap);
+    double **v1[] = {&sim->rad, &sim->invm, &sim->invI, &sim->slow};
+    for (size_t k = 0; k < sizeof v1 / sizeof v1[0] && !rc; k++)
+        rc = grow((void **)v1[k], sizeof(double), cap);
+    for (int k = 0; k < sim->nwalls && !rc; k++)
+        rc = grow((void **)&sim->whist[k], 3 * sizeof(double), cap);
+    if (!rc) rc = grow((void **)&sim->sp, 1, cap);
+    if (!rc) rc = grow((void **)&sim->kind, 1, cap);
+    if (!rc) rc = grow((void **)&sim->motion, 1, cap);
+    if (!rc) rc = grow((void **)&sim->wnear, 1, cap);
+    if (!rc) rc = grow((void **)&sim->id, sizeof(uint32_t), cap);
+    if (!rc) rc = grow((void **)&sim->nb_start, sizeof(uint32_t), cap + 1);
+    if (!rc) rc = grow((void **)&sim->row_count, sizeof(uint32_t), cap + 1);
+    if (!rc) rc = grow((void **)&sim->perm, sizeof(uint32_t), cap);
+    if (!rc) rc = grow((void **)&sim->key, sizeof(uint32_t), cap + 1);
+    if (!rc) rc = grow(&sim->scratch, 3 * sizeof(double), cap);
+    for (int k = 0; k < sim->nthreads && !rc; k++)
+        rc = grow((void **)&sim->th[k].buf, 6 * sizeof(double), cap);
+    if (rc) return gp__error(sim, rc, "cannot grow particle storage to %zu", cap);
+    if (sim->cap == 0) sim->nb_start[0] = 0;
+    /* zero the wall history of the new slots */
+    for (int k = 0; k < sim->nwalls; k++)
+        memset(sim->whist[k] + 3 * sim->cap, 0, 3 * sizeof(double) * (cap - sim->cap));
+    sim->cap = cap;
+    return GP_DEM_OK;
+}
+
+int gp__ensure_ids(struct gp_dem *sim, size_t n)
+{
+    if (n <= sim->id_cap) return GP_DEM_OK;
+    size_t cap = sim->id_cap ? sim->id_cap : 256;
+    while (cap < n) cap *= 2;
+    if (grow((void **)&sim->index_of, sizeof(int32_t), cap) ||
+        grow((void **)&sim->hk_start, sizeof(uint32_t), cap + 1))
+        return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the id table to %zu", cap);
+    for (size_t k = sim->id_cap; k < cap; k++) sim->index_of[k] = -1;
+    sim->id_cap = cap;
+    return GP_DEM_OK;
+}
+
+int gp_dem_reserve(struct gp_dem *sim, size_t n)
+{
+    int rc = gp__ensure_particles(sim, n);
+    if (!rc) rc = gp__ensure_ids(sim, sim->next_id + (n > sim->n ? n - sim->n : 0));
+    return rc;
+}
+
+int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
+{
+    if (nthreads < 0 || nthreads > 64)
+        return gp__error(sim, GP_DEM_EINVAL, "nthreads %d out of 0..64", nthreads);
+    sim->p.nthreads = nthreads;
+    gp__set_threads(sim, nthreads);
+    for (int k = 0; k < sim->nthreads; k++)
+        if (grow((void **)&sim->th[k].buf, 6 * sizeof(double), sim->cap ? sim->cap : 1))
+            return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
+    if (sim->resolved) gp__partition(sim);
+    return GP_DEM_OK;
+}
+
+int gp_dem_gravity_set(struct gp_dem *sim, const double g[3])
+{
+    for (int k = 0; k < 3; k++)
+        if (!isfinite(g[k])) return gp__error(sim, GP_DEM_EINVAL, "gravity is not finite");
+    for (int k = 0; k < 3; k++) sim->p.gravity[k] = g[k];
+    return GP_DEM_OK;
+}
+
+const struct gp_dem_params *gp_dem_params_get(const struct gp_dem *sim)
+{
+    return &sim->p;
+}
+
+int gp_dem_species_add(struct gp_dem *sim, double diameter, double density)
+{
+    if (sim->nspecies >= GP_DEM_MAX_SPECIES)
+        return gp__error(sim, GP_DEM_EFULL, "more than %d species", GP_DEM_MAX_SPECIES);
+    if (!(diameter > 0) || !(density > 0))
+        return gp__error(sim, GP_DEM_EINVAL, "species needs diameter > 0 and density > 0");
+    if (sim->resolved) {
+        double hmin = sim->grid.h[0];
+        for (int k = 1; k < 3; k++)
+            if (sim->grid.h[k] < hmin) hmin = sim->grid.h[k];
+        if (diameter + sim->p.skin > hmin)
+            return gp__error(sim, GP_DEM_EINVAL,
+                             "species larger than the cell grid of a running sim");
+    }
+    sim->sp_diam[sim->nspecies] = diameter;
+    sim->sp_rho[sim->nspecies] = density;
+    return sim->nspecies++;
+}
+
+int gp_dem_species_count(const struct gp_dem *sim)
+{
+    return sim->nspecies;
+}
+
+double gp_dem_species_diameter(const struct gp_dem *sim, int s)
+{
+    return s >= 0 && s < sim->nspecies ? sim->sp_diam[s] : 0.0;
+}
+
+double gp_dem_species_density(const struct gp_dem *sim, int s)
+{
+    return s >= 0 && s < sim->nspecies ? sim->sp_rho[s] : 0.0;
+}
+
+/* Set mass-related fields of particle i from its species and kind. */
+void gp__set_inertia(struct gp_dem *sim, size_t i)
+{
+    double d = sim->sp_diam[sim->sp[i]], r = 0.5 * d;
+    double m = sim->sp_rho[sim->sp[i]] * M_PI / 6.0 * d * d * d;
+    sim->rad[i] = r;
+    if (sim->kind[i] == GP_DEM_MOBILE) {
+        sim->invm[i] = 1.0 / m;
+        sim->invI[i] = 1.0 / (0.4 * m * r * r); /* solid sphere I = 2/5 m r^2 */
+    } else {
+        sim->invm[i] = 0.0;
+        sim->invI[i] = 0.0;
+    }
+}
+
+int gp__add_raw(struct gp_dem *sim, int s, const double x[3], const double v[3], int kind,
+                int motion, uint32_t *id)
+{
+    if (s < 0 || s >= sim->nspecies)
+        return gp__error(sim, GP_DEM_EINVAL, "species %d does not exist", s);
+    if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
+        return gp__error(sim, GP_DEM_EINVAL, "particle position is not finite");
+    if (sim->next_id == UINT32_MAX) return gp__error(sim, GP_DEM_EFULL, "particle ids exhausted");
+    int rc = gp__ensure_particles(sim, sim->n + 1);
+    if (!rc) rc = gp__ensure_ids(sim, (size_t)sim->next_id + 1);
+    if (rc) return rc;
+    size_t i = sim->n++;
+    for (int k = 0; k < 3; k++) {
+        sim->x[3 * i + k] = x[k];
+        sim->x0[3 * i + k] = x[k];
+        sim->v[3 * i + k] = v ? v[k] : 0.0;
+        sim->w[3 * i + k] = 0.0;
+        sim->f[3 * i + k] = 0.0;
+        sim->t[3 * i + k] = 0.0;
+    }
+    sim->sp[i] = (uint8_t)s;
+    sim->kind[i] = (uint8_t)kind;
+    sim->motion[i] = (uint8_t)motion;
+    sim->wnear[i] = 1;
+    sim->slow[i] = 0.0;
+    sim->id[i] = sim->next_id;
+    sim->index_of[sim->next_id] = (int32_t)i;
+    for (int k = 0; k < sim->nwalls; k++) memset(sim->whist[k] + 3 * i, 0, 3 * sizeof(double));
+    gp__set_inertia(sim, i);
+    sim->nb_start[sim->n] = sim->nb_start[sim->n - 1]; /* empty row until the next rebuild */
+    if (id) *id = sim->next_id;
+    sim->next_id++;
+    sim->need_rebuild = 1;
+    return GP_DEM_OK;
+}
+
+int gp_dem_particle_add(struct gp_dem *sim, int s, const double x[3], const double v[3],
+                        uint32_t *id)
+{
+    return gp__add_raw(sim, s, x, v, GP_DEM_MOBILE, 0, id);
+}
+
+int gp_dem_particle_kind_set(struct gp_dem *sim, uint32_t id, int kind)
+{
+    long i = gp_dem_index_of(sim, id);
+    if (i < 0) return gp__error(sim, GP_DEM_EINVAL, "no particle with id %u", id);
+    if (kind != GP_DEM_MOBILE && kind != GP_DEM_FROZEN)
+        return gp__error(sim, GP_DEM_EINVAL, "kind must be mobile or frozen");
+    if (sim->kind[i] == GP_DEM_DRIVEN)
+        return gp__error(sim, GP_DEM_EINVAL, "particle %u is driven by a motion", id);
+    if (sim->kind[i] == kind) return GP_DEM_OK;
+    sim->kind[i] = (uint8_t)kind;
+    if (kind == GP_DEM_FROZEN)
+        for (int k = 0; k < 3; k++) sim->v[3 * i + k] = sim->w[3 * i + k] = 0.0;
+    sim->slow[i] = 0.0;
+    gp__set_inertia(sim, (size_t)i);
+    sim->need_rebuild = 1; /* fixed-fixed pairs are left out of the list */
+    return GP_DEM_OK;
+}
+
+int gp_dem_particle_state_set(struct gp_dem *sim, uint32_t id, const double x[3], const double v[3],
+                              const double omega[3])
+{
+    long i = gp_dem_index_of(sim, id);
+    if (i < 0) return gp__error(sim, GP_DEM_EINVAL, "no particle with id %u", id);
+    for (int k = 0; k < 3; k++) {
+        if (x) sim->x[3 * i + k] = x[k];
+        if (v) sim->v[3 * i + k] = v[k];
+        if (omega) sim->w[3 * i + k] = omega[k];
+    }
+    if (x) sim->need_rebuild = 1;
+    return GP_DEM_OK;
+}
+
+size_t gp_dem_count(const struct gp_dem *sim)
+{
+    return sim->n;
+}
+
+size_t gp_dem_count_kind(const struct gp_dem *sim, int kind)
+{
+    size_t c = 0;
+    for (size_t i = 0; i < sim->n; i++) c += sim->kind[i] == kind;
+    return c;
+}
+
+long gp_dem_index_of(const struct gp_dem *sim, uint32_t id)
+{
+    if (id >= sim->id_cap) return -1;
+    return sim->index_of[id];
+}
+
+const double *gp_dem_positions(const struct gp_dem *sim)
+{
+    return sim->x;
+}
+const double *gp_dem_velocities(const struct gp_dem *sim)
+{
+    return sim->v;
+}
+const double *gp_dem_omegas(const struct gp_dem *sim)
+{
+    return sim->w;
+}
+const double *gp_dem_forces(const struct gp_dem *sim)
+{
+    return sim->f;
+}
+const double *gp_dem_radii(const struct gp_dem *sim)
+{
+    return sim->rad;
+}
+const uint8_t *gp_dem_species_ids(const struct gp_dem *sim)
+{
+    return sim->sp;
+}
+const uint8_t *gp_dem_kinds(const struct gp_dem *sim)
+{
+    return sim->kind;
+}
+const uint32_t *gp_dem_ids(const struct gp_dem *sim)
+{
+    return sim->id;
+}
+
+double gp_dem_time(const struct gp_dem *sim)
+{
+    return sim->time;
+}
+
+uint64_t gp_dem_step_count(const struct gp_dem *sim)
+{
+    return sim->step;
+}
+
+/* Resolve derived settings before the first step: skin, contact law, cell grid, first build. */
+int gp__resolve(struct gp_dem *sim)
+{
+    if (sim->nspecies == 0) return gp__error(sim, GP_DEM_EINVAL, "no species defined");
+    double dmax = 0;
+    for (int s = 0; s < sim->nspecies; s++)
+        if (sim->sp_diam[s] > dmax) dmax = sim->sp_diam[s];
+    if (sim->p.skin <= 0) sim->p.skin = 0.25 * dmax;
+    gp__linear_model.setup(&sim->law, &sim->p);
+    int rc = gp__grid_setup(sim);
+    if (rc) return rc;
+    sim->resolved = 1;
+    sim->need_rebuild = 1;
+    return GP_DEM_OK;
+}
+
+size_t gp__bytes(const struct gp_dem *sim)
+{
+    size_t c = sim->cap;
+    size_t b = c * (6 * 24 + 4 * 8 + 3 + 4)   /* state */
+               + (c + 1) * 8 + c * 8 + c * 24 /* nb_start, row_count, perm, key, scratch */
+               + (size_t)sim->nwalls * c * 24 + (size_t)sim->nthreads * c * 48 + sim->id_cap * 8 +
+               sim->nb_cap * (4 + 1 + 24) + sim->hk_cap * (4 + 24) + sim->grid.ncells * 8 +
+               sizeof *sim;
+    return b;
+}

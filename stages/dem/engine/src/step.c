@@ -1,0 +1,143 @@
+/*
+ * step.c: the time-step loop. One step = [structural rebuild if pending] -> integrator pre-force
+ * pass -> displacement-triggered rebuild -> pair forces into per-thread buffers -> barrier ->
+ * integrator post-force pass (buffers summed in fixed thread order, so results are bitwise
+ * reproducible for a given thread count) -> wall motion, feeds, freezing.
+ */
+#include "dem_int.h"
+
+#include <math.h>
+#include <omp.h>
+#include <string.h>
+
+void gp__reduce_forces(struct gp_dem *sim, size_t i, double f[3], double tq[3])
+{
+    f[0] = f[1] = f[2] = tq[0] = tq[1] = tq[2] = 0.0;
+    for (int t = 0; t < sim->nthreads; t++) {
+        const struct gp__thread *th = &sim->th[t];
+        if (i < th->buf_lo || i >= th->buf_hi) continue;
+        const double *b = th->buf + 6 * i;
+        f[0] += b[0];
+        f[1] += b[1];
+        f[2] += b[2];
+        tq[0] += b[3];
+        tq[1] += b[4];
+        tq[2] += b[5];
+    }
+}
+
+static void pair_pass(struct gp_dem *sim, struct gp__thread *th)
+{
+    if (th->buf_hi > th->buf_lo)
+        memset(th->buf + 6 * th->buf_lo, 0, 6 * sizeof(double) * (th->buf_hi - th->buf_lo));
+    gp__linear_model.pair_rows(sim, th, th->pair_lo, th->pair_hi);
+}
+
+int gp__rebuild_now(struct gp_dem *sim)
+{
+    double t0 = omp_get_wtime();
+    int rc = gp__rebuild(sim);
+    sim->wall_rebuild += omp_get_wtime() - t0;
+    for (int t = 0; t < sim->nthreads; t++) sim->th[t].max_disp2 = sim->th[t].max_disp2b = 0;
+    return rc;
+}
+
+/* Forces of the current state without moving anything (start of a velocity-Verlet run). */
+static void forces_only(struct gp_dem *sim)
+{
+    const int T = sim->nthreads;
+#pragma omp parallel num_threads(T)
+    {
+        struct gp__thread *th = &sim->th[omp_get_thread_num()];
+        pair_pass(sim, th);
+#pragma omp barrier
+        for (size_t i = th->part_lo; i < th->part_hi; i++) {
+            if (sim->kind[i] != GP_DEM_MOBILE) continue;
+            double f[3], tq[3];
+            gp__reduce_forces(sim, i, f, tq);
+            /* wall forces are evaluated again in the next post pass: keep the history as is */
+            for (int k = 0; k < 3; k++) {
+                sim->f[3 * i + k] = f[k];
+                sim->t[3 * i + k] = tq[k];
+            }
+        }
+    }
+}
+
+static int step(struct gp_dem *sim);
+
+double gp__max_approach(const struct gp_dem *sim)
+{
+    double a = 0, b = 0; /* two largest squared displacements over all threads */
+    for (int t = 0; t < sim->nthreads; t++) {
+        const double c[2] = {sim->th[t].max_disp2, sim->th[t].max_disp2b};
+        for (int q = 0; q < 2; q++) {
+            if (c[q] > a) {
+                b = a;
+                a = c[q];
+            } else if (c[q] > b) {
+                b = c[q];
+            }
+        }
+    }
+    return sqrt(a) + sqrt(b);
+}
+
+int gp_dem_step(struct gp_dem *sim)
+{
+    double t0 = omp_get_wtime();
+    int rc = step(sim);
+    sim->wall_step += omp_get_wtime() - t0;
+    return rc;
+}
+
+static int step(struct gp_dem *sim)
+{
+    int rc;
+    if (!sim->resolved && (rc = gp__resolve(sim))) return rc;
+    if (sim->need_rebuild && (rc = gp__rebuild_now(sim))) return rc;
+    if (!sim->primed) {
+        if (sim->p.integrator == GP_DEM_VELOCITY_VERLET) forces_only(sim);
+        sim->primed = 1;
+    }
+    const struct gp__integrator *integ = gp__integrators[sim->p.integrator];
+    const int T = sim->nthreads;
+    if (integ->pre_force) {
+#pragma omp parallel num_threads(T)
+        integ->pre_force(sim, &sim->th[omp_get_thread_num()]);
+    }
+    /* Rebuild when two particles may have closed the skin: the sum of the two largest
+     * displacements since the last build exceeds it (exact, and less often than 2 max > skin). */
+    if (gp__max_approach(sim) > sim->p.skin && (rc = gp__rebuild_now(sim))) return rc;
+
+#pragma omp parallel num_threads(T)
+    {
+        struct gp__thread *th = &sim->th[omp_get_thread_num()];
+        pair_pass(sim, th);
+#pragma omp barrier
+        integ->post_force(sim, th);
+    }
+
+    for (int k = 0; k < sim->nwalls; k++)
+        gp__wall_ops[sim->walls[k].type]->move(&sim->walls[k], sim->p.dt);
+    sim->step++;
+    sim->time = (double)sim->step * sim->p.dt;
+    if (sim->nfeeds && (rc = gp__feeds_run(sim)) < 0) return rc;
+    if (sim->freeze.enabled && sim->freeze.every > 0 &&
+        sim->step % (uint64_t)sim->freeze.every == 0)
+        if ((rc = gp__freeze_run(sim)) < 0) return rc;
+    return GP_DEM_OK;
+}
+
+int gp_dem_run(struct gp_dem *sim, uint64_t nsteps, gp_dem_step_cb cb, uint64_t every, void *user)
+{
+    for (uint64_t s = 1; s <= nsteps; s++) {
+        int rc = gp_dem_step(sim);
+        if (rc) return rc;
+        if (cb && every && s % every == 0) {
+            rc = cb(sim, user);
+            if (rc) return rc;
+        }
+    }
+    return GP_DEM_OK;
+}

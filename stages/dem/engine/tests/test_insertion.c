@@ -1,0 +1,117 @@
+/*
+ * test_insertion.c: insertion and freezing. A random fill of a cylinder region on a periodic
+ * axis is overlap-free (periodic images included) with the requested count; a feed delivers the
+ * requested solid-volume rate (within one particle volume) and species volume fraction (within
+ * one large-particle volume); the freezing rule freezes buried slow particles only and
+ * the inverse rule unfreezes them once they are near the surface again; removal by region works.
+ */
+#include "gp_dem.h"
+#include "gp_test.h"
+
+static struct gp_dem *box_sim(int periodic_xy)
+{
+    struct gp_dem_params p;
+    gp_dem_params_default(&p);
+    p.nthreads = 2;
+    p.t_c = 1e-3; /* softer than the paper's 0.5 ms: half the steps */
+    p.dt = 5e-5;
+    p.box_lo[0] = p.box_lo[1] = 0, p.box_hi[0] = p.box_hi[1] = 0.03;
+    p.box_lo[2] = -0.005, p.box_hi[2] = 0.08;
+    p.periodic[0] = p.periodic[1] = periodic_xy;
+    return gp_dem_create(&p, NULL);
+}
+
+GP_TEST(fill_overlap_free)
+{
+    struct gp_dem *sim = box_sim(1);
+    int a = gp_dem_species_add(sim, 0.003, 2500), b = gp_dem_species_add(sim, 0.0015, 2500);
+    /* cylinder about x (periodic) centred at y = 0.015, z = 0.02, radius 0.014: touches y walls */
+    struct gp_dem_region reg = {GP_DEM_REGION_CYLINDER, {0, 0, 0}, {0.03, 0.03, 0.06}, 0,
+                                {0.015, 0.02},          0.015};
+    struct gp_dem_mix mix = {2, {a, b}, {0.5, 0.5}, 0};
+    size_t placed = 0;
+    GP_ASSERT_EQ_INT(gp_dem_fill(sim, &reg, &mix, 2000, 0, NULL, &placed), GP_DEM_OK);
+    GP_ASSERT_EQ_INT(placed, 2000);
+    size_t n = gp_dem_count(sim);
+    const double *x = gp_dem_positions(sim), *r = gp_dem_radii(sim);
+    double worst = 1;
+    for (size_t i = 0; i < n; i++)
+        for (size_t j = i + 1; j < n; j++) {
+            double d2 = 0;
+            for (int k = 0; k < 3; k++) {
+                double d = x[3 * i + k] - x[3 * j + k];
+                if (k < 2) d -= 0.03 * floor(d / 0.03 + 0.5);
+                d2 += d * d;
+            }
+            double g = sqrt(d2) / (r[i] + r[j]);
+            if (g < worst) worst = g;
+        }
+    GP_ASSERT(worst >= 1.0);
+    gp_dem_destroy(sim);
+}
+
+GP_TEST(feed_rate_and_fraction)
+{
+    struct gp_dem *sim = box_sim(1);
+    int a = gp_dem_species_add(sim, 0.003, 4000), b = gp_dem_species_add(sim, 0.0015, 1000);
+    double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
+    gp_dem_plane_add(sim, pt, nz, 0.4, NULL);
+    struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0.05}, {0.03, 0.03, 0.06}, 0, {0, 0}, 0};
+    struct gp_dem_mix mix = {2, {a, b}, {0.3, 0.7}, 0};
+    const double rate = 2e-6; /* m^3/s of solid */
+    double v0[3] = {0, 0, -0.5};
+    GP_ASSERT_EQ_INT(gp_dem_feed_add(sim, &reg, &mix, rate, 100, v0, 0), 0);
+    gp_dem_run(sim, 6000, NULL, 0, NULL); /* 0.3 s */
+    size_t n = gp_dem_count(sim);
+    const uint8_t *sp = gp_dem_species_ids(sim);
+    double vl = 0, vs = 0;
+    for (size_t i = 0; i < n; i++) {
+        double d = gp_dem_species_diameter(sim, sp[i]);
+        *(sp[i] == a ? &vl : &vs) += M_PI / 6 * d * d * d;
+    }
+    double want = rate * 6000 * 5e-5, vmax = M_PI / 6 * 27e-9;
+    printf("feed: %zu particles, volume %.4g of %.4g, large fraction %.4f\n", n, vl + vs, want,
+           vl / (vl + vs));
+    GP_ASSERT_EQ_INT(gp_dem_feed_inserted(sim, 0), (long)n);
+    GP_ASSERT(vl + vs <= want + 1e-18 && vl + vs > want - vmax);
+    GP_ASSERT_ABS(vl, 0.3 * (vl + vs), vmax);
+    gp_dem_destroy(sim);
+}
+
+GP_TEST(freeze_and_unfreeze)
+{
+    struct gp_dem *sim = box_sim(1);
+    int a = gp_dem_species_add(sim, 0.002, 2500);
+    double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
+    gp_dem_plane_add(sim, pt, nz, 0.4, NULL);
+    struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0}, {0.03, 0.03, 0.03}, 0, {0, 0}, 0};
+    struct gp_dem_mix mix = {1, {a}, {1}, 0};
+    gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL);
+    gp_dem_run(sim, 6000, NULL, 0, NULL); /* settle: bed ~ 15 mm deep */
+    struct gp_dem_freeze_rule fr = {1, 50, 0.004, 0.006, 0.01, 0.02, 0.003};
+    GP_ASSERT_EQ_INT(gp_dem_freeze_set(sim, &fr), 0);
+    gp_dem_run(sim, 1000, NULL, 0, NULL);
+    size_t n = gp_dem_count(sim), nf = gp_dem_count_kind(sim, GP_DEM_FROZEN);
+    const double *x = gp_dem_positions(sim);
+    const uint8_t *kd = gp_dem_kinds(sim);
+    double top = 0, zf_max = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (x[3 * i + 2] > top) top = x[3 * i + 2];
+        if (kd[i] == GP_DEM_FROZEN && x[3 * i + 2] > zf_max) zf_max = x[3 * i + 2];
+    }
+    printf("freeze: %zu of %zu frozen, top %.4f, highest frozen %.4f\n", nf, n, top, zf_max);
+    GP_ASSERT(nf > n / 4);
+    GP_ASSERT(zf_max < top - 0.004);
+    /* remove the upper part: formerly deep frozen particles are now shallow and unfreeze */
+    struct gp_dem_region cut = {GP_DEM_REGION_BOX, {0, 0, 0.007}, {0.03, 0.03, 0.08}, 0, {0, 0}, 0};
+    long removed = gp_dem_remove_in(sim, &cut);
+    GP_ASSERT(removed > 0);
+    size_t nf_cut = gp_dem_count_kind(sim, GP_DEM_FROZEN);
+    gp_dem_run(sim, 100, NULL, 0, NULL);
+    size_t nf2 = gp_dem_count_kind(sim, GP_DEM_FROZEN);
+    printf("after cut: removed %ld, frozen %zu -> %zu\n", removed, nf_cut, nf2);
+    GP_ASSERT(nf2 < nf_cut);
+    gp_dem_destroy(sim);
+}
+
+GP_TEST_MAIN(fill_overlap_free, feed_rate_and_fraction, freeze_and_unfreeze)

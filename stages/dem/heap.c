@@ -1,0 +1,567 @@
+/*
+ * heap.c: the `dem.heap` stage (SCIENCE.md §2). A quasi-2D bounded heap: width W, feed zone
+ * 0 <= x <= W_f at the left, thickness T between frictional front and back walls (y = 0, T),
+ * a bottom wall through (W, 0) inclined at beta rising towards the feed zone, a vertical
+ * endwall at x = W (and one at x = 0). Particles are fed over the feed zone at the 2D bulk
+ * rate q (solid volume rate feed_phi q T, species by volume at the table's c_l) from one of
+ * four stacked feed regions, the lowest one at least feed_gap above the surface. Particles
+ * deep below the free surface and at rest are frozen (engine freezing rule), so the cost per
+ * simulated second follows the flowing layer. The free surface is sampled at every frame.
+ * Outputs: `trajectory` (H5MD with /observables/free_surface), `deposit`, metrics.
+ */
+#include "dem_common.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define NFEED 4
+
+struct heap_cfg {
+    double W, W_f, T, beta_deg, q, feed_phi, duration;
+    double feed_gap, feed_v;
+    double freeze_depth, freeze_v, freeze_t, archive_depth;
+    double station_dx;
+    int64_t feed_every;
+    struct dem_numerics num;
+};
+
+struct heap {
+    const struct gp_host_api *api;
+    struct gp_task *task;
+    const struct heap_cfg *cfg;
+    struct dem_species sp;
+    struct dem_loop L;
+    struct dem_surface_hist fs;
+    struct dem_archive ar;
+    double beta, z_top, feed_lo[NFEED], feed_thick;
+    int feed[NFEED];
+    /* cost bookkeeping for the benchmark: wall/simulated time in two windows */
+    double win_wall[2], win_cpu[2], win_n[2];
+    int64_t win_steps[2];
+    double last_wall, last_cpu;
+};
+
+#define OFF(f) offsetof(struct heap_cfg, f)
+static const struct gp_param_spec heap_params[] = {
+    {"W", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.5", 0, 10, "m", NULL, OFF(W),
+     "width of the heap: feed-zone wall (x = 0) to the endwall (x = W)"},
+    {"W_f", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.033", 0, 10, "m", NULL, OFF(W_f),
+     "width of the feed zone at the left"},
+    {"T", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.012", 0, 1, "m", NULL, OFF(T),
+     "thickness between the front and back walls (not given in the paper)"},
+    {"beta", GP_PARAM_DOUBLE, 0, "28", 0, 60, "deg", NULL, OFF(beta_deg),
+     "inclination of the bottom wall"},
+    {"q", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "2e-3", 0, 1, "m2 s-1", NULL, OFF(q),
+     "2D bulk feed rate Q/T (the surface rises at q/W)"},
+    {"feed_phi", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.6", 0, 0.74, "1", NULL, OFF(feed_phi),
+     "solid fraction of the deposit: solid feed rate = feed_phi q T"},
+    {"duration", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "60", 0, 1e5, "s", NULL, OFF(duration),
+     "simulated feeding time"},
+    {"feed_gap", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.01", 0, 1, "m", NULL, OFF(feed_gap),
+     "minimum height of the active feed region above the free surface"},
+    {"feed_v", GP_PARAM_DOUBLE, 0, "0.3", 0, 10, "m s-1", NULL, OFF(feed_v),
+     "downward speed of inserted particles"},
+    {"freeze_depth", GP_PARAM_DOUBLE, 0, "0.03", 0, 10, "m", NULL, OFF(freeze_depth),
+     "freeze particles deeper than this below the free surface (0: never freeze)"},
+    {"freeze_v", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.005", 0, 10, "m s-1", NULL, OFF(freeze_v),
+     "... whose speed stays below this ..."},
+    {"freeze_t", GP_PARAM_DOUBLE, 0, "0.1", 0, 100, "s", NULL, OFF(freeze_t), "... for this long"},
+    {"archive_depth", GP_PARAM_DOUBLE, 0, "0", 0, 10, "m", NULL, OFF(archive_depth),
+     "frozen particles deeper than this leave the engine for a fixed archive (0: 2 "
+     "freeze_depth; none without freezing)"},
+    {"station_dx", GP_PARAM_DOUBLE, 0, "0", 0, 1, "m", NULL, OFF(station_dx),
+     "width of the free-surface stations (0: 2 d_l)"},
+    {"feed_every", GP_PARAM_INT, 0, "400", 1, 1e6, "1", NULL, OFF(feed_every),
+     "steps between feed insertions and freezing checks (each forces a neighbour-list rebuild)"},
+    DEM_NUMERICS_PARAMS(heap_cfg, "0.05"),
+    {0},
+};
+
+static const char *const heap_paper[] = {"W=0.5",        "W_f=0.033",   "T=0.012",
+                                         "q=2e-3",       "duration=60", "freeze_depth=0.03",
+                                         "frame_dt=0.1", NULL};
+static const char *const heap_quick[] = {"W=0.08",         "W_f=0.012",     "T=0.0075",
+                                         "q=3.2e-4",       "duration=8",    "freeze_depth=0.012",
+                                         "feed_gap=0.008", "frame_dt=0.05", NULL};
+static const struct gp_preset heap_presets[] = {
+    {"paper", "the paper's heap: W = 50 cm, W_f = 3.3 cm, q = 20 cm2/s, T = 1.2 cm, 60 s",
+     heap_paper},
+    {"quick", "W = 8 cm, W_f = 1.2 cm, T = 7.5 mm, q = 3.2 cm2/s (v_r as the paper), 8 s",
+     heap_quick},
+    {0},
+};
+
+static const struct gp_port_spec heap_ports[] = {
+    {"species", GP_PORT_IN, 0, "species", "json", "species table (c_l = feed concentration)"},
+    {"trajectory", GP_PORT_OUT, 0, "trajectory", "h5",
+     "H5MD trajectory (frozen flag per row) and the free-surface history"},
+    {"deposit", GP_PORT_OUT, 0, "deposit", "h5", "final positions and species of every particle"},
+    {0},
+};
+
+static int heap_check(const void *cfgp, char *msg, size_t n)
+{
+    const struct heap_cfg *c = cfgp;
+    if (c->W_f >= 0.5 * c->W) {
+        snprintf(msg, n, "W_f (%g m) must be below W/2 (W = %g m)", c->W_f, c->W);
+        return GP_EINVAL;
+    }
+    return GP_OK;
+}
+
+static int heap_create(const struct gp_host_api *api, struct gp_task *task, const void *cfg,
+                       void **state)
+{
+    struct heap *h = api->calloc(task, 1, sizeof *h);
+    if (!h) return api->error(task, GP_ENOMEM, "cannot allocate the heap state");
+    h->api = api, h->task = task, h->cfg = cfg;
+    char err[1200];
+    if (dem_species_read(api->input_path(task, "species", 0), &h->sp, err, sizeof err)) {
+        api->free(task, h);
+        return api->error(task, GP_EFORMAT, "%s", err);
+    }
+    *state = h;
+    return GP_OK;
+}
+
+static void heap_destroy(void *state)
+{
+    struct heap *h = state;
+    dem_loop_release(&h->L);
+    dem_surface_free(&h->fs);
+    dem_archive_free(&h->ar);
+    h->api->free(h->task, h);
+}
+
+static double solid_rate(const struct heap_cfg *c)
+{
+    return c->feed_phi * c->q * c->T;
+}
+
+/* Geometry shared by a fresh start and a resume. */
+static void heap_geometry(struct heap *h)
+{
+    const struct heap_cfg *c = h->cfg;
+    h->beta = c->beta_deg * M_PI / 180;
+    double z_b0 = c->W * tan(h->beta), rise = 1.5 * c->q / c->W * c->duration + 0.1 * z_b0;
+    h->feed_thick = 4 * h->sp.d[0];
+    for (int k = 0; k < NFEED; k++) h->feed_lo[k] = z_b0 + c->feed_gap + k * rise / (NFEED - 1);
+    h->z_top = h->feed_lo[NFEED - 1] + h->feed_thick + 0.02;
+}
+
+static int heap_build(struct heap *h)
+{
+    const struct heap_cfg *c = h->cfg;
+    const struct gp_host_api *api = h->api;
+    struct gp_dem_params p;
+    gp_dem_params_default(&p);
+    dem_numerics_apply(&c->num, &p);
+    p.box_lo[0] = 0, p.box_hi[0] = c->W;
+    p.box_lo[1] = 0, p.box_hi[1] = c->T;
+    p.box_lo[2] = -0.01, p.box_hi[2] = h->z_top;
+    p.nthreads = api->threads(h->task);
+    p.seed = api->seed(h->task);
+    int status = 0;
+    struct gp_dem *sim = gp_dem_create(&p, &status);
+    if (!sim)
+        return api->error(h->task, GP_EINVAL, "cannot create the DEM simulation: %s",
+                          gp_dem_strerror(status));
+    h->L.sim = sim;
+    int sl = gp_dem_species_add(sim, h->sp.d[0], h->sp.rho[0]);
+    int ss = gp_dem_species_add(sim, h->sp.d[1], h->sp.rho[1]);
+    if (sl < 0 || ss < 0)
+        return api->error(h->task, GP_EINVAL, "cannot add species: %s", gp_dem_errmsg(sim));
+    double mw = c->num.mu_wall;
+    double pb[3] = {c->W, 0, 0}, nb[3] = {sin(h->beta), 0, cos(h->beta)};
+    double pe[3] = {c->W, 0, 0}, ne[3] = {-1, 0, 0}, p0[3] = {0, 0, 0}, n0[3] = {1, 0, 0};
+    double pf[3] = {0, 0, 0}, nf[3] = {0, 1, 0}, pk[3] = {0, c->T, 0}, nk[3] = {0, -1, 0};
+    if (gp_dem_plane_add(sim, pb, nb, mw, NULL) < 0 ||
+        gp_dem_plane_add(sim, pe, ne, mw, NULL) < 0 ||
+        gp_dem_plane_add(sim, p0, n0, mw, NULL) < 0 ||
+        gp_dem_plane_add(sim, pf, nf, mw, NULL) < 0 || gp_dem_plane_add(sim, pk, nk, mw, NULL) < 0)
+        return api->error(h->task, GP_EINVAL, "cannot add the walls: %s", gp_dem_errmsg(sim));
+    double vp = M_PI / 6 * (h->sp.c_l * pow(h->sp.d[0], 3) + (1 - h->sp.c_l) * pow(h->sp.d[1], 3));
+    double nexp = solid_rate(c) * c->duration / vp;
+    gp_dem_reserve(sim, (size_t)(1.1 * nexp) + 1000);
+    struct gp_dem_mix mix = {2, {sl, ss}, {h->sp.c_l, 1 - h->sp.c_l}, 0};
+    double v0[3] = {0, 0, -c->feed_v}, r = 0.5 * h->sp.d[0];
+    for (int k = 0; k < NFEED; k++) {
+        struct gp_dem_region reg = {GP_DEM_REGION_BOX,
+                                    {r, r, h->feed_lo[k]},
+                                    {c->W_f - r, c->T - r, h->feed_lo[k] + h->feed_thick},
+                                    0,
+                                    {0, 0},
+                                    0};
+        h->feed[k] = gp_dem_feed_add(sim, &reg, &mix, solid_rate(c), (int)c->feed_every, v0, 0);
+        if (h->feed[k] < 0)
+            return api->error(h->task, GP_EINVAL, "cannot add feed %d: %s", k, gp_dem_errmsg(sim));
+        if (k > 0) gp_dem_feed_active_set(sim, h->feed[k], 0);
+    }
+    if (c->freeze_depth > 0) {
+        struct gp_dem_freeze_rule fr = {
+            1, (int)c->feed_every, 2 * h->sp.d[0], c->freeze_depth, c->freeze_v, c->freeze_t, 0};
+        if (gp_dem_freeze_set(sim, &fr) < 0)
+            return api->error(h->task, GP_EINVAL, "cannot set the freezing rule: %s",
+                              gp_dem_errmsg(sim));
+    }
+    return GP_OK;
+}
+
+/* Move frozen particles deeper than archive_depth below their station's surface out of the
+ * engine (they are fixed obstacles under a frozen layer no mobile particle reaches; keeping
+ * them costs neighbour-list work every rebuild). A column with a mobile particle below the
+ * threshold is left alone. The archive keeps their final state for frames and the deposit. */
+static int heap_archive(struct heap *h)
+{
+    const struct heap_cfg *c = h->cfg;
+    double depth = c->archive_depth > 0 ? c->archive_depth : 2 * c->freeze_depth;
+    if (c->freeze_depth <= 0 || depth <= 0 || h->fs.n == 0) return GP_OK;
+    struct gp_dem *sim = h->L.sim;
+    size_t k = h->fs.k, n = gp_dem_count(sim), na0 = h->ar.n;
+    const double *row = h->fs.height + (h->fs.n - 1) * k, dx = c->W / (double)k;
+    unsigned char *blocked = calloc(k, 1);
+    uint32_t *take = malloc((n + 1) * sizeof *take);
+    if (!blocked || !take) {
+        free(blocked), free(take);
+        return h->api->error(h->task, GP_ENOMEM, "out of memory for the deposit archive");
+    }
+    const double *x = gp_dem_positions(sim), *r = gp_dem_radii(sim);
+    const uint8_t *kind = gp_dem_kinds(sim), *sp = gp_dem_species_ids(sim);
+    const uint32_t *ids = gp_dem_ids(sim);
+    for (int pass = 0; pass < 2; pass++)
+        for (size_t i = 0; i < n; i++) {
+            long col = (long)floor(x[3 * i] / dx);
+            if (col < 0 || col >= (long)k || !isfinite(row[col])) continue;
+            if (x[3 * i + 2] >= row[col] - depth) continue;
+            if (pass == 0 && kind[i] != GP_DEM_FROZEN) blocked[col] = 1;
+            if (pass == 1 && kind[i] == GP_DEM_FROZEN && !blocked[col]) {
+                if (dem_archive_push(&h->ar, ids[i], x + 3 * i, r[i], sp[i])) {
+                    free(blocked), free(take);
+                    return h->api->error(h->task, GP_ENOMEM, "out of memory for the archive");
+                }
+            }
+        }
+    size_t nt = h->ar.n - na0;
+    for (size_t q = 0; q < nt; q++) take[q] = h->ar.id[na0 + q];
+    int rc = GP_OK;
+    for (size_t q = 0; q < nt && rc == GP_OK; q++)
+        if (gp_dem_particle_kind_set(sim, take[q], GP_DEM_MOBILE) < 0)
+            rc = h->api->error(h->task, GP_EINTERNAL, "archive: %s", gp_dem_errmsg(sim));
+    long removed = 0;
+    for (size_t col = 0; col < k && rc == GP_OK && nt; col++) {
+        if (blocked[col] || !isfinite(row[col])) continue;
+        struct gp_dem_region reg = {GP_DEM_REGION_BOX,
+                                    {col * dx, -1, -1},
+                                    {(col + 1) * dx, c->T + 1, row[col] - depth},
+                                    0,
+                                    {0, 0},
+                                    0};
+        long m = gp_dem_remove_in(sim, &reg);
+        if (m < 0) rc = h->api->error(h->task, GP_EINTERNAL, "archive: %s", gp_dem_errmsg(sim));
+        removed += m;
+    }
+    if (rc == GP_OK && (size_t)removed != nt)
+        rc = h->api->error(h->task, GP_EINTERNAL, "archive: removed %ld of %zu particles", removed,
+                           nt);
+    free(blocked), free(take);
+    return rc;
+}
+
+/* CPU seconds of the process (all threads): the cost measure that survives a loaded machine. */
+static double heap_cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Per block: at frame steps sample the surface and move the feed up when it comes close. */
+static int heap_hook(struct dem_loop *L, void *user)
+{
+    struct heap *h = user;
+    const struct heap_cfg *c = h->cfg;
+    uint64_t step = gp_dem_step_count(L->sim);
+    double dt = c->num.dt, t = (double)step * dt;
+    /* benchmark windows: [0.1, 0.2] and [0.85, 0.95] of the run */
+    double now = dem_wall_now(), cpu = heap_cpu_now(), f = t / c->duration;
+    for (int w = 0; w < 2; w++) {
+        double a = w ? 0.85 : 0.1, b = w ? 0.95 : 0.2;
+        if (f > a && f <= b) {
+            h->win_wall[w] += now - h->last_wall;
+            h->win_cpu[w] += cpu - h->last_cpu;
+            h->win_steps[w] += (int64_t)L->every;
+            h->win_n[w] += (double)gp_dem_count(L->sim) * (double)L->every;
+        }
+    }
+    h->last_wall = now;
+    h->last_cpu = cpu;
+    if (step % L->frame_every) return GP_OK;
+    if (dem_surface_sample(&h->fs, L->sim, t, c->W, c->W_f, 2 * h->sp.d[0]))
+        return h->api->error(h->task, GP_ENOMEM, "out of memory for the free surface");
+    size_t s = h->fs.n - 1;
+    if (!isfinite(h->fs.angle[s]) || !isfinite(h->fs.icpt[s])) {
+        h->fs.angle[s] = s ? h->fs.angle[s - 1] : h->beta;
+        h->fs.icpt[s] = s ? h->fs.icpt[s - 1] : (c->W - c->W_f) * tan(h->beta);
+    }
+    int rc = heap_archive(h);
+    if (rc != GP_OK) return rc;
+    double z0 = h->fs.icpt[s] + tan(h->fs.angle[s]) * c->W_f; /* surface line at x = 0 */
+    int active = 0;
+    for (int k = 0; k < NFEED; k++)
+        if (z0 + c->feed_gap > h->feed_lo[k]) active = k + 1 < NFEED ? k + 1 : k;
+    for (int k = 0; k < NFEED; k++)
+        if (gp_dem_feed_active_set(L->sim, h->feed[k], k == active) < 0)
+            return h->api->error(h->task, GP_EINTERNAL, "feed switch failed: %s",
+                                 gp_dem_errmsg(L->sim));
+    return GP_OK;
+}
+
+static double lsq_slope(const double *x, const double *y, size_t a, size_t b)
+{
+    double sx = 0, sy = 0, sxx = 0, sxy = 0, n = (double)(b - a);
+    for (size_t i = a; i < b; i++) sx += x[i], sy += y[i], sxx += x[i] * x[i], sxy += x[i] * y[i];
+    return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+
+/* Flowing-layer thickness: depth below the fitted surface where the mean speed (depth bins
+ * of d_s, over the middle of the slope) falls below 10% of that of the top bin. */
+static double heap_delta(struct heap *h)
+{
+    const struct heap_cfg *c = h->cfg;
+    size_t s = h->fs.n - 1;
+    double a = h->fs.angle[s], i0 = h->fs.icpt[s], ds = h->sp.d[1];
+    enum { NB = 60 };
+    double sum[NB] = {0}, cnt[NB] = {0};
+    const double *x = gp_dem_positions(h->L.sim), *v = gp_dem_velocities(h->L.sim);
+    double x0 = c->W_f + 0.2 * (c->W - c->W_f), x1 = c->W - 0.2 * (c->W - c->W_f);
+    for (size_t i = 0; i < gp_dem_count(h->L.sim); i++) {
+        double px = x[3 * i], pz = x[3 * i + 2];
+        if (px < x0 || px > x1) continue;
+        double zs = i0 - tan(a) * (px - c->W_f), depth = (zs - pz) * cos(a);
+        long b = (long)floor(depth / ds + 1);
+        if (b < 0 || b >= NB) continue;
+        sum[b] += sqrt(v[3 * i] * v[3 * i] + v[3 * i + 2] * v[3 * i + 2]), cnt[b] += 1;
+    }
+    double top = 0;
+    int btop = -1;
+    for (int b = 0; b < 4; b++)
+        if (cnt[b] > 0 && sum[b] / cnt[b] > top) top = sum[b] / cnt[b], btop = b;
+    if (btop < 0 || top <= 0) return NAN;
+    for (int b = btop; b < NB; b++)
+        if (cnt[b] > 0 && sum[b] / cnt[b] < 0.1 * top) return (b - 1) * ds;
+    return NAN;
+}
+
+/* Solid fraction of the deposit: particle volume with centres between 2 d_l above the bottom
+ * and 2 d_l below the final surface line, over the middle 70 % of W_f..W, per region volume. */
+static double heap_phi_deposit(struct heap *h)
+{
+    const struct heap_cfg *c = h->cfg;
+    size_t s = h->fs.n - 1;
+    double a = h->fs.angle[s], i0 = h->fs.icpt[s], m = 2 * h->sp.d[0];
+    double x0 = c->W_f + 0.15 * (c->W - c->W_f), x1 = c->W - 0.15 * (c->W - c->W_f);
+    double area = 0, dx = (x1 - x0) / 200, vol = 0;
+    for (int k = 0; k < 200; k++) {
+        double x = x0 + (k + 0.5) * dx;
+        double top = i0 - tan(a) * (x - c->W_f) - m, bot = (c->W - x) * tan(h->beta) + m;
+        if (top > bot) area += (top - bot) * dx;
+    }
+    const double *p = gp_dem_positions(h->L.sim), *r = gp_dem_radii(h->L.sim);
+    for (size_t i = 0; i < gp_dem_count(h->L.sim); i++) {
+        double x = p[3 * i], z = p[3 * i + 2];
+        if (x < x0 || x > x1) continue;
+        double top = i0 - tan(a) * (x - c->W_f) - m, bot = (c->W - x) * tan(h->beta) + m;
+        if (z > bot && z < top) vol += 4.0 / 3 * M_PI * r[i] * r[i] * r[i];
+    }
+    for (size_t q = 0; q < h->ar.n; q++) {
+        double x = h->ar.pos[3 * q], z = h->ar.pos[3 * q + 2], rr = h->ar.rad[q];
+        if (x < x0 || x > x1) continue;
+        double top = i0 - tan(a) * (x - c->W_f) - m, bot = (c->W - x) * tan(h->beta) + m;
+        if (z > bot && z < top) vol += 4.0 / 3 * M_PI * rr * rr * rr;
+    }
+    return area > 0 ? vol / (area * c->T) : NAN;
+}
+
+static int heap_outputs(struct heap *h)
+{
+    const struct heap_cfg *c = h->cfg;
+    const struct gp_host_api *api = h->api;
+    struct dem_loop *L = &h->L;
+    size_t ne = gp_dem_count(L->sim), n = ne + h->ar.n;
+    int32_t *spc = malloc((n + 1) * sizeof *spc);
+    float *dia = malloc((n + 1) * sizeof *dia);
+    if (!spc || !dia) {
+        free(spc), free(dia);
+        return api->error(h->task, GP_ENOMEM, "out of memory");
+    }
+    const uint32_t *ids = gp_dem_ids(L->sim);
+    const uint8_t *s = gp_dem_species_ids(L->sim), *kind = gp_dem_kinds(L->sim);
+    const double *rad = gp_dem_radii(L->sim), *x = gp_dem_positions(L->sim);
+    size_t outside = 0, frozen = 0;
+    double vol[2] = {0, 0};
+    for (size_t q = 0; q < h->ar.n; q++) {
+        uint32_t id = h->ar.id[q];
+        if (id < n) spc[id] = h->ar.species[q], dia[id] = (float)(2 * h->ar.rad[q]);
+        frozen++;
+        vol[h->ar.species[q] ? 1 : 0] += 4.0 / 3 * M_PI * pow(h->ar.rad[q], 3);
+    }
+    for (size_t i = 0; i < ne; i++) {
+        if (ids[i] < n) spc[ids[i]] = s[i], dia[ids[i]] = (float)(2 * rad[i]);
+        double tol = rad[i];
+        if (x[3 * i] < -tol || x[3 * i] > c->W + tol || x[3 * i + 1] < -tol ||
+            x[3 * i + 1] > c->T + tol || x[3 * i + 2] < -tol)
+            outside++;
+        frozen += kind[i] == GP_DEM_FROZEN;
+        vol[s[i] ? 1 : 0] += 4.0 / 3 * M_PI * rad[i] * rad[i] * rad[i];
+    }
+    struct dem_h5_meta m = {0};
+    m.stage = "dem.heap", m.task_key = api->task_key(h->task);
+    m.host_version = api->host_version(h->task);
+    m.heap = 1;
+    m.edges[0] = c->W, m.edges[1] = c->T, m.edges[2] = h->z_top;
+    m.boundary[0] = m.boundary[1] = m.boundary[2] = "none";
+    dem_meta_attr(&m, "W", c->W);
+    dem_meta_attr(&m, "W_f", c->W_f);
+    dem_meta_attr(&m, "T", c->T);
+    dem_meta_attr(&m, "beta", h->beta);
+    dem_meta_attr(&m, "q", c->q);
+    dem_meta_attr(&m, "feed_c_l", h->sp.c_l);
+    dem_meta_attr(&m, "d_s", h->sp.d[1]);
+    dem_meta_attr(&m, "d_l", h->sp.d[0]);
+    dem_meta_attr(&m, "R_d", h->sp.R_d);
+    dem_meta_attr(&m, "R_rho", h->sp.R_rho);
+    dem_meta_attr(&m, "rho_l", h->sp.rho[0]);
+    dem_meta_attr(&m, "rho_s", h->sp.rho[1]);
+    dem_meta_attr(&m, "feed_phi", c->feed_phi);
+    dem_meta_attr(&m, "dt", c->num.dt);
+    m.n = n, m.species = spc, m.diameter = dia;
+    char err[1400];
+    double t_end = (double)gp_dem_step_count(L->sim) * c->num.dt;
+    int w = dem_h5md_write(api->output_path(h->task, "trajectory"), L->log_path, L->st.nframes, &m,
+                           &h->fs, err, sizeof err);
+    if (!w)
+        w = dem_deposit_write(api->output_path(h->task, "deposit"), &m, L->sim, &h->ar, t_end, err,
+                              sizeof err);
+    free(spc), free(dia);
+    if (w) return api->error(h->task, GP_EIO, "%s", err);
+    /* metrics over the second half of the surface history */
+    size_t ns = h->fs.n, a = ns / 2;
+    double am = 0;
+    for (size_t k = a; k < ns; k++) am += h->fs.angle[k];
+    am /= (double)(ns - a > 0 ? ns - a : 1);
+    /* v_r: rise of the fitted line at the middle of W_f..W (robust to a drifting angle) */
+    double *zm = malloc((ns + 1) * sizeof *zm), xm = 0.5 * (c->W - c->W_f);
+    for (size_t k = 0; zm && k < ns; k++) zm[k] = h->fs.icpt[k] - tan(h->fs.angle[k]) * xm;
+    double vr = zm && ns - a >= 3 ? lsq_slope(h->fs.time, zm, a, ns) : NAN;
+    double vr_icpt = ns - a >= 3 ? lsq_slope(h->fs.time, h->fs.icpt, a, ns) : NAN;
+    free(zm);
+    if (isfinite(vr_icpt)) api->metric(h->task, "v_r_intercept", vr_icpt, "m s-1");
+    long fed = 0;
+    for (int k = 0; k < NFEED; k++) fed += gp_dem_feed_inserted(L->sim, h->feed[k]);
+    double fed_expected = solid_rate(c) * t_end;
+    api->metric(h->task, "particles", (double)n, "1");
+    api->metric(h->task, "fed", (double)fed, "1");
+    api->metric(h->task, "frozen", (double)frozen, "1");
+    api->metric(h->task, "archived", (double)h->ar.n, "1");
+    api->metric(h->task, "outside", (double)outside, "1");
+    api->metric(h->task, "solid_volume", vol[0] + vol[1], "m3");
+    api->metric(h->task, "feed_volume_ratio", (vol[0] + vol[1]) / fed_expected, "1");
+    api->metric(h->task, "deposit_c_l", vol[0] / (vol[0] + vol[1]), "1");
+    api->metric(h->task, "sim_time", t_end, "s");
+    api->metric(h->task, "repose_angle_deg", am * 180 / M_PI, "deg");
+    if (isfinite(vr)) {
+        api->metric(h->task, "v_r", vr, "m s-1");
+        api->metric(h->task, "v_r_ratio", vr / (c->q / c->W), "1");
+    }
+    double phi = heap_phi_deposit(h);
+    if (isfinite(phi)) {
+        api->metric(h->task, "phi_deposit", phi, "1");
+        if (isfinite(vr))
+            api->metric(h->task, "v_r_ratio_bulk", vr / (solid_rate(c) / (phi * c->T) / c->W), "1");
+    }
+    double delta = heap_delta(h);
+    if (isfinite(delta)) api->metric(h->task, "delta", delta, "m");
+    for (int k = 0; k < 2; k++) {
+        if (h->win_steps[k] <= 0) continue;
+        double simt = (double)h->win_steps[k] * c->num.dt;
+        api->metric(h->task, k ? "wall_per_s_late" : "wall_per_s_early", h->win_wall[k] / simt,
+                    "1");
+        api->metric(h->task, k ? "cpu_per_s_late" : "cpu_per_s_early", h->win_cpu[k] / simt, "1");
+        api->metric(h->task, k ? "n_late" : "n_early", h->win_n[k] / (double)h->win_steps[k], "1");
+    }
+    if (h->win_steps[0] > 0 && h->win_steps[1] > 0 && h->win_cpu[0] > 0)
+        api->metric(h->task, "cpu_ratio_late_early",
+                    (h->win_cpu[1] / (double)h->win_steps[1]) /
+                        (h->win_cpu[0] / (double)h->win_steps[0]),
+                    "1");
+    if (h->win_steps[0] > 0 && h->win_steps[1] > 0)
+        api->metric(h->task, "cost_ratio_late_early",
+                    (h->win_wall[1] / (double)h->win_steps[1]) /
+                        (h->win_wall[0] / (double)h->win_steps[0]),
+                    "1");
+    api->metric(h->task, "steps", (double)gp_dem_step_count(L->sim), "1");
+    api->metric(h->task, "frames", (double)L->st.nframes, "1");
+    api->metric(h->task, "wall_s", L->st.wall_used, "s");
+    return GP_OK;
+}
+
+static int heap_run(void *state)
+{
+    struct heap *h = state;
+    const struct heap_cfg *c = h->cfg;
+    const struct gp_host_api *api = h->api;
+    struct dem_loop *L = &h->L;
+    L->api = api, L->task = h->task, L->scratch = api->scratch_dir(h->task);
+    double sdx = c->station_dx > 0 ? c->station_dx : 2 * h->sp.d[0];
+    if (dem_surface_init(&h->fs, c->W, sdx))
+        return api->error(h->task, GP_ENOMEM, "out of memory for the free surface");
+    heap_geometry(h);
+    L->archive = &h->ar;
+    int rc = dem_resume(L, &h->fs);
+    if (rc < 0) return -rc;
+    for (int k = 0; k < NFEED; k++) h->feed[k] = k; /* feeds are added in order 0..3 */
+    if (rc == 0) {
+        dem_ckpt_clear(L->scratch);
+        h->fs.n = 0;
+        rc = heap_build(h);
+        if (rc != GP_OK) return rc;
+    }
+    double dt = c->num.dt;
+    L->frame_every = (uint64_t)fmax(1, llround(c->num.frame_dt / dt));
+    L->every = dem_block_steps(dt, L->frame_every);
+    uint64_t n = (uint64_t)llround(c->duration / dt);
+    L->nsteps_total = (n + L->frame_every - 1) / L->frame_every * L->frame_every;
+    L->step0 = 0;
+    L->box_len[0] = c->W, L->box_len[1] = c->T, L->box_len[2] = h->z_top;
+    L->nrows_fixed = 0;
+    L->ckpt_wall = 60 * c->num.checkpoint_min;
+    L->fs = &h->fs;
+    L->hook = heap_hook, L->user = h;
+    h->last_wall = dem_wall_now();
+    h->last_cpu = heap_cpu_now();
+    rc = dem_loop_run(L);
+    if (rc != GP_OK) return rc;
+    rc = heap_outputs(h);
+    if (rc == GP_OK) api->progress(h->task, 1.0, NULL);
+    return rc;
+}
+
+const struct gp_stage_desc dem_heap_desc = {
+    GP_STAGE_DESC_HEADER,
+    .name = "dem.heap",
+    .version = "1.0.0",
+    .cache_version = 1,
+    .build_id = GP_BUILD_ID,
+    .flags = GP_STAGE_USES_RNG, /* bitwise reproducible only for a given thread count */
+    .summary = "DEM of a quasi-2D bounded heap (paper §2): trajectory, free surface, deposit",
+    .params = heap_params,
+    .cfg_size = sizeof(struct heap_cfg),
+    .presets = heap_presets,
+    .ports = heap_ports,
+    .check = heap_check,
+    .create = heap_create,
+    .run = heap_run,
+    .destroy = heap_destroy,
+};

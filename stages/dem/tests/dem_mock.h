@@ -1,0 +1,41 @@
+/*
+ * dem_mock_host.h: a mock gp_host_api for stage tests (like collectd's plugin_mock.c). It loads a
+ * stage module from GRANPIPE_STAGE_PATH with dlopen, fills its config struct from the declared
+ * defaults plus "name=value" overrides (a small subset of the host's YAML value syntax), serves
+ * inputs from arrays, hands out output paths in a temporary directory, and keeps metrics, logs
+ * and the last error in memory. Test-only; not thread-safe.
+ */
+#ifndef DEM_MOCK_H
+#define DEM_MOCK_H
+
+#include <granpipe/stage.h>
+
+#include <stddef.h>
+
+struct dem_mock;
+
+/* A mock task with its own temporary directory (/tmp/gpmock-<tag>-XXXXXX). */
+struct dem_mock *dem_mock_new(const char *tag);
+void dem_mock_free(struct dem_mock *m);
+const char *dem_mock_dir(const struct dem_mock *m);
+
+/* Connect one more artifact to input `port` (call repeatedly for fan-in); the sweep value
+ * `var` = value is reported by input_sweep_value (var may be NULL). */
+void dem_mock_input(struct dem_mock *m, const char *port, const char *path, const char *var,
+                    double value);
+
+/* Load `<GRANPIPE_STAGE_PATH>/<lib>.so`, fill the config (defaults + overrides, NULL-terminated
+ * "name=value" strings), run check/create/run/destroy. Returns the status of the first failing
+ * step, or GP_OK; GP_EINTERNAL with a message for a load or config failure. */
+int dem_mock_run(struct dem_mock *m, const char *lib, const char *const *overrides);
+
+/* After a run: the output path of a port (NULL if never asked), a metric (NaN if absent), the
+ * last error message ("" if none), the number of metrics. */
+const char *dem_mock_output(const struct dem_mock *m, const char *port);
+double dem_mock_metric(const struct dem_mock *m, const char *name);
+const char *dem_mock_error(const struct dem_mock *m);
+
+/* A file path inside the mock's directory (static buffer per call slot 0..3). */
+const char *dem_mock_path(const struct dem_mock *m, const char *name, int slot);
+
+#endif /* DEM_MOCK_H */

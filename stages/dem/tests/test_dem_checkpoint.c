@@ -1,0 +1,98 @@
+/*
+ * test_dem_checkpoint.c: kill -9 and resume. A tiny tumbler (r0 = 2 cm, 0.35 revolutions)
+ * runs once without interruption; a second copy checkpoints every 1.2 s of wall time into its
+ * scratch directory, is killed with SIGKILL once a checkpoint exists, and is run again: it must
+ * resume from the checkpoint (metric resumed_step > 0) and write a trajectory identical byte
+ * for byte to the uninterrupted one. Then the same for a tiny heap (frozen particles, feeds,
+ * free-surface history and the archive of the deep deposit in the checkpoint).
+ */
+#include "dem_mock.h"
+#include "dem_test_util.h"
+#include "gp_test.h"
+
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+static const char *const tumbler_ov[] = {
+    "r0=0.02",       "L_y=0.012",           "rpm=19.4", "rotations=0.35", "settle=0.2",
+    "frame_dt=0.05", "checkpoint_min=0.02", NULL};
+static const char *const heap_ov[] = {"W=0.05",
+                                      "W_f=0.01",
+                                      "T=0.0075",
+                                      "q=2e-4",
+                                      "duration=2.4",
+                                      "freeze_depth=0.006",
+                                      "freeze_t=0.05",
+                                      "archive_depth=0.009",
+                                      "feed_gap=0.008",
+                                      "checkpoint_min=0.02",
+                                      NULL};
+
+static int killed_then_resumed(const char *stage, const char *const *ov, const char *ports[2],
+                               double R_d)
+{
+    struct dem_mock *a = dem_mock_new("ckpt-a"), *b = dem_mock_new("ckpt-b");
+    const char *spa = dem_mock_path(a, "species.json", 0),
+               *spb = dem_mock_path(b, "species.json", 1);
+    dem_test_species(spa, 3e-3, R_d, 4, 0.4);
+    dem_test_species(spb, 3e-3, R_d, 4, 0.4);
+    dem_mock_input(a, "species", spa, NULL, 0);
+    dem_mock_input(b, "species", spb, NULL, 0);
+    int ok = 1;
+    if (dem_mock_run(a, stage, ov) != GP_OK) {
+        printf("uninterrupted run failed: %s\n", dem_mock_error(a));
+        return 0;
+    }
+    char state[800];
+    snprintf(state, sizeof state, "%s/scratch/state", dem_mock_dir(b));
+    fflush(stdout);
+    pid_t pid = fork();
+    if (pid == 0) {
+        dem_mock_run(b, stage, ov);
+        _exit(0);
+    }
+    struct stat stt;
+    int waited = 0;
+    while (stat(state, &stt) != 0 && waited < 600) usleep(100000), waited++;
+    usleep(700000);
+    kill(pid, SIGKILL);
+    int ws = 0;
+    waitpid(pid, &ws, 0);
+    ok &= WIFSIGNALED(ws);
+    printf("%s: child %s after %.1f s\n", stage, WIFSIGNALED(ws) ? "killed" : "finished first",
+           waited * 0.1 + 0.7);
+    int rc = dem_mock_run(b, stage, ov);
+    if (rc != GP_OK) printf("resumed run failed: %s\n", dem_mock_error(b));
+    ok &= rc == GP_OK;
+    double step = dem_mock_metric(b, "resumed_step");
+    printf("%s: resumed from step %g (archived %g of %g particles)\n", stage, step,
+           dem_mock_metric(b, "archived"), dem_mock_metric(b, "particles"));
+    ok &= step > 0;
+    for (int p = 0; p < 2 && ports[p]; p++) {
+        int same = dem_test_same_file(dem_mock_output(a, ports[p]), dem_mock_output(b, ports[p]));
+        printf("%s: %s identical: %s\n", stage, ports[p], same ? "yes" : "NO");
+        ok &= same;
+    }
+    dem_mock_free(a);
+    dem_mock_free(b);
+    return ok;
+}
+
+GP_TEST(tumbler_kill9_resume_bitwise)
+{
+    const char *ports[2] = {"trajectory", NULL};
+    GP_ASSERT(killed_then_resumed("dem:dem.tumbler", tumbler_ov, ports, 1.5));
+}
+
+GP_TEST(heap_kill9_resume_bitwise)
+{
+    const char *ports[2] = {"trajectory", "deposit"};
+    GP_ASSERT(killed_then_resumed("dem:dem.heap", heap_ov, ports, 2));
+}
+
+GP_TEST_MAIN(tumbler_kill9_resume_bitwise, heap_kill9_resume_bitwise)
