@@ -40,7 +40,7 @@
 extern "C" {
 #endif
 
-#define GP_STORE_SCHEMA_VERSION 2
+#define GP_STORE_SCHEMA_VERSION 3
 #define GP_STORE_DEFAULT_DIR    ".granpipe"
 
 struct gp_store;

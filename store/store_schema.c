@@ -4,7 +4,7 @@
  * The schema version is PRAGMA user_version. migrations[i] takes the database from version i to
  * i + 1; a WRITE open applies every pending one in one transaction. A migration that changes how
  * events are projected sets `rebuild`, and the projections are then replayed from the events.
- * To add v3: append {3, "ALTER TABLE ...; DROP VIEW x; CREATE VIEW x ...", 1}, bump
+ * To add v4: append {4, "ALTER TABLE ...; DROP VIEW x; CREATE VIEW x ...", 1}, bump
  * GP_STORE_SCHEMA_VERSION in gp_store.h, and update docs/store.md.
  */
 #include "store_internal.h"
@@ -137,6 +137,12 @@ const char *const gp_store_projection_tables_[] = {
     "  LEFT JOIN p_tasks t ON t.task_key = j.value\n"                                             \
     "WHERE e.kind = 'tasks_cached';\n"
 
+/* v3: the cache snapshot (gp_store_cache_load) reads succeeded task keys in key order from a
+ * covering index instead of the wide p_tasks rows, and needs no sort. */
+#define GP_SCHEMA_V3                                                                               \
+    "DROP INDEX p_tasks_status;\n"                                                                \
+    "CREATE INDEX p_tasks_status ON p_tasks(status, task_key);\n"
+
 struct gp_migration {
     int to_version;
     const char *sql;
@@ -146,6 +152,7 @@ struct gp_migration {
 static const struct gp_migration migrations[] = {
     {1, GP_SCHEMA_EVENTS GP_SCHEMA_PROJECTIONS GP_SCHEMA_VIEWS, 0},
     {2, GP_SCHEMA_V2, 1},
+    {3, GP_SCHEMA_V3, 0},
 };
 #define GP_N_MIGRATIONS ((int)(sizeof migrations / sizeof migrations[0]))
 
