@@ -15,6 +15,7 @@ struct run_args {
     int cores;
     int keep_going, wait, deep;
     enum gp_exec_executor executor;
+    int executor_given; /* 1: --executor, 2: $GRANPIPE_EXECUTOR; 0: the file's or local */
     struct gp_exec_slurm slurm;
 };
 
@@ -26,11 +27,13 @@ static const char run_options[] =
     "  -k, --keep-going  after a failure, go on with independent tasks\n"
     "  --wait            wait for another run on the same store instead of refusing\n"
     "  --verify-cache    re-hash cached artifacts before reusing them\n"
-    "  --executor E      local (default; or $GRANPIPE_EXECUTOR) or slurm: one Slurm job\n"
-    "                    array per node (docs/slurm.md); with slurm:\n"
+    "  --executor E      local or slurm: one Slurm job array per node (docs/slurm.md);\n"
+    "                    default: $GRANPIPE_EXECUTOR, else the file's `executor:`, else\n"
+    "                    local; with slurm:\n"
     "  --partition P, --account A, --time T, --mem M, --cpus-per-task N\n"
-    "                    sbatch options for every job (default --time: resources.timeout\n"
-    "                    plus a minute; --cpus-per-task: resources.threads)\n"
+    "                    sbatch options for every job, over the nodes' resources (default\n"
+    "                    --time: resources.time, else resources.timeout plus a minute;\n"
+    "                    --cpus-per-task: resources.cpus, else resources.threads)\n"
     "  --throttle N      at most N elements of each array at once (%N)\n"
     "  --no-requeue      Slurm never requeues a job itself (the default; --requeue allows\n"
     "                    it); granpipe resubmits after NODE_FAIL, PREEMPTED or a vanished job\n"
@@ -71,7 +74,10 @@ static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *r
     a->cores = ncpu > 0 ? (int)ncpu : 1;
     a->slurm.max_resubmit = -1;
     const char *env_exec = getenv("GRANPIPE_EXECUTOR");
-    if (env_exec && !strcmp(env_exec, "slurm")) a->executor = GP_EXEC_SLURM;
+    if (env_exec && (!strcmp(env_exec, "slurm") || !strcmp(env_exec, "local"))) {
+        a->executor = strcmp(env_exec, "slurm") ? GP_EXEC_LOCAL : GP_EXEC_SLURM;
+        a->executor_given = 2;
+    }
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, is_run ? "j:kh" : "vh", opts, NULL)) != -1) {
@@ -107,6 +113,7 @@ static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *r
         case 'E':
             if (!strcmp(optarg, "local") || !strcmp(optarg, "slurm")) {
                 a->executor = strcmp(optarg, "slurm") ? GP_EXEC_LOCAL : GP_EXEC_SLURM;
+                a->executor_given = 1;
                 break;
             }
             *rc = gp_cli_fail("--executor is 'local' or 'slurm', not '%s'", optarg);
@@ -195,6 +202,10 @@ int cmd_run(int argc, char **argv)
         const char *poll = getenv("GRANPIPE_SLURM_POLL"), *sg = getenv("GRANPIPE_SLURM_GRACE");
         if (poll) sscanf(poll, "%lf,%lf", &a.slurm.poll_min_s, &a.slurm.poll_max_s);
         if (sg) a.slurm.grace_s = atof(sg);
+        /* --executor > $GRANPIPE_EXECUTOR > the file's `executor:` > local */
+        if (!a.executor_given)
+            a.executor = gp_plan_executor(plan)->type == GP_PLAN_EXECUTOR_SLURM ? GP_EXEC_SLURM
+                                                                                : GP_EXEC_LOCAL;
         opt.executor = a.executor;
         opt.slurm = &a.slurm;
         rc = gp_exec_run(plan, store, &opt, NULL);

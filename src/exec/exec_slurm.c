@@ -205,7 +205,7 @@ static void fmt_time(double seconds, char *buf, size_t size)
     snprintf(buf, size, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
 }
 
-/* Submit jobs idx[0..n) (all of one node) as one array. */
+/* Submit jobs idx[0..n) (all of one node, so of one resource set) as one array. */
 static void submit_array(struct scoord *c, const size_t *idx, size_t n)
 {
     const struct gp_plan_task *t0 = c->base.jobs[idx[0]].t;
@@ -252,9 +252,21 @@ static void submit_array(struct scoord *c, const size_t *idx, size_t n)
     /* the command line */
     char a_array[64], a_name[200], a_out[4300], a_cpus[64], a_time[64], a_part[300], a_acct[300],
         a_mem[100];
-    int cpus = c->so.cpus_per_task > 0 ? c->so.cpus_per_task : (t0->threads > 0 ? t0->threads : 1);
-    if (c->so.throttle > 0)
-        snprintf(a_array, sizeof a_array, "--array=0-%zu%%%d", n_ok - 1, c->so.throttle);
+    /* precedence: command line > the node's resources > the file's `executor:` > defaults */
+    const struct gp_plan_executor *pe = gp_plan_executor(c->base.plan);
+    const char *part = c->so.partition ? c->so.partition
+                       : t0->partition ? t0->partition
+                                       : pe->partition;
+    const char *acct = c->so.account ? c->so.account : t0->account ? t0->account : pe->account;
+    const char *mem = c->so.mem ? c->so.mem : t0->memory;
+    const char *walltime = c->so.time ? c->so.time : t0->time;
+    int throttle = c->so.throttle > 0 ? c->so.throttle : pe->throttle;
+    int cpus = c->so.cpus_per_task > 0 ? c->so.cpus_per_task
+               : t0->cpus > 0          ? t0->cpus
+               : t0->threads > 0       ? t0->threads
+                                       : 1;
+    if (throttle > 0)
+        snprintf(a_array, sizeof a_array, "--array=0-%zu%%%d", n_ok - 1, throttle);
     else
         snprintf(a_array, sizeof a_array, "--array=0-%zu", n_ok - 1);
     snprintf(a_name, sizeof a_name, "--job-name=gp-%s", t0->node);
@@ -269,22 +281,22 @@ static void submit_array(struct scoord *c, const size_t *idx, size_t n)
     argv[k++] = a_out;
     argv[k++] = a_cpus;
     argv[k++] = c->so.requeue ? "--requeue" : "--no-requeue";
-    if (c->so.time || t0->timeout > 0) {
+    if (walltime || t0->timeout > 0) {
         char tb[32];
-        if (!c->so.time) fmt_time(t0->timeout + 60, tb, sizeof tb);
-        snprintf(a_time, sizeof a_time, "--time=%s", c->so.time ? c->so.time : tb);
+        if (!walltime) fmt_time(t0->timeout + 60, tb, sizeof tb);
+        snprintf(a_time, sizeof a_time, "--time=%s", walltime ? walltime : tb);
         argv[k++] = a_time;
     }
-    if (c->so.partition) {
-        snprintf(a_part, sizeof a_part, "--partition=%s", c->so.partition);
+    if (part) {
+        snprintf(a_part, sizeof a_part, "--partition=%s", part);
         argv[k++] = a_part;
     }
-    if (c->so.account) {
-        snprintf(a_acct, sizeof a_acct, "--account=%s", c->so.account);
+    if (acct) {
+        snprintf(a_acct, sizeof a_acct, "--account=%s", acct);
         argv[k++] = a_acct;
     }
-    if (c->so.mem) {
-        snprintf(a_mem, sizeof a_mem, "--mem=%s", c->so.mem);
+    if (mem) {
+        snprintf(a_mem, sizeof a_mem, "--mem=%s", mem);
         argv[k++] = a_mem;
     }
     argv[k++] = script;

@@ -109,6 +109,15 @@ struct gp_plan_task {
     const struct gp_plan_input *inputs;
     int threads;    /* resources.threads, else a `threads` resource param, else 1 */
     double timeout; /* resources.timeout in seconds; 0 = none */
+    /* Slurm resources of the node (resources: partition, account, memory, time, cpus), the
+     * same for every task of a node and never part of the key. NULL: not given. */
+    const char *partition; /* resources.partition */
+    const char *account;   /* resources.account */
+    const char *memory;    /* resources.memory as sbatch --mem takes it: "4G", "500M", "1024"
+                            * (a plain number is MiB); suffix upper-cased */
+    const char *time;      /* resources.time, a validated Slurm walltime ("90", "2:00:00",
+                            * "1-12:00:00"); NULL: timeout + 1 min when there is a timeout */
+    int cpus;              /* resources.cpus (--cpus-per-task), else threads */
 };
 
 struct gp_plan_node {
@@ -126,6 +135,22 @@ struct gp_plan_node {
 };
 
 struct gp_plan; /* opaque */
+
+/* The top-level `executor:` of the file: `executor: slurm`, or a mapping
+ * `executor: { type: slurm, partition: P, account: A, throttle: N }` of pipeline-wide Slurm
+ * defaults (below node resources and command-line options). */
+enum gp_plan_executor_type {
+    GP_PLAN_EXECUTOR_UNSET = 0, /* no `executor:` in the file */
+    GP_PLAN_EXECUTOR_LOCAL = 1,
+    GP_PLAN_EXECUTOR_SLURM = 2,
+};
+
+struct gp_plan_executor {
+    int type;              /* enum gp_plan_executor_type */
+    const char *partition; /* NULL: not given */
+    const char *account;   /* NULL: not given */
+    int throttle;          /* 0: not given */
+};
 
 struct gp_plan_options {
     /* --set overrides "VAR=VALUE" or "node.param=VALUE" (VALUE is a YAML flow value),
@@ -154,6 +179,8 @@ void gp_plan_destroy(struct gp_plan *plan); /* NULL is a no-op */
 const char *gp_plan_name(const struct gp_plan *plan);      /* `name:` */
 const char *gp_plan_path(const struct gp_plan *plan);      /* absolute path of the file */
 const char *gp_plan_workspace(const struct gp_plan *plan); /* its directory, absolute */
+/* The file's `executor:` (type GP_PLAN_EXECUTOR_UNSET when absent); borrowed until destroy. */
+const struct gp_plan_executor *gp_plan_executor(const struct gp_plan *plan);
 
 size_t gp_plan_sweep_count(const struct gp_plan *plan);               /* sweep variables */
 const char *gp_plan_sweep_name(const struct gp_plan *plan, size_t i); /* declaration order */

@@ -92,7 +92,9 @@ struct gp__node {
     size_t n_over;
     int threads; /* 0: not given */
     double timeout;
-    int ok; /* node definition is usable */
+    const char *partition, *account, *memory, *time; /* NULL: not given */
+    int cpus;                                        /* 0: not given */
+    int ok;                                          /* node definition is usable */
     /* computed */
     unsigned char *refs; /* per sweep var: referenced directly in with */
     unsigned char *vars; /* per sweep var: varies over */
@@ -115,7 +117,8 @@ struct gp__spec {
     size_t n_nodes;
     size_t *order; /* topological order of node indices (n_order <= n_nodes) */
     size_t n_order;
-    json_t *owned; /* array holding every json value the spec owns */
+    json_t *owned;                    /* array holding every json value the spec owns */
+    struct gp_plan_executor executor; /* top-level `executor:` */
 };
 
 /* Report an error at a node. */

@@ -152,6 +152,11 @@ const char *gp_plan_workspace(const struct gp_plan *p)
     return p->workspace;
 }
 
+const struct gp_plan_executor *gp_plan_executor(const struct gp_plan *p)
+{
+    return &p->spec.executor;
+}
+
 size_t gp_plan_sweep_count(const struct gp_plan *p)
 {
     return p->spec.n_vars;

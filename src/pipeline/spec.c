@@ -79,6 +79,8 @@ static void check_keys(struct gp__spec *s, const struct gp__ynode *map, const ch
             if (!strcmp(k, allowed[j])) break;
         if (j < n_allowed) continue;
         const char *near = gp_plugins_nearest(k, allowed, n_allowed);
+        for (j = 0; !near && strlen(k) >= 3 && j < n_allowed; j++)
+            if (!strncmp(allowed[j], k, strlen(k))) near = allowed[j]; /* mem -> memory */
         char hint[256] = "";
         size_t o = 0;
         for (j = 0; j < n_allowed && o < sizeof hint; j++)
@@ -177,29 +179,107 @@ static void parse_over(struct gp__spec *s, struct gp__node *n, const struct gp__
     }
 }
 
+/* A Slurm memory size: digits and an optional K, M, G or T suffix (no suffix: MiB). Returns the
+ * value as sbatch --mem takes it (suffix upper-cased), or NULL when malformed or zero. */
+static const char *memory_text(struct gp__arena *a, const char *t)
+{
+    size_t nd = strspn(t, "0123456789");
+    if (!nd || nd > 12 || strspn(t, "0") == nd) return NULL;
+    const char *u = t + nd;
+    if (*u && (!strchr("KMGTkmgt", *u) || u[1])) return NULL;
+    char *r = gp__strdup(a, t);
+    if (r && *u) r[nd] = (char)toupper((unsigned char)*u);
+    return r;
+}
+
+/* One field of a walltime: 1..9 digits; its value, or -1. */
+static long time_field(const char *t, size_t len)
+{
+    if (!len || len > 9 || strspn(t, "0123456789") < len) return -1;
+    long v = 0;
+    for (size_t i = 0; i < len; i++) v = v * 10 + (t[i] - '0');
+    return v;
+}
+
+/* A Slurm walltime: "M", "M:S", "H:M:S", "D-H", "D-H:M", "D-H:M:S". Returns the seconds it
+ * stands for, or -1 when malformed (minutes and seconds after the first field below 60, hours
+ * after days below 24). */
+static long walltime_seconds(const char *t)
+{
+    long days = 0, f[3];
+    int has_days = 0, nf = 0;
+    const char *dash = strchr(t, '-');
+    if (dash) {
+        if ((days = time_field(t, (size_t)(dash - t))) < 0) return -1;
+        has_days = 1;
+        t = dash + 1;
+    }
+    for (;;) {
+        size_t len = strcspn(t, ":");
+        if (nf == 3 || (f[nf] = time_field(t, len)) < 0) return -1;
+        if (nf > 0 && f[nf] >= 60) return -1;
+        nf++;
+        if (!t[len]) break;
+        t += len + 1;
+    }
+    long sec;
+    if (has_days) {
+        if (f[0] >= 24) return -1;
+        sec = days * 86400 + f[0] * 3600 + (nf > 1 ? f[1] * 60 : 0) + (nf > 2 ? f[2] : 0);
+    } else if (nf == 1) {
+        sec = f[0] * 60;
+    } else if (nf == 2) {
+        sec = f[0] * 60 + f[1];
+    } else {
+        sec = f[0] * 3600 + f[1] * 60 + f[2];
+    }
+    return sec;
+}
+
+/* A Slurm name (partition, account): a non-empty scalar without blanks or commas. */
+static const char *slurm_name(struct gp__spec *s, const struct gp__ynode *v, const char *what,
+                              const char *node)
+{
+    if (v->kind != GP__Y_SCALAR || !v->len || v->len > 200 || v->text[strcspn(v->text, " \t,=")]) {
+        gp__errn(s, v, NULL,
+                 "%s%s%s must be a Slurm name (up to 200 characters, no blanks or commas), got "
+                 "'%s'",
+                 what, node ? " of node " : "", node ? node : "",
+                 v->kind == GP__Y_SCALAR ? v->text : gp__ykind_name(v));
+        return NULL;
+    }
+    return v->text;
+}
+
 static void parse_resources(struct gp__spec *s, struct gp__node *n, const struct gp__ynode *r)
 {
-    static const char *const keys[] = {"threads", "timeout"};
+    static const char *const keys[] = {"threads", "timeout", "partition", "account",
+                                       "memory",  "time",    "cpus"};
     if (r->kind != GP__Y_MAP) {
         gp__errn(s, r, "write `resources: { threads: 2, timeout: 600 }`",
                  "`resources` of node '%s' must be a mapping, not %s", n->name, gp__ykind_name(r));
         n->ok = 0;
         return;
     }
-    check_keys(s, r, keys, 2, "in resources");
+    check_keys(s, r, keys, sizeof keys / sizeof keys[0], "in resources");
+    char qname[300];
+    snprintf(qname, sizeof qname, "'%s'", n->name);
     for (size_t i = 0; i < r->n; i++) {
         const char *k = r->keys[i]->text;
         const struct gp__ynode *v = r->vals[i];
+        const char *vt = v->kind == GP__Y_SCALAR ? v->text : gp__ykind_name(v);
         json_t *j = v->kind == GP__Y_SCALAR ? gp__yscalar_json(v) : NULL;
-        if (!strcmp(k, "threads")) {
+        if (!strcmp(k, "threads") || !strcmp(k, "cpus")) {
             if (!json_is_integer(j) || json_integer_value(j) < 1 || json_integer_value(j) > 4096) {
                 gp__errn(s, v, NULL,
-                         "resources.threads of node '%s' must be an integer from 1 "
+                         "resources.%s of node '%s' must be an integer from 1 "
                          "to 4096, got '%s'",
-                         n->name, v->text ? v->text : gp__ykind_name(v));
+                         k, n->name, vt);
                 n->ok = 0;
-            } else {
+            } else if (k[0] == 't') {
                 n->threads = (int)json_integer_value(j);
+            } else {
+                n->cpus = (int)json_integer_value(j);
             }
         } else if (!strcmp(k, "timeout")) {
             if (!json_is_number(j) || !(json_number_value(j) > 0) ||
@@ -207,14 +287,94 @@ static void parse_resources(struct gp__spec *s, struct gp__node *n, const struct
                 gp__errn(s, v, "the timeout is in seconds",
                          "resources.timeout of node '%s' must "
                          "be a positive number of seconds, got '%s'",
-                         n->name, v->text ? v->text : gp__ykind_name(v));
+                         n->name, vt);
                 n->ok = 0;
             } else {
                 n->timeout = json_number_value(j);
             }
+        } else if (!strcmp(k, "partition") || !strcmp(k, "account")) {
+            char what[64];
+            snprintf(what, sizeof what, "resources.%s", k);
+            const char *name = slurm_name(s, v, what, qname);
+            if (!name)
+                n->ok = 0;
+            else if (k[0] == 'p')
+                n->partition = name;
+            else
+                n->account = name;
+        } else if (!strcmp(k, "memory")) {
+            const char *m = v->kind == GP__Y_SCALAR ? memory_text(s->arena, v->text) : NULL;
+            if (!m) {
+                gp__errn(s, v, "write e.g. 4G, 500M or 1024 (a number alone is MiB)",
+                         "resources.memory of node '%s' must be a positive size with an "
+                         "optional K, M, G or T suffix, got '%s'",
+                         n->name, vt);
+                n->ok = 0;
+            } else {
+                n->memory = m;
+            }
+        } else if (!strcmp(k, "time")) {
+            if (v->kind != GP__Y_SCALAR || walltime_seconds(v->text) <= 0) {
+                gp__errn(s, v,
+                         "Slurm walltimes: MINUTES, MIN:SEC, H:MM:SS, D-H, D-H:MM or D-H:MM:SS "
+                         "(\"90\", \"2:00:00\", \"1-12:00:00\")",
+                         "resources.time of node '%s' must be a positive Slurm walltime, got '%s'",
+                         n->name, vt);
+                n->ok = 0;
+            } else {
+                n->time = v->text;
+            }
         } else {
             n->ok = 0;
         }
+        json_decref(j);
+    }
+}
+
+/* The top-level `executor:`: `local`, `slurm` or `{ type, partition, account, throttle }`. */
+static void parse_executor(struct gp__spec *s, const struct gp__ynode *e)
+{
+    static const char *const keys[] = {"type", "partition", "account", "throttle"};
+    static const char *const hint = "allowed values: local, slurm";
+    struct gp_plan_executor *x = &s->executor;
+    const struct gp__ynode *type = e;
+    if (e->kind == GP__Y_MAP) {
+        check_keys(s, e, keys, sizeof keys / sizeof keys[0], "in executor");
+        type = gp__ymap_get(e, "type");
+        if (!type) {
+            gp__errn(s, e, hint, "`executor` needs `type: local` or `type: slurm`");
+            return;
+        }
+    } else if (e->kind != GP__Y_SCALAR) {
+        gp__errn(s, e, hint, "`executor` must be 'local', 'slurm' or a mapping, not %s",
+                 gp__ykind_name(e));
+        return;
+    }
+    if (type->kind == GP__Y_SCALAR && !strcmp(type->text, "local"))
+        x->type = GP_PLAN_EXECUTOR_LOCAL;
+    else if (type->kind == GP__Y_SCALAR && !strcmp(type->text, "slurm"))
+        x->type = GP_PLAN_EXECUTOR_SLURM;
+    else {
+        static const char *const allowed[] = {"local", "slurm"};
+        const char *near =
+            type->kind == GP__Y_SCALAR ? gp_plugins_nearest(type->text, allowed, 2) : NULL;
+        gp__errn(s, type, hint, "unknown executor '%s'; it must be 'local' or 'slurm'%s%s%s",
+                 type->kind == GP__Y_SCALAR ? type->text : gp__ykind_name(type),
+                 near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+    }
+    if (e->kind != GP__Y_MAP) return;
+    const struct gp__ynode *v;
+    if ((v = gp__ymap_get(e, "partition")))
+        x->partition = slurm_name(s, v, "executor.partition", NULL);
+    if ((v = gp__ymap_get(e, "account"))) x->account = slurm_name(s, v, "executor.account", NULL);
+    if ((v = gp__ymap_get(e, "throttle"))) {
+        json_t *j = v->kind == GP__Y_SCALAR ? gp__yscalar_json(v) : NULL;
+        if (!json_is_integer(j) || json_integer_value(j) < 1 || json_integer_value(j) > 100000)
+            gp__errn(s, v, "at most N elements of each job array run at once",
+                     "executor.throttle must be an integer from 1 to 100000, got '%s'",
+                     v->kind == GP__Y_SCALAR ? v->text : gp__ykind_name(v));
+        else
+            x->throttle = (int)json_integer_value(j);
         json_decref(j);
     }
 }
@@ -291,7 +451,7 @@ static void parse_node(struct gp__spec *s, struct gp__node *n, const struct gp__
 
 void gp__spec_build(struct gp__spec *s, const struct gp__ynode *root, const struct gp_plugins *reg)
 {
-    static const char *const top[] = {"name", "description", "sweep", "stages"};
+    static const char *const top[] = {"name", "description", "sweep", "stages", "executor"};
     if (!root || (root->kind == GP__Y_SCALAR && root->plain && !root->len)) {
         gp__err(s, 0, 1, 1, "a pipeline has `name:`, an optional `sweep:` and `stages:`",
                 "the pipeline file is empty");
@@ -302,9 +462,11 @@ void gp__spec_build(struct gp__spec *s, const struct gp__ynode *root, const stru
                  "the pipeline must be a mapping, not %s", gp__ykind_name(root));
         return;
     }
-    check_keys(s, root, top, 4, "at the top level");
+    check_keys(s, root, top, sizeof top / sizeof top[0], "at the top level");
     const struct gp__ynode *name = gp__ymap_get(root, "name");
     if (name) s->name = scalar_text(s, name, "`name`");
+    const struct gp__ynode *executor = gp__ymap_get(root, "executor");
+    if (executor) parse_executor(s, executor);
 
     const struct gp__ynode *sweep = gp__ymap_get(root, "sweep");
     if (sweep && sweep->kind != GP__Y_MAP && !(sweep->kind == GP__Y_SCALAR && !sweep->len)) {

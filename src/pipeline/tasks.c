@@ -215,6 +215,11 @@ static int make_task(struct gp_plan *p, size_t ni, struct gp__node *n, const lon
     t->cfg_size = gp_plugins_cfg_size(cfg);
     t->threads = resource_threads(n, params);
     t->timeout = n->timeout;
+    t->partition = n->partition;
+    t->account = n->account;
+    t->memory = n->memory;
+    t->time = n->time;
+    t->cpus = n->cpus ? n->cpus : t->threads;
 
     /* sweep values */
     size_t nvals = 0;

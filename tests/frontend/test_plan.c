@@ -115,6 +115,88 @@ GP_TEST(keys_normalised_and_resources_excluded)
     gp_diags_destroy(d);
 }
 
+/* Slurm resources and `executor:` are carried on the plan but never enter the key. */
+GP_TEST(slurm_resources_keep_key)
+{
+    struct gp_diags *d;
+    const char *t1 = "stages:\n  a: { use: test.toy, with: { x: 2 }, resources: { threads: 3 } }\n";
+    const char *t2 = "executor: slurm\n"
+                     "stages:\n  a: { use: test.toy, with: { x: 2 }, resources: { threads: 3, "
+                     "partition: short, account: proj, memory: 4g, time: \"1-12:00:00\" } }\n";
+    const char *t3 = "executor: { type: slurm, partition: batch, account: acc, throttle: 5 }\n"
+                     "stages:\n  a: { use: test.toy, with: { x: 2 }, resources: { threads: 3, "
+                     "partition: long, memory: 1024, time: 90, cpus: 6 } }\n";
+    struct gp_plan *p1 = load(t1, NULL, &d), *p2, *p3;
+    if (!p1) gp_diags_print(d, stderr, 0);
+    gp_diags_destroy(d);
+    p2 = load(t2, NULL, &d);
+    if (!p2) gp_diags_print(d, stderr, 0);
+    gp_diags_destroy(d);
+    p3 = load(t3, NULL, &d);
+    if (!p3) gp_diags_print(d, stderr, 0);
+    GP_ASSERT(p1 && p2 && p3);
+    const struct gp_plan_task *a1 = gp_plan_task(p1, 0), *a2 = gp_plan_task(p2, 0),
+                              *a3 = gp_plan_task(p3, 0);
+    GP_ASSERT_STREQ(a1->key, a2->key);
+    GP_ASSERT_STREQ(a1->key, a3->key);
+    GP_ASSERT(!a1->partition && !a1->account && !a1->memory && !a1->time);
+    GP_ASSERT_EQ_INT(a1->cpus, 3); /* cpus defaults to threads */
+    GP_ASSERT_EQ_INT(gp_plan_executor(p1)->type, GP_PLAN_EXECUTOR_UNSET);
+    GP_ASSERT_STREQ(a2->partition, "short");
+    GP_ASSERT_STREQ(a2->account, "proj");
+    GP_ASSERT_STREQ(a2->memory, "4G");
+    GP_ASSERT_STREQ(a2->time, "1-12:00:00");
+    GP_ASSERT_EQ_INT(gp_plan_executor(p2)->type, GP_PLAN_EXECUTOR_SLURM);
+    GP_ASSERT(!gp_plan_executor(p2)->partition);
+    GP_ASSERT_STREQ(a3->partition, "long");
+    GP_ASSERT_STREQ(a3->memory, "1024");
+    GP_ASSERT_STREQ(a3->time, "90");
+    GP_ASSERT_EQ_INT(a3->cpus, 6);
+    GP_ASSERT_EQ_INT(a3->threads, 3);
+    const struct gp_plan_executor *x = gp_plan_executor(p3);
+    GP_ASSERT_EQ_INT(x->type, GP_PLAN_EXECUTOR_SLURM);
+    GP_ASSERT_STREQ(x->partition, "batch");
+    GP_ASSERT_STREQ(x->account, "acc");
+    GP_ASSERT_EQ_INT(x->throttle, 5);
+    gp_plan_destroy(p1);
+    gp_plan_destroy(p2);
+    gp_plan_destroy(p3);
+    gp_diags_destroy(d);
+}
+
+/* Walltimes and memory sizes: what is accepted and what is an error. */
+GP_TEST(slurm_resource_syntax)
+{
+    static const char *const good_time[] = {"90",      "5:30",       "2:00:00", "1-12",
+                                            "1-12:30", "1-12:00:00", "0:0:1"};
+    static const char *const bad_time[] = {"",        "0",  "1:60", "2:00:60", "1-24", "a",
+                                           "1:2:3:4", "-5", "1-",   "1.5",     "1::2"};
+    static const char *const good_mem[] = {"1", "500M", "4G", "2t", "64k"};
+    static const char *const bad_mem[] = {"0", "4GB", "G", "1.5G", "-1", "4 G", "000"};
+    for (int pass = 0; pass < 4; pass++) {
+        const char *const *v = pass == 0   ? good_time
+                               : pass == 1 ? bad_time
+                               : pass == 2 ? good_mem
+                                           : bad_mem;
+        size_t n = pass == 0   ? sizeof good_time / sizeof *good_time
+                   : pass == 1 ? sizeof bad_time / sizeof *bad_time
+                   : pass == 2 ? sizeof good_mem / sizeof *good_mem
+                               : sizeof bad_mem / sizeof *bad_mem;
+        for (size_t i = 0; i < n; i++) {
+            char text[256];
+            snprintf(text, sizeof text,
+                     "stages:\n  a: { use: test.toy, resources: { %s: \"%s\" } }\n",
+                     pass < 2 ? "time" : "memory", v[i]);
+            struct gp_diags *d;
+            struct gp_plan *p = load(text, NULL, &d);
+            GP_ASSERT_MSG(!p == (pass == 1 || pass == 3), "%s '%s'", pass < 2 ? "time" : "memory",
+                          v[i]);
+            gp_plan_destroy(p);
+            gp_diags_destroy(d);
+        }
+    }
+}
+
 GP_TEST(zip_and_ranges)
 {
     struct gp_diags *d;
@@ -223,5 +305,6 @@ GP_TEST(close_registry)
 }
 
 GP_TEST_MAIN(open_registry, grid_and_fan_in, extension_keeps_keys,
-             keys_normalised_and_resources_excluded, zip_and_ranges, cycle_and_collect_all,
-             set_overrides, worker_rebuilds_cfg, close_registry)
+             keys_normalised_and_resources_excluded, slurm_resources_keep_key,
+             slurm_resource_syntax, zip_and_ranges, cycle_and_collect_all, set_overrides,
+             worker_rebuilds_cfg, close_registry)

@@ -1,7 +1,7 @@
 # Slurm executor tests: a fake sbatch/squeue/sacct/scancel on PATH (fast, deterministic; label
 # slurm) and a real one-node cluster (label slurm-real; skipped, exit 77, where the daemons
 # cannot start).
-set(GP_SLURM_TESTS fake_states fake_adopt fake_worker real_cluster)
+set(GP_SLURM_TESTS fake_states fake_adopt fake_worker fake_resources real_cluster)
 foreach(t ${GP_SLURM_TESTS})
   add_test(NAME slurm_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.sh)
   set_tests_properties(slurm_${t} PROPERTIES LABELS slurm TIMEOUT 300 SKIP_RETURN_CODE 77
