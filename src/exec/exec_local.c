@@ -66,21 +66,37 @@ static int threads_of(const struct gp_plan_task *t)
     return t->threads > 0 ? t->threads : 1;
 }
 
-/* Prior wall-time estimates per stage from the store's history, for the first ETA. */
+/* Prior wall-time estimates from the store's history, for the first ETA: only for the stages
+ * that have tasks to run (a no-op resume asks nothing), from at most 200 of their succeeded tasks
+ * found through the (stage, status) index, never a scan of every task. */
 static int estimate_row(void *ctx, const struct gp_store_row *row)
 {
-    struct coord *c = ctx;
-    if (row->n == 2 && row->text[0] && row->type[1] != GP_STORE_NULL)
-        gp_progress_set_estimate(c->base.progress, row->text[0], row->rval[1]);
+    double *mean = ctx;
+    if (row->n == 1 && row->type[0] != GP_STORE_NULL) *mean = row->rval[0];
     return 0;
 }
 
 static void load_estimates(struct coord *c)
 {
-    gp_store_query_rows(c->base.store,
-                        "SELECT stage, avg(wall_s) FROM tasks WHERE status = 'succeeded' "
-                        "AND wall_s > 0 GROUP BY stage",
-                        NULL, estimate_row, c, NULL);
+    const char *asked[64];
+    size_t n_asked = 0;
+    for (size_t i = 0; i < c->base.n && n_asked < 64; i++) {
+        const struct gp_coord_job *j = &c->base.jobs[i];
+        const char *stage = j->t->desc->name;
+        int seen = j->state != GP_COORD_WAIT || strchr(stage, '\'') != NULL;
+        for (size_t k = 0; k < n_asked && !seen; k++) seen = strcmp(asked[k], stage) == 0;
+        if (seen) continue;
+        asked[n_asked++] = stage;
+        char sql[512];
+        snprintf(sql, sizeof sql,
+                 "SELECT avg(wall_s) FROM (SELECT wall_s FROM tasks WHERE stage = '%s' AND "
+                 "status = 'succeeded' AND wall_s > 0 LIMIT 200)",
+                 stage);
+        double mean = -1.0;
+        if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) == GP_OK &&
+            mean > 0)
+            gp_progress_set_estimate(c->base.progress, stage, mean);
+    }
 }
 
 /* --- launching ---------------------------------------------------------------------------- */
