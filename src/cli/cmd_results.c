@@ -5,6 +5,7 @@
  */
 #include "cli.h"
 
+#include <fnmatch.h>
 #include <getopt.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,7 +25,25 @@ struct results {
     size_t n_columns;
     struct metric_cell *cells;
     size_t n_cells, cap_cells;
+    const char *filter; /* --columns: comma-separated names or globs of metric columns, or NULL */
 };
+
+/* Does "node.metric" match one of the comma-separated patterns of --columns? */
+static int column_wanted(const char *columns, const char *name)
+{
+    if (!columns) return 1;
+    char pattern[256];
+    for (const char *p = columns; *p;) {
+        size_t n = strcspn(p, ",");
+        if (n && n < sizeof pattern) {
+            memcpy(pattern, p, n);
+            pattern[n] = '\0';
+            if (fnmatch(pattern, name, 0) == 0) return 1;
+        }
+        p += n + (p[n] == ',');
+    }
+    return 0;
+}
 
 static struct results *g_sort_ctx;
 
@@ -41,8 +60,10 @@ static long find_task(const struct results *r, const char *key)
         size_t mid = (lo + hi) / 2;
         int c = strcmp(gp_plan_task(r->plan, r->sorted_index[mid])->key, key);
         if (c == 0) return (long)r->sorted_index[mid];
-        if (c < 0) lo = mid + 1;
-        else hi = mid;
+        if (c < 0)
+            lo = mid + 1;
+        else
+            hi = mid;
     }
     return -1;
 }
@@ -66,6 +87,7 @@ static int metric_row(void *ctx, const struct gp_store_row *row)
     if (t < 0) return 0;
     char name[256];
     snprintf(name, sizeof name, "%s.%s", gp_plan_task(r->plan, (size_t)t)->node, row->text[1]);
+    if (!column_wanted(r->filter, name)) return 0;
     size_t col = column_of(r, name);
     if (col == (size_t)-1) return 1;
     if (r->n_cells == r->cap_cells) {
@@ -168,34 +190,60 @@ static void print_json_string(const char *s)
 {
     putchar('"');
     for (; *s; s++) {
-        if (*s == '"' || *s == '\\') printf("\\%c", *s);
-        else if ((unsigned char)*s < 0x20) printf("\\u%04x", *s);
-        else putchar(*s);
+        if (*s == '"' || *s == '\\')
+            printf("\\%c", *s);
+        else if ((unsigned char)*s < 0x20)
+            printf("\\u%04x", *s);
+        else
+            putchar(*s);
     }
     putchar('"');
 }
 
-static const char results_text[] = "options:\n"
-                                   "  --csv           CSV (RFC 4180 quoting, LF line ends) with a header line\n"
-                                   "  --json          a JSON array of objects\n";
+/* A cell as the table shows it: numbers with 6 significant digits (CSV and JSON keep every
+ * digit), text as it is, "" for no value. */
+static const char *shown(const char *x, char *buf, size_t size)
+{
+    if (!x) return "";
+    char *end;
+    double v = strtod(x, &end);
+    if (end == x || *end) return x;
+    snprintf(buf, size, "%.6g", v);
+    return buf;
+}
+
+static const char results_text[] =
+    "options:\n"
+    "  --csv           CSV (RFC 4180 quoting, LF line ends) with a header line\n"
+    "  --json          a JSON array of objects\n"
+    "  --columns LIST  only these metric columns: comma-separated\n"
+    "                  names or globs ('fit.*,*.c_eq'); the sweep\n"
+    "                  variables are always shown\n";
 
 int cmd_results(int argc, char **argv)
 {
     static const struct option opts[] = {
-        {"csv", no_argument, NULL, 'c'},         {"json", no_argument, NULL, 'J'},
-        {"store", required_argument, NULL, 'S'}, {"help", no_argument, NULL, 'h'},
-        {NULL, 0, NULL, 0},
+        {"csv", no_argument, NULL, 'c'},           {"json", no_argument, NULL, 'J'},
+        {"store", required_argument, NULL, 'S'},   {"help", no_argument, NULL, 'h'},
+        {"columns", required_argument, NULL, 'C'}, {NULL, 0, NULL, 0},
     };
     int fmt = 0; /* 0 table, 1 csv, 2 json */
-    const char *dir = NULL;
+    const char *dir = NULL, *columns = NULL;
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        if (c == 'c') fmt = 1;
-        else if (c == 'J') fmt = 2;
-        else if (c == 'S') dir = optarg;
-        else if (c == 'h') return gp_cli_usage(stdout, "results", results_text), 0;
-        else return gp_cli_usage(stderr, "results", results_text), 2;
+        if (c == 'c')
+            fmt = 1;
+        else if (c == 'J')
+            fmt = 2;
+        else if (c == 'S')
+            dir = optarg;
+        else if (c == 'C')
+            columns = optarg;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, "results", results_text), 0;
+        else
+            return gp_cli_usage(stderr, "results", results_text), 2;
     }
     if (optind != argc - 1) return gp_cli_usage(stderr, "results", results_text), 2;
     struct gp_plugins *reg = gp_cli_registry();
@@ -207,6 +255,7 @@ int cmd_results(int argc, char **argv)
     size_t n_pts = 0, nv = 0;
     if (!s) goto out;
     r.plan = plan;
+    r.filter = columns;
     r.n_tasks = gp_plan_task_count(plan);
     r.sorted_index = calloc(r.n_tasks + 1, sizeof *r.sorted_index);
     if (!r.sorted_index) goto out;
@@ -247,8 +296,10 @@ int cmd_results(int argc, char **argv)
             size_t lo = 0, hi = n_pts;
             while (key && lo < hi) {
                 size_t mid = (lo + hi) / 2;
-                if (strcmp(idx[mid].text ? idx[mid].text : "", key) < 0) lo = mid + 1;
-                else hi = mid;
+                if (strcmp(idx[mid].text ? idx[mid].text : "", key) < 0)
+                    lo = mid + 1;
+                else
+                    hi = mid;
             }
             for (size_t q = lo; key && q < n_pts && idx[q].text && !strcmp(idx[q].text, key); q++)
                 m[idx[q].point * r.n_columns + r.cells[k].column] = r.cells[k].value;
@@ -284,8 +335,10 @@ int cmd_results(int argc, char **argv)
                 char *end;
                 strtod(x, &end);
                 printf(": ");
-                if (*x && !*end) fputs(x, stdout);
-                else print_json_string(x);
+                if (*x && !*end)
+                    fputs(x, stdout);
+                else
+                    print_json_string(x);
             }
             printf("}");
         }
@@ -295,8 +348,9 @@ int cmd_results(int argc, char **argv)
         for (size_t col = 0; w && col < r.n_columns; col++) {
             w[col] = strlen(r.columns[col]);
             for (size_t p = 0; p < n_pts; p++) {
-                const char *x = m[p * r.n_columns + col];
-                if (x && strlen(x) > w[col]) w[col] = strlen(x);
+                char buf[48];
+                const char *x = shown(m[p * r.n_columns + col], buf, sizeof buf);
+                if (strlen(x) > w[col]) w[col] = strlen(x);
             }
         }
         for (size_t col = 0; w && col < r.n_columns; col++)
@@ -304,8 +358,9 @@ int cmd_results(int argc, char **argv)
         printf("\n");
         for (size_t p = 0; w && p < n_pts; p++) {
             for (size_t col = 0; col < r.n_columns; col++) {
-                const char *x = m[p * r.n_columns + col];
-                printf("%s%*s", col ? "  " : "", (int)w[col], x ? x : "");
+                char buf[48];
+                printf("%s%*s", col ? "  " : "", (int)w[col],
+                       shown(m[p * r.n_columns + col], buf, sizeof buf));
             }
             printf("\n");
         }
