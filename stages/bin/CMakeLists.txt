@@ -14,9 +14,6 @@ gp_add_stage(bin bin.c bin_traj.c bin_grid.c bin_deposit.c bin_write.c)
 target_link_libraries(gpstage_bin PRIVATE gp_stageio gp_fitflux m)
 
 if(BUILD_TESTING)
-  add_library(gp_mock_host STATIC tests/gp_mock_host.c)
-  target_include_directories(gp_mock_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tests)
-  target_link_libraries(gp_mock_host PUBLIC gp_stage_api ${CMAKE_DL_LIBS} PRIVATE gp_warnings)
   gp_add_test(test_stage_bin tests/test_stage_bin.c LIBS gp_mock_host gp_stageio LABELS analysis
               TIMEOUT 120)
 endif()

@@ -1,8 +1,5 @@
-# stages/dem/tests: the DEM stages through a mock host (dem_mock.c) on small or quick setups.
+# stages/dem/tests: the DEM stages through the mock host (tests/mock) on small or quick setups.
 # Labels: dem (all); dem-slow (the heavier ones, skipped by the sanitizer build).
-add_library(dem_mock STATIC dem_mock.c)
-target_include_directories(dem_mock PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dem_mock PUBLIC gp_stage_api ${CMAKE_DL_LIBS} PRIVATE gp_warnings)
 
 foreach(t tumbler heap checkpoint segregation)
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_dem_${t}.c)
@@ -13,7 +10,7 @@ foreach(t tumbler heap checkpoint segregation)
     list(APPEND labels dem-slow)
   endif()
   gp_add_test(test_stage_dem_${t} test_dem_${t}.c dem_test_util.c
-              LIBS dem_mock ${HDF5_C_LIBRARIES} LABELS ${labels} TIMEOUT 400)
+              LIBS gp_mock_host ${HDF5_C_LIBRARIES} LABELS ${labels} TIMEOUT 400)
   target_include_directories(test_stage_dem_${t} PRIVATE ${HDF5_INCLUDE_DIRS})
   target_compile_definitions(test_stage_dem_${t} PRIVATE ${HDF5_DEFINITIONS})
   add_dependencies(test_stage_dem_${t} gpstage_dem)

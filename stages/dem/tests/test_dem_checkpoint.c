@@ -6,7 +6,7 @@
  * for byte to the uninterrupted one. Then the same for a tiny heap (frozen particles, feeds,
  * free-surface history and the archive of the deep deposit in the checkpoint).
  */
-#include "dem_mock.h"
+#include "gp_mock_host.h"
 #include "dem_test_util.h"
 #include "gp_test.h"
 
@@ -36,24 +36,24 @@ static const char *const heap_ov[] = {"W=0.05",
 static int killed_then_resumed(const char *stage, const char *const *ov, const char *ports[2],
                                double R_d)
 {
-    struct dem_mock *a = dem_mock_new("ckpt-a"), *b = dem_mock_new("ckpt-b");
-    const char *spa = dem_mock_path(a, "species.json", 0),
-               *spb = dem_mock_path(b, "species.json", 1);
+    struct gp_mock *a = gp_mock_new("ckpt-a"), *b = gp_mock_new("ckpt-b");
+    const char *spa = gp_mock_path(a, "species.json", 0),
+               *spb = gp_mock_path(b, "species.json", 1);
     dem_test_species(spa, 3e-3, R_d, 4, 0.4);
     dem_test_species(spb, 3e-3, R_d, 4, 0.4);
-    dem_mock_input(a, "species", spa, NULL, 0);
-    dem_mock_input(b, "species", spb, NULL, 0);
+    gp_mock_input(a, "species", spa, NULL, 0);
+    gp_mock_input(b, "species", spb, NULL, 0);
     int ok = 1;
-    if (dem_mock_run(a, stage, ov) != GP_OK) {
-        printf("uninterrupted run failed: %s\n", dem_mock_error(a));
+    if (gp_mock_run(a, stage, ov) != GP_OK) {
+        printf("uninterrupted run failed: %s\n", gp_mock_error(a));
         return 0;
     }
     char state[800];
-    snprintf(state, sizeof state, "%s/scratch/state", dem_mock_dir(b));
+    snprintf(state, sizeof state, "%s/scratch/state", gp_mock_dir(b));
     fflush(stdout);
     pid_t pid = fork();
     if (pid == 0) {
-        dem_mock_run(b, stage, ov);
+        gp_mock_run(b, stage, ov);
         _exit(0);
     }
     struct stat stt;
@@ -66,20 +66,20 @@ static int killed_then_resumed(const char *stage, const char *const *ov, const c
     ok &= WIFSIGNALED(ws);
     printf("%s: child %s after %.1f s\n", stage, WIFSIGNALED(ws) ? "killed" : "finished first",
            waited * 0.1 + 0.7);
-    int rc = dem_mock_run(b, stage, ov);
-    if (rc != GP_OK) printf("resumed run failed: %s\n", dem_mock_error(b));
+    int rc = gp_mock_run(b, stage, ov);
+    if (rc != GP_OK) printf("resumed run failed: %s\n", gp_mock_error(b));
     ok &= rc == GP_OK;
-    double step = dem_mock_metric(b, "resumed_step");
+    double step = gp_mock_metric(b, "resumed_step");
     printf("%s: resumed from step %g (archived %g of %g particles)\n", stage, step,
-           dem_mock_metric(b, "archived"), dem_mock_metric(b, "particles"));
+           gp_mock_metric(b, "archived"), gp_mock_metric(b, "particles"));
     ok &= step > 0;
     for (int p = 0; p < 2 && ports[p]; p++) {
-        int same = dem_test_same_file(dem_mock_output(a, ports[p]), dem_mock_output(b, ports[p]));
+        int same = dem_test_same_file(gp_mock_output(a, ports[p]), gp_mock_output(b, ports[p]));
         printf("%s: %s identical: %s\n", stage, ports[p], same ? "yes" : "NO");
         ok &= same;
     }
-    dem_mock_free(a);
-    dem_mock_free(b);
+    gp_mock_free(a);
+    gp_mock_free(b);
     return ok;
 }
 

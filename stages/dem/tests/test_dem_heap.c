@@ -8,7 +8,7 @@
  * fed solid volume is feed_phi q T t within 3%; particles were frozen; the trajectory carries
  * the free-surface history and the deposit every particle.
  */
-#include "dem_mock.h"
+#include "gp_mock_host.h"
 #include "dem_test_util.h"
 #include "gp_test.h"
 
@@ -17,38 +17,38 @@
 
 GP_TEST(heap_rise_angle_mass)
 {
-    struct dem_mock *m = dem_mock_new("heap");
-    const char *sp = dem_mock_path(m, "species.json", 0);
+    struct gp_mock *m = gp_mock_new("heap");
+    const char *sp = gp_mock_path(m, "species.json", 0);
     dem_test_species(sp, 3e-3, 2, 4, 0.5);
-    dem_mock_input(m, "species", sp, NULL, 0);
+    gp_mock_input(m, "species", sp, NULL, 0);
     const char *ov[] = {"W=0.06",     "W_f=0.01",           "T=0.0075",       "q=2.4e-4",
                         "duration=6", "freeze_depth=0.012", "feed_gap=0.008", NULL};
-    int rc = dem_mock_run(m, "dem:dem.heap", ov);
-    GP_ASSERT_MSG(rc == GP_OK, "run failed: %s", dem_mock_error(m));
-    double ratio = dem_mock_metric(m, "v_r_ratio_bulk"),
-           angle = dem_mock_metric(m, "repose_angle_deg");
-    printf("phi_deposit %.3f, v_r/(q/W) nominal %.3f\n", dem_mock_metric(m, "phi_deposit"),
-           dem_mock_metric(m, "v_r_ratio"));
+    int rc = gp_mock_run(m, "dem:dem.heap", ov);
+    GP_ASSERT_MSG(rc == GP_OK, "run failed: %s", gp_mock_error(m));
+    double ratio = gp_mock_metric(m, "v_r_ratio_bulk"),
+           angle = gp_mock_metric(m, "repose_angle_deg");
+    printf("phi_deposit %.3f, v_r/(q/W) nominal %.3f\n", gp_mock_metric(m, "phi_deposit"),
+           gp_mock_metric(m, "v_r_ratio"));
     printf("particles %g fed %g frozen %g v_r/(q_bulk/W) %.3f angle %.2f deg delta %.4g m "
            "volume ratio %.4f wall %.1f s\n",
-           dem_mock_metric(m, "particles"), dem_mock_metric(m, "fed"), dem_mock_metric(m, "frozen"),
-           ratio, angle, dem_mock_metric(m, "delta"), dem_mock_metric(m, "feed_volume_ratio"),
-           dem_mock_metric(m, "wall_s"));
+           gp_mock_metric(m, "particles"), gp_mock_metric(m, "fed"), gp_mock_metric(m, "frozen"),
+           ratio, angle, gp_mock_metric(m, "delta"), gp_mock_metric(m, "feed_volume_ratio"),
+           gp_mock_metric(m, "wall_s"));
     GP_ASSERT_MSG(fabs(ratio - 1) <= 0.10, "surface rises at %.3f q/W", ratio);
     GP_ASSERT_MSG(angle >= 20 && angle <= 35, "repose angle %.2f deg", angle);
-    GP_ASSERT(dem_mock_metric(m, "fed") == dem_mock_metric(m, "particles"));
-    GP_ASSERT(dem_mock_metric(m, "outside") == 0);
-    GP_ASSERT_ABS(dem_mock_metric(m, "feed_volume_ratio"), 1.0, 0.03);
-    GP_ASSERT(dem_mock_metric(m, "frozen") > 0);
+    GP_ASSERT(gp_mock_metric(m, "fed") == gp_mock_metric(m, "particles"));
+    GP_ASSERT(gp_mock_metric(m, "outside") == 0);
+    GP_ASSERT_ABS(gp_mock_metric(m, "feed_volume_ratio"), 1.0, 0.03);
+    GP_ASSERT(gp_mock_metric(m, "frozen") > 0);
     size_t n, d[3];
     double *ang =
-        dem_test_read(dem_mock_output(m, "trajectory"), "/observables/free_surface/angle", &n, d);
+        dem_test_read(gp_mock_output(m, "trajectory"), "/observables/free_surface/angle", &n, d);
     GP_ASSERT(ang && n > 50);
     free(ang);
-    double *pos = dem_test_read(dem_mock_output(m, "deposit"), "/deposit/position", &n, d);
-    GP_ASSERT(pos && d[0] == (size_t)dem_mock_metric(m, "particles") && d[1] == 3);
+    double *pos = dem_test_read(gp_mock_output(m, "deposit"), "/deposit/position", &n, d);
+    GP_ASSERT(pos && d[0] == (size_t)gp_mock_metric(m, "particles") && d[1] == 3);
     free(pos);
-    dem_mock_free(m);
+    gp_mock_free(m);
 }
 
 GP_TEST_MAIN(heap_rise_angle_mass)

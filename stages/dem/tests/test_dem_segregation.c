@@ -5,7 +5,7 @@
  * measure: large-particle volume concentration of the deposit in the downstream half of
  * W_f <= x <= W minus that in the upstream half (printed; sign checked, |difference| > 0.03).
  */
-#include "dem_mock.h"
+#include "gp_mock_host.h"
 #include "dem_test_util.h"
 #include "gp_test.h"
 
@@ -14,19 +14,19 @@
 
 static double downstream_excess(double R_d, double R_rho, const char *tag)
 {
-    struct dem_mock *m = dem_mock_new(tag);
-    const char *sp = dem_mock_path(m, "species.json", 0);
+    struct gp_mock *m = gp_mock_new(tag);
+    const char *sp = gp_mock_path(m, "species.json", 0);
     dem_test_species(sp, 3e-3, R_d, R_rho, 0.5);
-    dem_mock_input(m, "species", sp, NULL, 0);
+    gp_mock_input(m, "species", sp, NULL, 0);
     const char *ov[] = {"W=0.06",     "W_f=0.01",           "T=0.0075",       "q=2.4e-4",
                         "duration=5", "freeze_depth=0.012", "feed_gap=0.008", NULL};
-    int rc = dem_mock_run(m, "dem:dem.heap", ov);
+    int rc = gp_mock_run(m, "dem:dem.heap", ov);
     if (rc != GP_OK) {
-        printf("run failed: %s\n", dem_mock_error(m));
-        dem_mock_free(m);
+        printf("run failed: %s\n", gp_mock_error(m));
+        gp_mock_free(m);
         return NAN;
     }
-    const char *dep = dem_mock_output(m, "deposit");
+    const char *dep = gp_mock_output(m, "deposit");
     size_t n, n2, n3, d[3];
     double *x = dem_test_read(dep, "/deposit/position", &n, d);
     double *s = dem_test_read(dep, "/deposit/species", &n2, d);
@@ -39,9 +39,9 @@ static double downstream_excess(double R_d, double R_rho, const char *tag)
     }
     double cu = v[0][0] / (v[0][0] + v[0][1]), cd = v[1][0] / (v[1][0] + v[1][1]);
     printf("R_d %g R_rho %g: c_l upstream %.3f downstream %.3f (wall %.1f s)\n", R_d, R_rho, cu, cd,
-           dem_mock_metric(m, "wall_s"));
+           gp_mock_metric(m, "wall_s"));
     free(x), free(s), free(dia);
-    dem_mock_free(m);
+    gp_mock_free(m);
     return cd - cu;
 }
 

@@ -8,7 +8,7 @@
  * is below 25% of the mean Omega r); the trajectory is H5MD with step/time, units and the
  * tumbler attributes.
  */
-#include "dem_mock.h"
+#include "gp_mock_host.h"
 #include "dem_test_util.h"
 #include "gp_test.h"
 
@@ -19,26 +19,26 @@
 
 GP_TEST(tumbler_small_drum)
 {
-    struct dem_mock *m = dem_mock_new("tumbler");
-    const char *sp = dem_mock_path(m, "species.json", 0);
+    struct gp_mock *m = gp_mock_new("tumbler");
+    const char *sp = gp_mock_path(m, "species.json", 0);
     dem_test_species(sp, 3e-3, 1.5, 4, 0.3);
-    dem_mock_input(m, "species", sp, NULL, 0);
+    gp_mock_input(m, "species", sp, NULL, 0);
     const char *ov[] = {"r0=0.025",   "L_y=0.012",     "rpm=17.3", "rotations=1",
                         "settle=0.3", "frame_dt=0.05", NULL};
-    int rc = dem_mock_run(m, "dem:dem.tumbler", ov);
-    GP_ASSERT_MSG(rc == GP_OK, "run failed: %s", dem_mock_error(m));
+    int rc = gp_mock_run(m, "dem:dem.tumbler", ov);
+    GP_ASSERT_MSG(rc == GP_OK, "run failed: %s", gp_mock_error(m));
     printf("particles %g wall %g lost %g angle %.2f deg (sd %.2f) rms %.3g m Fr %.4g wall %.1f s\n",
-           dem_mock_metric(m, "particles"), dem_mock_metric(m, "wall_particles"),
-           dem_mock_metric(m, "lost"), dem_mock_metric(m, "angle_deg"),
-           dem_mock_metric(m, "angle_sd_deg"), dem_mock_metric(m, "surface_rms"),
-           dem_mock_metric(m, "froude"), dem_mock_metric(m, "wall_s"));
-    GP_ASSERT(dem_mock_metric(m, "lost") == 0);
-    GP_ASSERT(dem_mock_metric(m, "particles") > 500);
-    double a = dem_mock_metric(m, "angle_deg");
+           gp_mock_metric(m, "particles"), gp_mock_metric(m, "wall_particles"),
+           gp_mock_metric(m, "lost"), gp_mock_metric(m, "angle_deg"),
+           gp_mock_metric(m, "angle_sd_deg"), gp_mock_metric(m, "surface_rms"),
+           gp_mock_metric(m, "froude"), gp_mock_metric(m, "wall_s"));
+    GP_ASSERT(gp_mock_metric(m, "lost") == 0);
+    GP_ASSERT(gp_mock_metric(m, "particles") > 500);
+    double a = gp_mock_metric(m, "angle_deg");
     GP_ASSERT_MSG(a > 15 && a < 45, "dynamic angle %.2f deg", a);
-    GP_ASSERT(dem_mock_metric(m, "angle_sd_deg") < 4);
-    GP_ASSERT(dem_mock_metric(m, "surface_rms") < 3e-3);
-    const char *tr = dem_mock_output(m, "trajectory");
+    GP_ASSERT(gp_mock_metric(m, "angle_sd_deg") < 4);
+    GP_ASSERT(gp_mock_metric(m, "surface_rms") < 3e-3);
+    const char *tr = gp_mock_output(m, "trajectory");
     GP_ASSERT(tr != NULL);
     size_t nt, dims[3];
     double *time = dem_test_read(tr, "/particles/all/position/time", &nt, dims);
@@ -72,7 +72,7 @@ GP_TEST(tumbler_small_drum)
     GP_ASSERT_MSG(fabs(w_bed / omega - 1) < 0.1, "bed rotates at %.4f Omega", w_bed / omega);
     GP_ASSERT_MSG(err / ref < 0.25, "bed deviates from solid-body rotation by %.3f", err / ref);
     free(time);
-    dem_mock_free(m);
+    gp_mock_free(m);
 }
 
 GP_TEST_MAIN(tumbler_small_drum)

@@ -1,5 +1,6 @@
 /*
- * gp_mock_host.c: the mock host of gp_mock_host.h (stage tests without the plugin host).
+ * gp_mock_host.c: the mock host of gp_mock_host.h (stage tests without the plugin host), shared
+ * by the tests of every stage.
  */
 #include "gp_mock_host.h"
 
@@ -176,7 +177,8 @@ static double mk_uniform(struct gp_task *t)
 }
 static int mk_threads(struct gp_task *t)
 {
-    return 1;
+    const char *e = getenv("GP_MOCK_THREADS");
+    return e && atoi(e) > 0 ? atoi(e) : 1;
 }
 static int mk_stop(struct gp_task *t)
 {
@@ -279,12 +281,17 @@ int gp_mock_run(struct gp_mock *m, const char *lib, const char *const *overrides
 {
     const char *dir = getenv("GRANPIPE_STAGE_PATH");
     char path[1024];
-    snprintf(path, sizeof path, "%s/%s.so", dir ? dir : ".", lib);
+    char libname[256], want[256] = ""; /* "dem:dem.heap": library dem.so, stage dem.heap */
+    snprintf(libname, sizeof libname, "%s", lib);
+    char *colon = strchr(libname, ':');
+    if (colon) *colon = 0, snprintf(want, sizeof want, "%s", colon + 1);
+    snprintf(path, sizeof path, "%s/%s.so", dir ? dir : ".", libname);
     void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!h) return mk_error((struct gp_task *)m, GP_EINTERNAL, "dlopen: %s", dlerror());
     gp_stage_descriptor_fn fn;
     *(void **)&fn = dlsym(h, GP_STAGE_DESCRIPTOR_SYMBOL);
     const struct gp_stage_desc *d = fn ? fn(0) : NULL;
+    for (uint32_t k = 1; d && want[0] && strcmp(d->name, want); k++) d = fn(k);
     if (!d) return mk_error((struct gp_task *)m, GP_EINTERNAL, "no descriptor in %s", path);
     char *cfg = calloc(1, d->cfg_size + 1);
     for (const struct gp_param_spec *p = d->params; p && p->name; p++) {

@@ -3,7 +3,8 @@
  * stage module from GRANPIPE_STAGE_PATH with dlopen, fills its config struct from the declared
  * defaults plus "name=value" overrides (a small subset of the host's YAML value syntax), serves
  * inputs from arrays, hands out output paths in a temporary directory, and keeps metrics, logs
- * and the last error in memory. Test-only; not thread-safe.
+ * and the last error in memory. api->threads() is $GP_MOCK_THREADS (default 1). Test-only; not
+ * thread-safe.
  */
 #ifndef GP_MOCK_HOST_H
 #define GP_MOCK_HOST_H
@@ -24,7 +25,8 @@ const char *gp_mock_dir(const struct gp_mock *m);
 void gp_mock_input(struct gp_mock *m, const char *port, const char *path, const char *var,
                    double value);
 
-/* Load `<GRANPIPE_STAGE_PATH>/<lib>.so`, fill the config (defaults + overrides, NULL-terminated
+/* Load `<GRANPIPE_STAGE_PATH>/<lib>.so` (lib "dem:dem.heap" picks the stage dem.heap of dem.so;
+ * "bin" the library's first stage), fill the config (defaults + overrides, NULL-terminated
  * "name=value" strings), run check/create/run/destroy. Returns the status of the first failing
  * step, or GP_OK; GP_EINTERNAL with a message for a load or config failure. */
 int gp_mock_run(struct gp_mock *m, const char *lib, const char *const *overrides);
