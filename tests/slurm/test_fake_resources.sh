@@ -29,7 +29,13 @@ hasnt() { ! line "$1" | grep -q -- "$2" || fail "$1: unexpected '$2' in: $(line 
 "$GP" run p.yaml >run.log 2>&1 || fail "run without --executor: $(cat run.log)"
 [ -s fake/sbatch.log ] || fail "executor: slurm in the file did not select Slurm: $(cat run.log)"
 is "src[v=1.5]" succeeded && is "sink[v=2.5]" succeeded && is plain succeeded || fail "tasks: $(cat run.log)"
-[ "$(grep -c . fake/sbatch.log)" = 3 ] || fail "one array per node: $(cat fake/sbatch.log)"
+# src and plain are ready at once: one array each; the two sink tasks become ready as their src
+# tasks finish, in one poll or in two (timing): one or two arrays, never mixed with another node
+[ "$(grep -c -- "--job-name=gp-src " fake/sbatch.log)" = 1 ] || fail "one array for src: $(cat fake/sbatch.log)"
+[ "$(grep -c -- "--job-name=gp-plain " fake/sbatch.log)" = 1 ] || fail "one array for plain: $(cat fake/sbatch.log)"
+n_sink=$(grep -c -- "--job-name=gp-sink " fake/sbatch.log)
+[ "$n_sink" -ge 1 ] && [ "$n_sink" -le 2 ] || fail "sink arrays: $(cat fake/sbatch.log)"
+[ "$(grep -c . fake/sbatch.log)" = $((2 + n_sink)) ] || fail "an array of no known node: $(cat fake/sbatch.log)"
 ok "executor: slurm in the file selects Slurm without --executor"
 has src --array=0-1%3; has src --cpus-per-task=2; has src --time=90; has src --partition=short
 has src --account=proj; has src --mem=500M
