@@ -274,8 +274,8 @@ enum gp_status gp_store_object_path(const struct gp_store *s, const char *hex, c
 
 /* Is the object usable for a cache hit? GP_OK if it exists with `size` bytes and its content
  * hashes to hex — checked always with deep, and without deep whenever the file was modified after
- * it was stored (its mtime is not older than its ctime); GP_ENOTFOUND if it is missing; GP_EFORMAT if the size or hash is
- * wrong; GP_EIO if it cannot be read. */
+ * it was stored (its mtime is not older than its ctime); GP_ENOTFOUND if it is missing; GP_EFORMAT
+ * if the size or hash is wrong; GP_EIO if it cannot be read. */
 enum gp_status gp_store_object_check(const struct gp_store *s, const char *hex, uint64_t size,
                                      int deep, struct gp_store_err *err);
 
@@ -299,7 +299,8 @@ struct gp_store_problem {
 };
 typedef void (*gp_store_problem_fn)(void *ctx, const struct gp_store_problem *p);
 
-#define GP_STORE_VERIFY_QUICK 0x1u /* sizes; re-hash only objects modified after they were stored */
+#define GP_STORE_VERIFY_QUICK 0x1u /* sizes; re-hash only objects modified after they were stored  \
+                                    */
 
 /* Check the database (PRAGMA integrity_check) and every object of every reusable task (exists,
  * size, SHA-256 unless QUICK); report each problem through fn (may be NULL) and its count in

@@ -75,9 +75,10 @@ static enum gp_status ensure_task(struct ev *e)
  * event per task, so this must stay an index probe. */
 static enum gp_status ensure_task_exists(struct ev *e)
 {
-    STMT(e, GP_ST_TASK_EXISTS,
-         "INSERT INTO p_tasks(task_key, status, attempts, run_id, first_seq, first_time, last_seq, "
-         "last_time) VALUES(?1, 'planned', 0, ?2, ?3, ?4, ?3, ?4) ON CONFLICT(task_key) DO NOTHING");
+    STMT(
+        e, GP_ST_TASK_EXISTS,
+        "INSERT INTO p_tasks(task_key, status, attempts, run_id, first_seq, first_time, last_seq, "
+        "last_time) VALUES(?1, 'planned', 0, ?2, ?3, ?4, ?3, ?4) ON CONFLICT(task_key) DO NOTHING");
     bind_text(st, 1, e->key);
     bind_text(st, 2, e->run_id);
     sqlite3_bind_int64(st, 3, e->seq);

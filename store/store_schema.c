@@ -126,21 +126,21 @@ const char *const gp_store_projection_tables_[] = {
  * of 10^4 tasks writes three events instead of 10^4 index entries. Projections are replayed so
  * rows that v1 derived from tasks_cached disappear. */
 #define GP_SCHEMA_V2                                                                               \
-    "CREATE INDEX events_kind ON events(kind);\n"                                                 \
-    "DROP VIEW run_tasks;\n"                                                                      \
-    "CREATE VIEW run_tasks AS SELECT\n"                                                           \
-    "  r.run_id, r.task_key AS key, t.label, t.stage, r.outcome, r.seq\n"                         \
-    "FROM p_run_tasks r LEFT JOIN p_tasks t ON t.task_key = r.task_key\n"                         \
-    "UNION ALL SELECT\n"                                                                          \
-    "  e.run_id, j.value AS key, t.label, t.stage, 'cached' AS outcome, e.seq\n"                  \
-    "FROM events e JOIN json_each(e.payload, '$.keys') j\n"                                       \
-    "  LEFT JOIN p_tasks t ON t.task_key = j.value\n"                                             \
+    "CREATE INDEX events_kind ON events(kind);\n"                                                  \
+    "DROP VIEW run_tasks;\n"                                                                       \
+    "CREATE VIEW run_tasks AS SELECT\n"                                                            \
+    "  r.run_id, r.task_key AS key, t.label, t.stage, r.outcome, r.seq\n"                          \
+    "FROM p_run_tasks r LEFT JOIN p_tasks t ON t.task_key = r.task_key\n"                          \
+    "UNION ALL SELECT\n"                                                                           \
+    "  e.run_id, j.value AS key, t.label, t.stage, 'cached' AS outcome, e.seq\n"                   \
+    "FROM events e JOIN json_each(e.payload, '$.keys') j\n"                                        \
+    "  LEFT JOIN p_tasks t ON t.task_key = j.value\n"                                              \
     "WHERE e.kind = 'tasks_cached';\n"
 
 /* v3: the cache snapshot (gp_store_cache_load) reads succeeded task keys in key order from a
  * covering index instead of the wide p_tasks rows, and needs no sort. */
 #define GP_SCHEMA_V3                                                                               \
-    "DROP INDEX p_tasks_status;\n"                                                                \
+    "DROP INDEX p_tasks_status;\n"                                                                 \
     "CREATE INDEX p_tasks_status ON p_tasks(status, task_key);\n"
 
 struct gp_migration {

@@ -1,6 +1,6 @@
 /* store_util.c: error messages, the prepared-statement cache and small helpers of the store. */
-#include "store_internal.h"
 #include "gp_canon_json.h"
+#include "store_internal.h"
 
 #include <errno.h>
 #include <fcntl.h>

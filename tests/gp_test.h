@@ -85,8 +85,7 @@ struct gp_test_case {
     gp_test_fn fn;
 };
 
-static inline int gp_test_run_all(const struct gp_test_case *cases, size_t n, int argc,
-                                  char **argv)
+static inline int gp_test_run_all(const struct gp_test_case *cases, size_t n, int argc, char **argv)
 {
     int passed = 0, failed = 0;
     for (size_t i = 0; i < n; i++) {
@@ -114,7 +113,7 @@ static inline int gp_test_run_all(const struct gp_test_case *cases, size_t n, in
 
 /* Up to 40 cases per program; split a larger file. */
 #define GP_TEST_FOREACH_(M, ...) GP_TFE_N_(__VA_ARGS__, GP_TFE_SEQ_)(M, __VA_ARGS__)
-#define GP_TFE_N_(...) GP_TFE_PICK_(__VA_ARGS__)
+#define GP_TFE_N_(...)           GP_TFE_PICK_(__VA_ARGS__)
 #define GP_TFE_PICK_(_1, _2, _3, _4, _5, _6, _7, _8, _9, _10, _11, _12, _13, _14, _15, _16, _17,   \
                      _18, _19, _20, _21, _22, _23, _24, _25, _26, _27, _28, _29, _30, _31, _32,    \
                      _33, _34, _35, _36, _37, _38, _39, _40, N, ...)                               \
@@ -122,15 +121,15 @@ static inline int gp_test_run_all(const struct gp_test_case *cases, size_t n, in
 #define GP_TFE_SEQ_                                                                                \
     40, 39, 38, 37, 36, 35, 34, 33, 32, 31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18,    \
         17, 16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1
-#define GP_TFE_1(M, a) M(a)
-#define GP_TFE_2(M, a, ...) M(a) GP_TFE_1(M, __VA_ARGS__)
-#define GP_TFE_3(M, a, ...) M(a) GP_TFE_2(M, __VA_ARGS__)
-#define GP_TFE_4(M, a, ...) M(a) GP_TFE_3(M, __VA_ARGS__)
-#define GP_TFE_5(M, a, ...) M(a) GP_TFE_4(M, __VA_ARGS__)
-#define GP_TFE_6(M, a, ...) M(a) GP_TFE_5(M, __VA_ARGS__)
-#define GP_TFE_7(M, a, ...) M(a) GP_TFE_6(M, __VA_ARGS__)
-#define GP_TFE_8(M, a, ...) M(a) GP_TFE_7(M, __VA_ARGS__)
-#define GP_TFE_9(M, a, ...) M(a) GP_TFE_8(M, __VA_ARGS__)
+#define GP_TFE_1(M, a)       M(a)
+#define GP_TFE_2(M, a, ...)  M(a) GP_TFE_1(M, __VA_ARGS__)
+#define GP_TFE_3(M, a, ...)  M(a) GP_TFE_2(M, __VA_ARGS__)
+#define GP_TFE_4(M, a, ...)  M(a) GP_TFE_3(M, __VA_ARGS__)
+#define GP_TFE_5(M, a, ...)  M(a) GP_TFE_4(M, __VA_ARGS__)
+#define GP_TFE_6(M, a, ...)  M(a) GP_TFE_5(M, __VA_ARGS__)
+#define GP_TFE_7(M, a, ...)  M(a) GP_TFE_6(M, __VA_ARGS__)
+#define GP_TFE_8(M, a, ...)  M(a) GP_TFE_7(M, __VA_ARGS__)
+#define GP_TFE_9(M, a, ...)  M(a) GP_TFE_8(M, __VA_ARGS__)
 #define GP_TFE_10(M, a, ...) M(a) GP_TFE_9(M, __VA_ARGS__)
 #define GP_TFE_11(M, a, ...) M(a) GP_TFE_10(M, __VA_ARGS__)
 #define GP_TFE_12(M, a, ...) M(a) GP_TFE_11(M, __VA_ARGS__)

@@ -65,7 +65,7 @@ extern "C" {
 #define GP_STAGE_ABI_MINOR 0
 
 #if defined(__GNUC__)
-#define GP_EXPORT  __attribute__((visibility("default")))
+#define GP_EXPORT       __attribute__((visibility("default")))
 #define GP_PRINTF(f, a) __attribute__((format(printf, f, a)))
 #else
 #define GP_EXPORT
@@ -233,8 +233,8 @@ struct gp_host_api {
     /* The value of sweep variable `name` for the i-th artifact of input `port`, for fan-in
      * stages that need to know which point an input came from. Returns GP_OK and sets *value,
      * or GP_ENOTFOUND when the variable is not a numeric sweep variable of that input. */
-    int (*input_sweep_value)(struct gp_task *task, const char *port, size_t index,
-                             const char *name, double *value);
+    int (*input_sweep_value)(struct gp_task *task, const char *port, size_t index, const char *name,
+                             double *value);
 
     /* A directory private to this task key that survives an interrupted attempt (checkpoints go
      * here); removed by the host after the task succeeds. Host-owned string. */
@@ -279,7 +279,7 @@ struct gp_abi_values {
 
 #define GP_ABI_VALUES_INIT                                                                         \
     {                                                                                              \
-        (uint32_t) sizeof(void *), (uint32_t)sizeof(size_t), (uint32_t)sizeof(double),             \
+        (uint32_t)sizeof(void *), (uint32_t)sizeof(size_t), (uint32_t)sizeof(double),              \
             (uint32_t)sizeof(struct gp_param_spec), (uint32_t)sizeof(struct gp_port_spec),         \
             (uint32_t)sizeof(struct gp_preset)                                                     \
     }

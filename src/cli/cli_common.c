@@ -48,8 +48,7 @@ struct gp_plugins *gp_cli_registry(void)
     return reg;
 }
 
-struct gp_plan *gp_cli_plan(const char *path, const struct gp_plugins *reg,
-                            const char *const *sets)
+struct gp_plan *gp_cli_plan(const char *path, const struct gp_plugins *reg, const char *const *sets)
 {
     struct gp_diags *d = gp_diags_create(0);
     if (!d) {
@@ -61,8 +60,7 @@ struct gp_plan *gp_cli_plan(const char *path, const struct gp_plugins *reg,
     if (gp_diags_count(d)) gp_diags_print(d, stderr, gp_cli_tty());
     if (!plan) {
         size_t n = gp_diags_error_count(d);
-        fprintf(stderr, "granpipe: %s: %zu error%s; nothing was run\n", path, n,
-                n == 1 ? "" : "s");
+        fprintf(stderr, "granpipe: %s: %zu error%s; nothing was run\n", path, n, n == 1 ? "" : "s");
         if (gp_plugins_warning_count(reg) && !getenv("GRANPIPE_VERBOSE"))
             gp_plugins_print_warnings(reg, stderr);
     }

@@ -74,6 +74,32 @@ static const char *design_kind(enum gp_fitflux_ceq_kind k)
                                         : "no segregation";
 }
 
+/* The SQL condition restricting the pick to the contours tasks that pipeline `file` plans (the
+ * keys of its tasks of stage "contours"). Returns 0, or -1 after a message. */
+static int design_keys_of(const char *file, char *cond, size_t size)
+{
+    struct gp_plugins *reg = gp_cli_registry();
+    struct gp_plan *plan = reg ? gp_cli_plan(file, reg, NULL) : NULL;
+    int rc = -1;
+    size_t len = 0, n = 0;
+    if (plan) {
+        len = (size_t)snprintf(cond, size, " AND a.key IN (");
+        for (size_t i = 0; i < gp_plan_task_count(plan) && len + 70 < size; i++) {
+            const struct gp_plan_task *t = gp_plan_task(plan, i);
+            if (strcmp(t->desc->name, "contours")) continue;
+            len += (size_t)snprintf(cond + len, size - len, "%s'%s'", n++ ? ", " : "", t->key);
+        }
+        snprintf(cond + len, size - len, ")");
+        if (n)
+            rc = 0;
+        else
+            gp_cli_fail("design: pipeline '%s' has no contours stage", file);
+    }
+    gp_plan_destroy(plan);
+    gp_plugins_close(reg);
+    return rc;
+}
+
 int cmd_design(int argc, char **argv)
 {
     static const char *text =
@@ -81,7 +107,8 @@ int cmd_design(int argc, char **argv)
         "  --R-d X --R-rho Y      c_eq at (X, Y)\n"
         "  --min-seg --R-rho Y    minimum-segregation R_d at density ratio Y\n"
         "  --store DIR            the store (default GRANPIPE_STORE or .granpipe)\n"
-        "  --from PIPELINE        (not implemented yet: the latest contours table is used)\n";
+        "  --from PIPELINE        the contours table of that pipeline (default: the latest in\n"
+        "                         the store)\n";
     static const struct option opts[] = {
         {"R-rho", required_argument, 0, 'r'}, {"R-d", required_argument, 0, 'd'},
         {"c", required_argument, 0, 'c'},     {"min-seg", no_argument, 0, 'm'},
@@ -112,29 +139,33 @@ int cmd_design(int argc, char **argv)
     int modes = (isfinite(c) ? 1 : 0) + (isfinite(Rd) ? 1 : 0) + minseg;
     if (optind != argc || !isfinite(Rr) || modes != 1)
         return gp_cli_usage(stderr, argv[0], text), 2;
-    if (from)
-        fprintf(stderr,
-                "granpipe: warning: --from %s is not implemented yet; using the latest "
-                "contours table in the store\n",
-                from);
     if (isfinite(c) && !(c > 0 && c < 1)) return gp_cli_fail("design: --c must be in (0, 1)");
     struct gp_store *s = gp_cli_store(dir, GP_STORE_READ_ONLY);
     if (!s) return 2;
     struct gp_store_err err = {{0}};
     struct design_pick pick = {{0}, {0}};
-    enum gp_status st =
-        gp_store_query_rows(s,
-                            "SELECT a.path, a.key FROM artifacts a JOIN tasks t ON t.key = a.key "
-                            "WHERE a.stage = 'contours' AND a.port = 'table' AND NOT a.collected "
-                            "ORDER BY t.finished_at DESC LIMIT 1",
-                            NULL, design_row, &pick, &err);
+    char only[1024] = ""; /* --from: " AND a.key IN ('k1', ...)", the pipeline's contours tasks */
+    if (from && design_keys_of(from, only, sizeof only) != 0) {
+        gp_store_close(s);
+        return 2;
+    }
+    char sql[2048];
+    snprintf(sql, sizeof sql,
+             "SELECT a.path, a.key FROM artifacts a JOIN tasks t ON t.key = a.key WHERE a.stage = "
+             "'contours' AND a.port = 'table' AND NOT a.collected%s ORDER BY t.finished_at DESC "
+             "LIMIT 1",
+             only);
+    enum gp_status st = gp_store_query_rows(s, sql, NULL, design_row, &pick, &err);
     char file[2048];
     snprintf(file, sizeof file, "%s/%s", gp_store_dir(s), pick.path);
     gp_store_close(s);
     if (st != GP_OK && st != GP_ECANCELED) return gp_cli_fail("%s", err.msg);
     if (!pick.path[0])
-        return gp_cli_fail("design: no contours table in the store; run a pipeline with a "
-                           "contours stage first");
+        return from ? gp_cli_fail("design: pipeline '%s' has no contours result in the store "
+                                  "yet; run it first (granpipe run %s)",
+                                  from, from)
+                    : gp_cli_fail("design: no contours table in the store; run a pipeline "
+                                  "with a contours stage first");
     char method[16];
     struct gp_contours_model *m = design_model(file, method, sizeof method);
     if (!m) return 2;

@@ -18,10 +18,14 @@ static int parse_task_args(int argc, char **argv, const char *text, const char *
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        if (c == 'd' && dot) *dot = 1;
-        else if (c == 'S') *dir = optarg;
-        else if (c == 'h') return gp_cli_usage(stdout, argv[0], text), 0;
-        else return gp_cli_usage(stderr, argv[0], text), 2;
+        if (c == 'd' && dot)
+            *dot = 1;
+        else if (c == 'S')
+            *dir = optarg;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, argv[0], text), 0;
+        else
+            return gp_cli_usage(stderr, argv[0], text), 2;
     }
     if (optind != argc - 1) return gp_cli_usage(stderr, argv[0], text), 2;
     *task = argv[optind];
@@ -78,8 +82,8 @@ int cmd_show(int argc, char **argv)
                 "SELECT port, format, size, path, CASE collected WHEN 1 THEN 'collected' ELSE '' "
                 "END AS note FROM artifacts WHERE key = '%s' ORDER BY port",
                 key) ||
-        section(s, "metrics", "SELECT name, value, unit FROM metrics WHERE key = '%s' ORDER BY name",
-                key))
+        section(s, "metrics",
+                "SELECT name, value, unit FROM metrics WHERE key = '%s' ORDER BY name", key))
         goto out;
     char *pre = NULL, *stage = NULL;
     if (gp_store_preimage(s, key, &pre, &stage, NULL) == GP_OK) {

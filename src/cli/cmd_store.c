@@ -28,10 +28,14 @@ int cmd_verify(int argc, char **argv)
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        if (c == 'q') flags |= GP_STORE_VERIFY_QUICK;
-        else if (c == 'S') dir = optarg;
-        else if (c == 'h') return gp_cli_usage(stdout, "verify", verify_text), 0;
-        else return gp_cli_usage(stderr, "verify", verify_text), 2;
+        if (c == 'q')
+            flags |= GP_STORE_VERIFY_QUICK;
+        else if (c == 'S')
+            dir = optarg;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, "verify", verify_text), 0;
+        else
+            return gp_cli_usage(stderr, "verify", verify_text), 2;
     }
     if (optind != argc) return gp_cli_usage(stderr, "verify", verify_text), 2;
     struct gp_store *s = gp_cli_store(dir, GP_STORE_READ_ONLY);
@@ -62,8 +66,10 @@ static const char gc_text[] =
 int cmd_gc(int argc, char **argv)
 {
     static const struct option opts[] = {
-        {"keep-runs", required_argument, NULL, 'r'}, {"dry-run", no_argument, NULL, 'n'},
-        {"store", required_argument, NULL, 'S'},     {"help", no_argument, NULL, 'h'},
+        {"keep-runs", required_argument, NULL, 'r'},
+        {"dry-run", no_argument, NULL, 'n'},
+        {"store", required_argument, NULL, 'S'},
+        {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     const char *dir = NULL;
@@ -71,11 +77,16 @@ int cmd_gc(int argc, char **argv)
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        if (c == 'r') g.keep_recent_runs = atoi(optarg);
-        else if (c == 'n') g.dry_run = 1;
-        else if (c == 'S') dir = optarg;
-        else if (c == 'h') return gp_cli_usage(stdout, "gc", gc_text), 0;
-        else return gp_cli_usage(stderr, "gc", gc_text), 2;
+        if (c == 'r')
+            g.keep_recent_runs = atoi(optarg);
+        else if (c == 'n')
+            g.dry_run = 1;
+        else if (c == 'S')
+            dir = optarg;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, "gc", gc_text), 0;
+        else
+            return gp_cli_usage(stderr, "gc", gc_text), 2;
     }
     struct gp_plugins *reg = NULL;
     struct gp_plan **plans = calloc((size_t)argc + 1, sizeof *plans);
@@ -133,9 +144,12 @@ int cmd_store(int argc, char **argv)
     optind = 0;
     int c;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        if (c == 'S') dir = optarg;
-        else if (c == 'h') return gp_cli_usage(stdout, "store", store_text), 0;
-        else return gp_cli_usage(stderr, "store", store_text), 2;
+        if (c == 'S')
+            dir = optarg;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, "store", store_text), 0;
+        else
+            return gp_cli_usage(stderr, "store", store_text), 2;
     }
     if (optind != argc - 1 || strcmp(argv[optind], "rebuild"))
         return gp_cli_usage(stderr, "store", store_text), 2;

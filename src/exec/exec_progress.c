@@ -6,14 +6,14 @@
 #include <string.h>
 #include <time.h>
 
-#define GP_PROGRESS_MAX_STAGES 64
+#define GP_PROGRESS_MAX_STAGES   64
 #define GP_PROGRESS_SHOW_RUNNING 8
 #define GP_PROGRESS_PLAIN_EACH   200 /* plain mode: a line per task up to this many tasks */
 
 struct stage_stats {
     char name[64];
-    double prior_s;  /* estimate from history, < 0 if none */
-    double sum_s;    /* wall time of tasks finished in this run */
+    double prior_s; /* estimate from history, < 0 if none */
+    double sum_s;   /* wall time of tasks finished in this run */
     size_t n_done;
     size_t n_pending; /* not started yet */
 };
@@ -177,8 +177,8 @@ static void draw(struct gp_progress *p)
     int width = 30, fill = (int)(frac * width + 0.5);
     fprintf(p->out, "[");
     for (int i = 0; i < width; i++) fputc(i < fill ? '#' : '-', p->out);
-    fprintf(p->out, "] %zu/%zu  ran %zu  cached %zu  failed %zu", done, p->total, p->ran,
-            p->cached, p->failed);
+    fprintf(p->out, "] %zu/%zu  ran %zu  cached %zu  failed %zu", done, p->total, p->ran, p->cached,
+            p->failed);
     if (p->skipped) fprintf(p->out, "  skipped %zu", p->skipped);
     fprintf(p->out, "  running %zu  ETA %s\n", running, eta);
     p->drawn_lines = 1;
@@ -268,7 +268,8 @@ void gp_progress_finished(struct gp_progress *p, size_t slot, const char *stage,
 void gp_progress_cached(struct gp_progress *p, size_t n)
 {
     p->cached += n;
-    if (n && !p->tty) plain_line(p, "cached  %zu task%s reused from the store", n, n == 1 ? "" : "s");
+    if (n && !p->tty)
+        plain_line(p, "cached  %zu task%s reused from the store", n, n == 1 ? "" : "s");
 }
 
 void gp_progress_note(struct gp_progress *p, const char *fmt, ...)

@@ -156,7 +156,8 @@ static int launch_build(const struct gp_plan *plan, const struct gp_plan_task *t
     for (const struct gp_port_spec *p = d->ports; p->name; p++) {
         if (p->dir != GP_PORT_OUT) continue;
         l->outputs[o].port = p->name;
-        if (!(l->outputs[o].path = l->paths[l->n_paths++] = path_join(attempt_dir, p->name, p->format)))
+        if (!(l->outputs[o].path = l->paths[l->n_paths++] =
+                  path_join(attempt_dir, p->name, p->format)))
             return -1;
         o++;
     }
@@ -238,8 +239,8 @@ static void handle_request(const struct gp_plan *plan, int sock, int sfd, char *
     const struct gp_plan_task *t = ok ? gp_plan_task(plan, h.task) : NULL;
     if (!ok || launch_build(plan, t, strs[0], strs[1], in, h.n_paths, &l) != 0) {
         reply(sock, GP_SPAWN_FAILED, h.task, 0, EINVAL);
-    } else if (*n_kids == *cap && !(*kids = realloc(*kids, (*cap = *cap ? 2 * *cap : 16) *
-                                                              sizeof **kids))) {
+    } else if (*n_kids == *cap &&
+               !(*kids = realloc(*kids, (*cap = *cap ? 2 * *cap : 16) * sizeof **kids))) {
         reply(sock, GP_SPAWN_FAILED, h.task, 0, ENOMEM);
     } else {
         l.spec.progress_fd = progress_fd;

@@ -30,14 +30,14 @@ struct gp_spawn_reply {
 };
 
 struct gp_spawn_request {
-    size_t task;              /* plan task index */
+    size_t task; /* plan task index */
     int attempt;
-    const char *attempt_dir;  /* exists; outputs and outcome.json go here */
-    const char *scratch_dir;  /* exists */
+    const char *attempt_dir; /* exists; outputs and outcome.json go here */
+    const char *scratch_dir; /* exists */
     const char *log_path;
     const char *const *input_paths; /* flattened over the task's inputs, in plan order */
     size_t n_input_paths;
-    int progress_fd;          /* write end of the task's progress pipe (sent, not closed) */
+    int progress_fd; /* write end of the task's progress pipe (sent, not closed) */
 };
 
 struct gp_spawner;

@@ -6,7 +6,7 @@
 const char *gp_exec_status_name(int status)
 {
     switch (status) {
-#define GP_NAME_CASE_(name, value, text)                                                          \
+#define GP_NAME_CASE_(name, value, text)                                                           \
     case value:                                                                                    \
         return #name;
         GP_STATUS_MAP(GP_NAME_CASE_)
@@ -18,7 +18,7 @@ const char *gp_exec_status_name(int status)
 const char *gp_exec_status_text(int status)
 {
     switch (status) {
-#define GP_TEXT_CASE_(name, value, text)                                                          \
+#define GP_TEXT_CASE_(name, value, text)                                                           \
     case value:                                                                                    \
         return text;
         GP_STATUS_MAP(GP_TEXT_CASE_)

@@ -26,7 +26,7 @@ struct gp_exec_sweepval {
 struct gp_exec_input {
     const char *port;
     size_t n;
-    const char *const *paths;                   /* n read-only artifact paths */
+    const char *const *paths;                    /* n read-only artifact paths */
     const struct gp_exec_sweepval *const *sweep; /* n arrays of n_sweep[i] values, or NULL */
     const size_t *n_sweep;
 };

@@ -59,8 +59,8 @@ static double now_s(void)
 
 static int alloc_should_fail(struct gp_task *t)
 {
-    return t->fail_alloc_at > 0 && __atomic_add_fetch(&t->alloc_calls, 1, __ATOMIC_RELAXED) ==
-                                       t->fail_alloc_at;
+    return t->fail_alloc_at > 0 &&
+           __atomic_add_fetch(&t->alloc_calls, 1, __ATOMIC_RELAXED) == t->fail_alloc_at;
 }
 
 static void *host_alloc(struct gp_task *t, size_t size)
@@ -95,7 +95,10 @@ static void host_log(struct gp_task *t, int level, const char *fmt, ...)
     localtime_r(&now, &tm);
     strftime(stamp, sizeof stamp, "%H:%M:%S", &tm);
     fprintf(stderr, "%s %s: %s: %s\n", stamp, t->spec->desc->name,
-            names[level < 0 ? 0 : level > 3 ? 3 : level], line);
+            names[level < 0   ? 0
+                  : level > 3 ? 3
+                              : level],
+            line);
     fflush(stderr);
 }
 
@@ -287,9 +290,9 @@ static int write_outcome(const struct gp_task *t, int status, double wall)
                                         : json_string(gp_exec_status_text(status)));
     json_object_set_new(root, "wall_s", json_real(wall));
     for (size_t i = 0; i < t->n_metrics; i++)
-        json_array_append_new(metrics, json_pack("{s:s,s:f,s:s}", "name", t->metrics[i].name,
-                                                 "value", t->metrics[i].value, "unit",
-                                                 t->metrics[i].unit));
+        json_array_append_new(metrics,
+                              json_pack("{s:s,s:f,s:s}", "name", t->metrics[i].name, "value",
+                                        t->metrics[i].value, "unit", t->metrics[i].unit));
     json_object_set_new(root, "metrics", metrics);
     for (size_t i = 0; i < spec->n_outputs; i++)
         if (access(spec->outputs[i].path, F_OK) == 0)

@@ -17,12 +17,12 @@
 
 /* Why a task will run, or that it will not (gp_exec_classify). */
 enum gp_exec_reason {
-    GP_EXEC_CACHED = 0,      /* reusable result with its objects present */
-    GP_EXEC_NEW,             /* key never seen: parameters, inputs or stage changed */
-    GP_EXEC_FAILED_BEFORE,   /* last attempt failed */
-    GP_EXEC_INTERRUPTED,     /* last attempt never finished (crash, kill, Ctrl-C) */
-    GP_EXEC_PLANNED_BEFORE,  /* planned or skipped before, never ran */
-    GP_EXEC_OBJECT_MISSING,  /* succeeded before, but an artifact is gone or damaged (or gc'd) */
+    GP_EXEC_CACHED = 0,     /* reusable result with its objects present */
+    GP_EXEC_NEW,            /* key never seen: parameters, inputs or stage changed */
+    GP_EXEC_FAILED_BEFORE,  /* last attempt failed */
+    GP_EXEC_INTERRUPTED,    /* last attempt never finished (crash, kill, Ctrl-C) */
+    GP_EXEC_PLANNED_BEFORE, /* planned or skipped before, never ran */
+    GP_EXEC_OBJECT_MISSING, /* succeeded before, but an artifact is gone or damaged (or gc'd) */
 };
 
 const char *gp_exec_reason_text(enum gp_exec_reason r);

@@ -1,10 +1,10 @@
 /*
- * gp_canon_json.c: the canonical JSON encoder of task pre-images and stored payloads. Our own small encoder over
- * jansson values, because jansson's dumper prints reals with a fixed %.17g precision, not the
- * shortest text that reads back, and may not put a '.' in integral reals.
- * Rules: object keys sorted bytewise, no whitespace, integers as integers, reals in the shortest
- * of %.15g/%.16g/%.17g that strtod's back to the same bits, always with '.' or 'e'; strings with
- * the JSON escapes for '"', '\\' and control characters, other bytes (UTF-8) as they are.
+ * gp_canon_json.c: the canonical JSON encoder of task pre-images and stored payloads. Our own small
+ * encoder over jansson values, because jansson's dumper prints reals with a fixed %.17g precision,
+ * not the shortest text that reads back, and may not put a '.' in integral reals. Rules: object
+ * keys sorted bytewise, no whitespace, integers as integers, reals in the shortest of
+ * %.15g/%.16g/%.17g that strtod's back to the same bits, always with '.' or 'e'; strings with the
+ * JSON escapes for '"', '\\' and control characters, other bytes (UTF-8) as they are.
  */
 #include "gp_canon_json.h"
 

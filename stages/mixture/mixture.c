@@ -38,8 +38,8 @@ struct mixture {
 };
 
 static const struct gp_param_spec mixture_params[] = {
-    {"d_l", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "3.0e-3", 0.0, 1.0, "m",
-     NULL, offsetof(struct mixture_cfg, d_l), "diameter of the large particles"},
+    {"d_l", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "3.0e-3", 0.0, 1.0, "m", NULL,
+     offsetof(struct mixture_cfg, d_l), "diameter of the large particles"},
     {"R_d", GP_PARAM_DOUBLE, 0, NULL, 1.0, 10.0, "1", NULL, offsetof(struct mixture_cfg, R_d),
      "size ratio d_l/d_s"},
     {"R_rho", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, NULL, 0.0, 100.0, "1", NULL,

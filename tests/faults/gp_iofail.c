@@ -25,8 +25,15 @@
 #include <sys/types.h>
 #include <unistd.h>
 
-enum { OP_WRITE = 1, OP_PWRITE = 2, OP_FSYNC = 4, OP_FDATASYNC = 8, OP_RENAME = 16, OP_SYNCFS = 32,
-       OP_FTRUNCATE = 64 };
+enum {
+    OP_WRITE = 1,
+    OP_PWRITE = 2,
+    OP_FSYNC = 4,
+    OP_FDATASYNC = 8,
+    OP_RENAME = 16,
+    OP_SYNCFS = 32,
+    OP_FTRUNCATE = 64
+};
 
 static pid_t owner;
 static unsigned ops = ~0u;
@@ -41,7 +48,8 @@ static void on_exit_report(void)
     if (!report || getpid() != owner) return;
     FILE *f = fopen(report, "a");
     if (f) {
-        fprintf(f, "calls=%ld failed=%ld first=%s\n", calls, failed, first_fail[0] ? first_fail : "-");
+        fprintf(f, "calls=%ld failed=%ld first=%s\n", calls, failed,
+                first_fail[0] ? first_fail : "-");
         fclose(f);
     }
 }
@@ -52,10 +60,12 @@ __attribute__((constructor)) static void iofail_init(void)
     const char *o = getenv("GP_IOFAIL_OPS");
     if (o && *o) {
         ops = 0;
-        static const struct { const char *name; unsigned bit; } names[] = {
-            {"write", OP_WRITE}, {"pwrite", OP_PWRITE}, {"fsync", OP_FSYNC},
-            {"fdatasync", OP_FDATASYNC}, {"rename", OP_RENAME}, {"syncfs", OP_SYNCFS},
-            {"ftruncate", OP_FTRUNCATE}};
+        static const struct {
+            const char *name;
+            unsigned bit;
+        } names[] = {{"write", OP_WRITE},         {"pwrite", OP_PWRITE}, {"fsync", OP_FSYNC},
+                     {"fdatasync", OP_FDATASYNC}, {"rename", OP_RENAME}, {"syncfs", OP_SYNCFS},
+                     {"ftruncate", OP_FTRUNCATE}};
         for (size_t i = 0; i < sizeof names / sizeof *names; i++)
             if (strstr(o, names[i].name)) ops |= names[i].bit;
         if (strstr(o, "fsync") && !strstr(o, "fdatasync")) ops &= ~(unsigned)OP_FDATASYNC;
@@ -95,7 +105,8 @@ static int should_fail_(unsigned op, int matches, const char *opname, int fd, co
     if (fail_at > 0 && (k == fail_at || (sticky && k > fail_at))) {
         if (__atomic_add_fetch(&failed, 1, __ATOMIC_RELAXED) == 1) {
             char p[4096] = "";
-            if (path) snprintf(p, sizeof p, "%s", path);
+            if (path)
+                snprintf(p, sizeof p, "%s", path);
             else {
                 char link[64];
                 snprintf(link, sizeof link, "/proc/self/fd/%d", fd);
@@ -110,7 +121,7 @@ static int should_fail_(unsigned op, int matches, const char *opname, int fd, co
     return 0;
 }
 
-#define should_fail(op, m) should_fail_(op, m, __func__, fd, NULL)
+#define should_fail(op, m)      should_fail_(op, m, __func__, fd, NULL)
 #define should_fail_path(op, m) should_fail_(op, m, __func__, -1, b)
 
 #define REAL(type, name, args)                                                                     \

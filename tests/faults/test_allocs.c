@@ -58,7 +58,8 @@ static int allocs_run(void *state)
     long sum = 0;
     for (; made < s->count; made++) {
         size_t size = 16 + (size_t)made * 8;
-        unsigned char *p = made % 2 ? s->api->calloc(s->task, size, 1) : s->api->alloc(s->task, size);
+        unsigned char *p =
+            made % 2 ? s->api->calloc(s->task, size, 1) : s->api->alloc(s->task, size);
         if (!p) break;
         memset(p, (int)(made & 0x7f), size);
         sum += p[size - 1];
@@ -74,7 +75,8 @@ static int allocs_run(void *state)
     FILE *f = path ? fopen(path, "w") : NULL;
     if (!f) return s->api->error(s->task, GP_EIO, "test.allocs: cannot write the output");
     fprintf(f, "{\"count\": %lld, \"sum\": %ld}\n", (long long)s->count, sum);
-    if (fclose(f) != 0) return s->api->error(s->task, GP_EIO, "test.allocs: cannot write the output");
+    if (fclose(f) != 0)
+        return s->api->error(s->task, GP_EIO, "test.allocs: cannot write the output");
     s->api->metric(s->task, "allocs", (double)s->count, "1");
     return GP_OK;
 }

@@ -33,9 +33,12 @@ static void check_value(const json_t *v)
     int in_str = 0, esc = 0;
     for (const char *p = c1; *p; p++) {
         if (in_str) {
-            if (esc) esc = 0;
-            else if (*p == '\\') esc = 1;
-            else if (*p == '"') in_str = 0;
+            if (esc)
+                esc = 0;
+            else if (*p == '\\')
+                esc = 1;
+            else if (*p == '"')
+                in_str = 0;
         } else {
             FUZZ_CHECK(*p != ' ' && *p != '\n' && *p != '\t' && *p != '\r', "whitespace: %s", c1);
             if (*p == '"') in_str = 1;
@@ -61,7 +64,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             char buf[64];
             gp_canon_double(x, buf, sizeof buf);
             double y = strtod(buf, NULL);
-            FUZZ_CHECK(memcmp(&x, &y, sizeof x) == 0 || (x == 0 && y == 0 && signbit(x) == signbit(y)),
+            FUZZ_CHECK(memcmp(&x, &y, sizeof x) == 0 ||
+                           (x == 0 && y == 0 && signbit(x) == signbit(y)),
                        "%.17g encodes as %s", x, buf);
             FUZZ_CHECK(strpbrk(buf, ".e") != NULL, "no '.' or 'e' in %s", buf);
             json_t *r = json_real(x);

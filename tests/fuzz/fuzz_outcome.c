@@ -46,9 +46,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (size > 64 * 1024) return 0;
     struct gp_store_err err = {{0}};
     FUZZ_CHECK(gp_store_begin(store, &err) == GP_OK, "begin: %s", err.msg);
-    append("task_planned", json_pack("{s:s,s:s,s:s,s:s,s:{},s:{},s:{},s:{}}", "stage", "test.toy",
-                                     "stage_version", "1.0.0", "node", "a", "label", "a",
-                                     "preimage", "params", "sweep", "inputs"));
+    append("task_planned",
+           json_pack("{s:s,s:s,s:s,s:s,s:{},s:{},s:{},s:{}}", "stage", "test.toy", "stage_version",
+                     "1.0.0", "node", "a", "label", "a", "preimage", "params", "sweep", "inputs"));
     append("task_started", json_pack("{s:i,s:i,s:s}", "attempt", 1, "pid", 1, "host", "fuzz"));
 
     /* as ingest() reads it */
@@ -68,9 +68,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         append("task_failed", p);
     }
     /* the raw text as the payload of every kind */
-    static const char *kinds[] = {"run_started", "task_planned", "task_started", "task_succeeded",
-                                  "task_failed", "task_skipped", "task_interrupted", "task_cached",
-                                  "run_finished", "artifact_collected", "future_kind"};
+    static const char *kinds[] = {"run_started",        "task_planned", "task_started",
+                                  "task_succeeded",     "task_failed",  "task_skipped",
+                                  "task_interrupted",   "task_cached",  "run_finished",
+                                  "artifact_collected", "future_kind"};
     char *text = fuzz_strndup((const char *)data, size);
     for (size_t i = 0; text && i < sizeof kinds / sizeof *kinds; i++) {
         int rc = gp_store_append(store, "fuzz-run", kinds[i], KEY, text, NULL, &err);

@@ -19,7 +19,8 @@ static struct gp_plugins *fuzz_registry(void)
         size_t n = 0;
         if (env && *env) {
             snprintf(buf, sizeof buf, "%s", env);
-            for (char *tok = strtok(buf, ":"); tok && n < 7; tok = strtok(NULL, ":")) dirs[n++] = tok;
+            for (char *tok = strtok(buf, ":"); tok && n < 7; tok = strtok(NULL, ":"))
+                dirs[n++] = tok;
         } else {
             dirs[n++] = GP_FUZZ_STAGE_DIR_1;
             dirs[n++] = GP_FUZZ_STAGE_DIR_2;

@@ -32,7 +32,8 @@ static int one(const char *path, int with_samples, int with_core)
         rc |= gp_h5_write_1d(f, "/profile/core/c", 3, cc, "1");
         rc |= gp_h5_write_1d(f, "/profile/core/rotations", 3, rot, "1");
     }
-    rc |= gp_h5_provenance(f, "bin", "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef",
+    rc |= gp_h5_provenance(f, "bin",
+                           "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef",
                            "0.1.0", "fields-1");
     H5Fclose(f);
     return rc;

@@ -6,8 +6,8 @@
  * for byte to the uninterrupted one. Then the same for a tiny heap (frozen particles, feeds,
  * free-surface history and the archive of the deep deposit in the checkpoint).
  */
-#include "gp_mock_host.h"
 #include "dem_test_util.h"
+#include "gp_mock_host.h"
 #include "gp_test.h"
 
 #include <signal.h>
@@ -37,8 +37,7 @@ static int killed_then_resumed(const char *stage, const char *const *ov, const c
                                double R_d)
 {
     struct gp_mock *a = gp_mock_new("ckpt-a"), *b = gp_mock_new("ckpt-b");
-    const char *spa = gp_mock_path(a, "species.json", 0),
-               *spb = gp_mock_path(b, "species.json", 1);
+    const char *spa = gp_mock_path(a, "species.json", 0), *spb = gp_mock_path(b, "species.json", 1);
     dem_test_species(spa, 3e-3, R_d, 4, 0.4);
     dem_test_species(spb, 3e-3, R_d, 4, 0.4);
     gp_mock_input(a, "species", spa, NULL, 0);

@@ -8,8 +8,8 @@
  * fed solid volume is feed_phi q T t within 3%; particles were frozen; the trajectory carries
  * the free-surface history and the deposit every particle.
  */
-#include "gp_mock_host.h"
 #include "dem_test_util.h"
+#include "gp_mock_host.h"
 #include "gp_test.h"
 
 #include <math.h>

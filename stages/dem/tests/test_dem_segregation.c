@@ -5,8 +5,8 @@
  * measure: large-particle volume concentration of the deposit in the downstream half of
  * W_f <= x <= W minus that in the upstream half (printed; sign checked, |difference| > 0.03).
  */
-#include "gp_mock_host.h"
 #include "dem_test_util.h"
+#include "gp_mock_host.h"
 #include "gp_test.h"
 
 #include <math.h>

@@ -8,8 +8,8 @@
  * is below 25% of the mean Omega r); the trajectory is H5MD with step/time, units and the
  * tumbler attributes.
  */
-#include "gp_mock_host.h"
 #include "dem_test_util.h"
+#include "gp_mock_host.h"
 #include "gp_test.h"
 
 #include <math.h>
