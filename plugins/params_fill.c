@@ -47,25 +47,6 @@ size_t gp_plugins_cfg_size(const struct gp_plugins_cfg *cfg)
     return cfg->size;
 }
 
-static size_t field_size(uint32_t type)
-{
-    switch (type) {
-    case GP_PARAM_DOUBLE:
-        return sizeof(double);
-    case GP_PARAM_INT:
-        return sizeof(int64_t);
-    case GP_PARAM_BOOL:
-        return sizeof(int);
-    case GP_PARAM_STRING:
-    case GP_PARAM_ENUM:
-    case GP_PARAM_PATH:
-        return sizeof(const char *);
-    case GP_PARAM_LIST:
-        return sizeof(struct gp_double_list);
-    }
-    return 0;
-}
-
 int gp_plugins_cfg_fill(const struct gp_stage_desc *desc, const json_t *params,
                         struct gp_plugins_cfg **out, char *err, size_t err_size)
 {
@@ -91,7 +72,7 @@ int gp_plugins_cfg_fill(const struct gp_stage_desc *desc, const json_t *params,
                     p->name);
             goto bad;
         }
-        if (p->offset + field_size(p->type) > desc->cfg_size) {
+        if (p->offset + gp__field_size(p->type) > desc->cfg_size) {
             gp__fmt(err, err_size, "parameter '%s' of stage '%s' lies outside cfg_size", p->name,
                     desc->name);
             goto bad;

@@ -60,25 +60,6 @@ static int check_abi(const struct gp_stage_desc *d, const char *what, char *err,
     return GP_OK;
 }
 
-static size_t field_size(uint32_t type)
-{
-    switch (type) {
-    case GP_PARAM_DOUBLE:
-        return sizeof(double);
-    case GP_PARAM_INT:
-        return sizeof(int64_t);
-    case GP_PARAM_BOOL:
-        return sizeof(int);
-    case GP_PARAM_STRING:
-    case GP_PARAM_ENUM:
-    case GP_PARAM_PATH:
-        return sizeof(const char *);
-    case GP_PARAM_LIST:
-        return sizeof(struct gp_double_list);
-    }
-    return 0;
-}
-
 static int check_value(const struct gp_param_spec *p, const char *text, char *why, size_t n)
 {
     char hint[64];
@@ -146,11 +127,11 @@ int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, ch
                 gp__fmt(err, n, "%s: parameter '%s' is declared twice", what, p->name);
                 return GP_EINVAL;
             }
-        if (!field_size(p->type)) {
+        if (!gp__field_size(p->type)) {
             gp__fmt(err, n, "%s: parameter '%s' has an unknown type %u", what, p->name, p->type);
             return GP_EINVAL;
         }
-        if (p->offset + field_size(p->type) > d->cfg_size) {
+        if (p->offset + gp__field_size(p->type) > d->cfg_size) {
             gp__fmt(err, n, "%s: parameter '%s' at offset %zu lies outside cfg_size %zu", what,
                     p->name, p->offset, d->cfg_size);
             return GP_EINVAL;

@@ -15,6 +15,9 @@ void gp__fmt(char *buf, size_t size, const char *fmt, ...) GP_PRINTF(3, 4);
  * ones are strings. Returns a new reference, NULL when out of memory. */
 json_t *gp__scalar_to_json(const char *text, size_t len, int plain);
 
+/* Bytes a parameter of `type` takes in the config struct (the C type of stage.h), 0 if unknown. */
+size_t gp__field_size(uint32_t type);
+
 /* A default or preset value of spec as written in the table (text types take the text as is). */
 json_t *gp__spec_text_json(const struct gp_param_spec *spec, const char *text);
 

@@ -19,6 +19,25 @@ void gp__fmt(char *buf, size_t size, const char *fmt, ...)
     va_end(ap);
 }
 
+size_t gp__field_size(uint32_t type)
+{
+    switch (type) {
+    case GP_PARAM_DOUBLE:
+        return sizeof(double);
+    case GP_PARAM_INT:
+        return sizeof(int64_t);
+    case GP_PARAM_BOOL:
+        return sizeof(int);
+    case GP_PARAM_STRING:
+    case GP_PARAM_ENUM:
+    case GP_PARAM_PATH:
+        return sizeof(const char *);
+    case GP_PARAM_LIST:
+        return sizeof(struct gp_double_list);
+    }
+    return 0;
+}
+
 const char *gp_plugins_type_name(uint32_t type)
 {
     switch (type) {
