@@ -25,6 +25,19 @@ static inline double disp2(const struct gp_dem *sim, size_t i)
     return a * a + b * b + c * c;
 }
 
+/* The two largest squared displacements since the last rebuild (their sum against the skin
+ * triggers the next one). */
+static inline void keep_two_largest(double d, double *dmax, double *dmax2)
+{
+    if (d <= *dmax2) return;
+    if (d > *dmax) {
+        *dmax2 = *dmax;
+        *dmax = d;
+    } else {
+        *dmax2 = d;
+    }
+}
+
 static void euler_post(struct gp_dem *sim, struct gp__thread *th)
 {
     const double dt = sim->p.dt, *g = sim->p.gravity;
@@ -47,15 +60,7 @@ static void euler_post(struct gp_dem *sim, struct gp__thread *th)
         } else {
             continue;
         }
-        double d = disp2(sim, i);
-        if (d > dmax2) {
-            if (d > dmax) {
-                dmax2 = dmax;
-                dmax = d;
-            } else {
-                dmax2 = d;
-            }
-        }
+        keep_two_largest(disp2(sim, i), &dmax, &dmax2);
     }
     th->max_disp2 = dmax;
     th->max_disp2b = dmax2;
@@ -82,15 +87,7 @@ static void verlet_pre(struct gp_dem *sim, struct gp__thread *th)
         } else {
             continue;
         }
-        double d = disp2(sim, i);
-        if (d > dmax2) {
-            if (d > dmax) {
-                dmax2 = dmax;
-                dmax = d;
-            } else {
-                dmax2 = d;
-            }
-        }
+        keep_two_largest(disp2(sim, i), &dmax, &dmax2);
     }
     th->max_disp2 = dmax;
     th->max_disp2b = dmax2;
