@@ -201,6 +201,21 @@ static void permute_u32(struct gp_dem *sim, uint32_t *a, size_t n)
 
 /* Append the neighbour-list row of particle i (partners j > i within r_i + r_j + skin, not both
  * fixed) to the thread's scratch; returns the row length (the scratch grows when full). */
+/* Cell index c along an axis of n cells: inside, wrapped across a periodic boundary (shift -1 or
+ * +1 image), or outside a wall (returns 0). */
+static inline int neighbour_cell(int c, int n, int periodic, int *out, int *shift)
+{
+    *shift = 0;
+    if (c >= 0 && c < n) {
+        *out = c;
+        return 1;
+    }
+    if (!periodic) return 0;
+    *shift = c < 0 ? -1 : 1;
+    *out = c - *shift * n;
+    return 1;
+}
+
 static uint32_t build_row(struct gp_dem *sim, size_t i, struct gp__thread *th)
 {
     const struct gp__grid *g = &sim->grid;
@@ -212,26 +227,14 @@ static uint32_t build_row(struct gp_dem *sim, size_t i, struct gp__thread *th)
     gp__cell_linear(sim, x + 3 * i, c);
     uint32_t cnt = 0;
     for (int dz = -1; dz <= 1; dz++) {
-        int cz = c[2] + dz, sz = 0;
-        if (cz < 0 || cz >= g->n[2]) {
-            if (!sim->p.periodic[2]) continue;
-            sz = cz < 0 ? -1 : 1;
-            cz -= sz * g->n[2];
-        }
+        int cz, sz;
+        if (!neighbour_cell(c[2] + dz, g->n[2], sim->p.periodic[2], &cz, &sz)) continue;
         for (int dy = -1; dy <= 1; dy++) {
-            int cy = c[1] + dy, sy = 0;
-            if (cy < 0 || cy >= g->n[1]) {
-                if (!sim->p.periodic[1]) continue;
-                sy = cy < 0 ? -1 : 1;
-                cy -= sy * g->n[1];
-            }
+            int cy, sy;
+            if (!neighbour_cell(c[1] + dy, g->n[1], sim->p.periodic[1], &cy, &sy)) continue;
             for (int dx = -1; dx <= 1; dx++) {
-                int cx = c[0] + dx, sx = 0;
-                if (cx < 0 || cx >= g->n[0]) {
-                    if (!sim->p.periodic[0]) continue;
-                    sx = cx < 0 ? -1 : 1;
-                    cx -= sx * g->n[0];
-                }
+                int cx, sx;
+                if (!neighbour_cell(c[0] + dx, g->n[0], sim->p.periodic[0], &cx, &sx)) continue;
                 size_t lin = (size_t)cx + (size_t)g->n[0] * ((size_t)cy + (size_t)g->n[1] * cz);
                 uint32_t r = g->rank[lin];
                 uint32_t j0 = g->start[r], j1 = g->start[r + 1];
