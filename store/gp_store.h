@@ -299,8 +299,9 @@ struct gp_store_problem {
 };
 typedef void (*gp_store_problem_fn)(void *ctx, const struct gp_store_problem *p);
 
-#define GP_STORE_VERIFY_QUICK 0x1u /* sizes; re-hash only objects modified after they were stored  \
-                                    */
+#define GP_STORE_VERIFY_QUICK                                                                      \
+    0x1u /* sizes; re-hash only objects modified after they were stored                            \
+          */
 
 /* Check the database (PRAGMA integrity_check) and every object of every reusable task (exists,
  * size, SHA-256 unless QUICK); report each problem through fn (may be NULL) and its count in
