@@ -145,8 +145,7 @@ static const char *kind_of(const json_t *v)
 json_t *gp__param_normalise(const struct gp_param_spec *spec, const json_t *v, char *msg,
                             size_t msg_size, char *hint, size_t hint_size)
 {
-    char vt[160], rt[120];
-    gp__value_text(v, vt, sizeof vt);
+    char vt[160], rt[120]; /* vt: the value as text, formatted only for a message */
     if (hint_size) hint[0] = 0;
     switch (spec->type) {
     case GP_PARAM_DOUBLE:
@@ -155,6 +154,7 @@ json_t *gp__param_normalise(const struct gp_param_spec *spec, const json_t *v, c
         json_t *out;
         if (spec->type == GP_PARAM_INT) {
             if (!json_is_integer(v)) {
+                gp__value_text(v, vt, sizeof vt);
                 gp__fmt(msg, msg_size, "parameter '%s' must be an integer, got %s (%s)", spec->name,
                         vt, kind_of(v));
                 return NULL;
@@ -163,6 +163,7 @@ json_t *gp__param_normalise(const struct gp_param_spec *spec, const json_t *v, c
             out = json_integer(json_integer_value(v));
         } else {
             if (!json_is_number(v)) {
+                gp__value_text(v, vt, sizeof vt);
                 gp__fmt(msg, msg_size, "parameter '%s' must be a number, got %s (%s)", spec->name,
                         vt, kind_of(v));
                 if (json_is_string(v)) gp__fmt(hint, hint_size, "write the number without quotes");
@@ -172,6 +173,7 @@ json_t *gp__param_normalise(const struct gp_param_spec *spec, const json_t *v, c
             out = json_real(x);
         }
         if (!in_range(spec, x)) {
+            gp__value_text(v, vt, sizeof vt);
             gp__range_text(spec, rt, sizeof rt);
             gp__fmt(msg, msg_size, "parameter '%s' is %s, out of range: allowed %s", spec->name, vt,
                     rt);
@@ -182,6 +184,7 @@ json_t *gp__param_normalise(const struct gp_param_spec *spec, const json_t *v, c
     }
     case GP_PARAM_BOOL:
         if (!json_is_boolean(v)) {
+            gp__value_text(v, vt, sizeof vt);
             gp__fmt(msg, msg_size, "parameter '%s' must be true or false, got %s", spec->name, vt);
             return NULL;
         }

@@ -152,8 +152,8 @@ int cmd_design(int argc, char **argv)
     char sql[2048];
     snprintf(sql, sizeof sql,
              "SELECT a.path, a.key FROM artifacts a JOIN tasks t ON t.key = a.key WHERE a.stage = "
-             "'contours' AND a.port = 'table' AND NOT a.collected%s ORDER BY t.finished_at DESC "
-             "LIMIT 1",
+             "'contours' AND a.port = 'table' AND NOT a.collected%s ORDER BY t.finished_at DESC, "
+             "t.last_seq DESC LIMIT 1",
              only);
     enum gp_status st = gp_store_query_rows(s, sql, NULL, design_row, &pick, &err);
     char file[2048];
@@ -177,7 +177,11 @@ int cmd_design(int argc, char **argv)
     if (isfinite(c)) {
         double R, se;
         int nroots = 0, e = gp_contours_design_Rd(m, Rr, c, &R, &se, &nroots);
-        if (e == GP_CONTOURS_EOUTSIDE)
+        if (e == GP_CONTOURS_EOUTSIDE && !(Rr >= b0 && Rr <= b1))
+            rc = gp_cli_fail("design: R_rho = %g is outside the data (R_d %.3g..%.3g, R_rho "
+                             "%.3g..%.3g)",
+                             Rr, a0, a1, b0, b1);
+        else if (e == GP_CONTOURS_EOUTSIDE)
             rc = gp_cli_fail("design: c_eq = %g is not reached at R_rho = %g inside the data "
                              "(R_d %.3g..%.3g, R_rho %.3g..%.3g)",
                              c, Rr, a0, a1, b0, b1);

@@ -4,13 +4,15 @@
  * not the shortest text that reads back, and may not put a '.' in integral reals. Rules: object
  * keys sorted bytewise, no whitespace, integers as integers, reals in the shortest of
  * %.15g/%.16g/%.17g that strtod's back to the same bits, always with '.' or 'e'; strings with the
- * JSON escapes for '"', '\\' and control characters, other bytes (UTF-8) as they are.
+ * JSON escapes for '"', '\\' and control characters, other bytes (UTF-8) as they are. The
+ * shortest forms of recently printed reals are remembered per thread (sweeps repeat them).
  */
 #include "gp_canon_json.h"
 
 #include <stdio.h>
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -44,8 +46,25 @@ static void puts_(struct buf *b, const char *s)
     put(b, s, strlen(s));
 }
 
+/* The shortest-round-trip search costs up to three snprintf + strtod pairs; sweeps print the same
+ * few values (defaults, grid points) over and over, so each thread remembers its recent ones in a
+ * small direct-mapped table keyed by the bits of the double. */
+#define CANON_MEMO 256
+struct canon_memo {
+    uint64_t bits;
+    char text[32]; /* "" = empty slot */
+};
+static _Thread_local struct canon_memo canon_memo[CANON_MEMO];
+
 void gp_canon_double(double x, char *out, size_t size)
 {
+    uint64_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    struct canon_memo *m = &canon_memo[(bits * 0x9E3779B97F4A7C15ULL) >> 56];
+    if (m->text[0] && m->bits == bits) {
+        snprintf(out, size, "%s", m->text);
+        return;
+    }
     char t[40];
     for (int prec = 15; prec <= 17; prec++) {
         snprintf(t, sizeof t, "%.*g", prec, x);
@@ -53,6 +72,10 @@ void gp_canon_double(double x, char *out, size_t size)
         if (back == x && signbit(back) == signbit(x)) break;
     }
     if (!strpbrk(t, ".eEn")) strcat(t, ".0"); /* "n": inf/nan never reach here */
+    if (strlen(t) < sizeof m->text) {
+        m->bits = bits;
+        memcpy(m->text, t, strlen(t) + 1);
+    }
     snprintf(out, size, "%s", t);
 }
 
@@ -111,7 +134,8 @@ static void encode(struct buf *b, const json_t *v, int depth)
     switch (json_typeof(v)) {
     case JSON_OBJECT: {
         size_t n = json_object_size(v), i = 0;
-        const char **keys = malloc((n ? n : 1) * sizeof *keys);
+        const char *small[16]; /* most objects are small: no allocation for their keys */
+        const char **keys = n <= 16 ? small : malloc(n * sizeof *keys);
         if (!keys) {
             b->oom = 1;
             return;
@@ -128,7 +152,7 @@ static void encode(struct buf *b, const json_t *v, int depth)
             encode(b, json_object_get(v, keys[i]), depth + 1);
         }
         put(b, "}", 1);
-        free(keys);
+        if (keys != small) free(keys);
         break;
     }
     case JSON_ARRAY:

@@ -2,9 +2,10 @@
  * report.c: the `report` stage. Collects any number of fields (DEM and continuum), fits,
  * contours tables and validation tables and writes one self-contained HTML page: flux fits with
  * error bars and fitted curves (both species), c_eq and Phibar^2 maps with iso-lines and the
- * minimum-segregation curve, sigma_hat and core-concentration tables, heap deposit profiles,
- * tumbler core time series, validation rows and a provenance summary. Figures are PNGs rendered
- * by report_plot.c into the task's scratch directory and embedded as base64 data URIs.
+ * minimum-segregation curve, sigma_hat and core-concentration tables, heap deposit profiles and
+ * tumbler core time series (a legend naming each DEM and continuum curve), validation rows and a
+ * provenance summary. Figures are PNGs rendered by report_plot.c into the task's scratch
+ * directory and embedded as base64 data URIs.
  */
 #include <granpipe/stage.h>
 
@@ -135,8 +136,8 @@ static void section_fits(struct report_state *s, FILE *out)
                                        {cx, cl, NULL, 101, 0, 1, "fit large"},
                                        {cx, cs, NULL, 101, 0, 9, "fit small"}};
         char png[600], title[128];
-        snprintf(title, sizeof title, "R#dd#u = %g, R#d#gr#u = %g (red large, blue small)",
-                 jnum(j, "R_d"), jnum(j, "R_rho"));
+        snprintf(title, sizeof title, "R#dd#u = %g, R#d#gr#u = %g", jnum(j, "R_d"),
+                 jnum(j, "R_rho"));
         if (report_plot_xy(fig_path(s, png, sizeof png), title, "c#dl#u", "#gf#di#u / (#gg d#ds#u)",
                            ser, 4) == 0)
             embed(s, out, png, "flux fit");
@@ -238,6 +239,89 @@ static void section_contours(struct report_state *s, FILE *out)
     }
 }
 
+/* cmap0 colours of the per-file curves (red, blue, green, magenta, brown, ...; yellow last) */
+static const int curve_palette[] = {1, 9, 3, 13, 8, 10, 11, 14, 7, 4, 12, 5, 6, 2};
+
+/* Legend text of one file's curve: DEM or continuum and its feed concentration, with its
+ * (R_d, R_rho) when those vary within the figure; plain = without PLplot escapes (alt text). */
+static void curve_label(const struct gp_fields_file *f, int ratios, int plain, char *buf,
+                        size_t size)
+{
+    const char *src = strcmp(f->source, "continuum") ? "DEM" : "continuum";
+    int k =
+        snprintf(buf, size, plain ? "%s c\u0304_l = %g" : "%s c\u0304#dl#u = %g", src, f->c_bar);
+    if (ratios && k > 0 && (size_t)k < size)
+        snprintf(buf + k, size - (size_t)k,
+                 plain ? " (R_d %g, R_rho %g)" : " (R#dd#u %g, R#d#gr#u %g)", f->R_d, f->R_rho);
+}
+
+/* One figure of per-file curves: the heap deposit profiles c_l(x/L) (core = 0) or the tumbler
+ * core series (core = 1). DEM as symbols, continuum as lines, one colour per (c_bar, R_d, R_rho)
+ * so a DEM curve and its continuum counterpart match, a legend naming every curve and the same
+ * names in the image's alt text. */
+static void curves_figure(struct report_state *s, FILE *out, const struct gp_fields_file *ff,
+                          size_t n, int core)
+{
+    struct report_series *ser = calloc(n + 1, sizeof *ser);
+    double **xs = calloc(n + 1, sizeof *xs);
+    size_t *idx = calloc(n + 1, sizeof *idx), m = 0, alen = 0;
+    char(*lab)[96] = calloc(n + 1, sizeof *lab), *alt = NULL;
+    int ratios = 0;
+    if (!ser || !xs || !idx || !lab) goto done;
+    for (size_t i = 0; i < n; i++) {
+        if (core ? !ff[i].n_core : (ff[i].n_dep == 0 || !ff[i].dep_x)) continue;
+        if (!core) {
+            if (!(xs[m] = malloc(ff[i].n_dep * sizeof(double)))) continue;
+            double L = ff[i].dep_x[ff[i].n_dep];
+            for (size_t k = 0; k < ff[i].n_dep; k++)
+                xs[m][k] = 0.5 * (ff[i].dep_x[k] + ff[i].dep_x[k + 1]) / L;
+        }
+        idx[m++] = i;
+    }
+    if (!m) goto done;
+    for (size_t k = 1; k < m; k++)
+        if (ff[idx[k]].R_d != ff[idx[0]].R_d || ff[idx[k]].R_rho != ff[idx[0]].R_rho) ratios = 1;
+    const char *what = core ? "core series" : "deposit profiles";
+    size_t asize = strlen(what) + 2 + m * (sizeof lab[0] + 2);
+    if (!(alt = malloc(asize))) goto done;
+    alen = (size_t)snprintf(alt, asize, "%s:", what);
+    size_t ngroups = 0;
+    for (size_t k = 0; k < m; k++) {
+        const struct gp_fields_file *f = &ff[idx[k]];
+        int colour = -1;
+        for (size_t j = 0; j < k && colour < 0; j++)
+            if (ff[idx[j]].c_bar == f->c_bar && ff[idx[j]].R_d == f->R_d &&
+                ff[idx[j]].R_rho == f->R_rho)
+                colour = ser[j].colour;
+        if (colour < 0)
+            colour = curve_palette[ngroups++ % (sizeof curve_palette / sizeof curve_palette[0])];
+        int con = !strcmp(f->source, "continuum");
+        curve_label(f, ratios, 0, lab[k], sizeof lab[k]);
+        ser[k] = (struct report_series){core ? f->core_rot : xs[k],
+                                        core ? f->core_c : f->dep_c,
+                                        NULL,
+                                        core ? f->n_core : f->n_dep,
+                                        !con,
+                                        colour,
+                                        lab[k]};
+        char plain[sizeof lab[0]];
+        curve_label(f, ratios, 1, plain, sizeof plain);
+        if (alen < asize)
+            alen += (size_t)snprintf(alt + alen, asize - alen, "%s %s", k ? ";" : "", plain);
+    }
+    char png[600];
+    int rc = core ? report_plot_xy(fig_path(s, png, sizeof png),
+                                   "core c#dl#u at z/r#d0#u = -0.3 (symbols DEM, lines continuum)",
+                                   "t#gW (rotations)", "c#dl#u", ser, m)
+                  : report_plot_xy(fig_path(s, png, sizeof png),
+                                   "deposited c#dl#u (symbols DEM, lines continuum)", "x / L",
+                                   "c#dl#u", ser, m);
+    if (rc == 0) embed(s, out, png, alt);
+done:
+    for (size_t k = 0; xs && k < m; k++) free(xs[k]);
+    free(xs), free(ser), free(idx), free(lab), free(alt);
+}
+
 static void section_fields(struct report_state *s, FILE *out)
 {
     const char *ports[2] = {"fields", "continuum"};
@@ -265,38 +349,8 @@ static void section_fields(struct report_state *s, FILE *out)
                 ff[i].source, ff[i].frame, ff[i].R_d, ff[i].R_rho, ff[i].c_bar, ff[i].sigma_hat,
                 ff[i].sigma_hat_sqrt, ff[i].c_core);
     fputs("</table>\n", out);
-    struct report_series *ser = calloc(n + 1, sizeof *ser);
-    double **xs = calloc(n + 1, sizeof *xs);
-    size_t m = 0;
-    for (size_t i = 0; ser && xs && i < n; i++) {
-        if (ff[i].n_dep == 0 || !ff[i].dep_x) continue;
-        xs[i] = malloc(ff[i].n_dep * sizeof(double));
-        if (!xs[i]) continue;
-        double L = ff[i].dep_x[ff[i].n_dep];
-        for (size_t k = 0; k < ff[i].n_dep; k++)
-            xs[i][k] = 0.5 * (ff[i].dep_x[k] + ff[i].dep_x[k + 1]) / L;
-        int con = !strcmp(ff[i].source, "continuum");
-        ser[m++] = (struct report_series){xs[i], ff[i].dep_c,       NULL, ff[i].n_dep,
-                                          !con,  (int)(1 + i % 14), ""};
-    }
-    char png[600];
-    if (m && report_plot_xy(fig_path(s, png, sizeof png),
-                            "deposited c#dl#u (symbols DEM, lines continuum)", "x / L", "c#dl#u",
-                            ser, m) == 0)
-        embed(s, out, png, "deposit profiles");
-    m = 0;
-    for (size_t i = 0; ser && i < n; i++) {
-        if (!ff[i].n_core) continue;
-        int con = !strcmp(ff[i].source, "continuum");
-        ser[m++] = (struct report_series){ff[i].core_rot, ff[i].core_c,      NULL, ff[i].n_core,
-                                          !con,           (int)(1 + i % 14), ""};
-    }
-    if (m && report_plot_xy(fig_path(s, png, sizeof png),
-                            "core c#dl#u at z/r#d0#u = -0.3 (symbols DEM, lines continuum)",
-                            "t#gW (rotations)", "c#dl#u", ser, m) == 0)
-        embed(s, out, png, "core series");
-    for (size_t i = 0; xs && i < n; i++) free(xs[i]);
-    free(xs), free(ser);
+    curves_figure(s, out, ff, n, 0);
+    curves_figure(s, out, ff, n, 1);
     for (size_t i = 0; i < n; i++) gp_fields_release(&ff[i]);
     free(ff);
 }

@@ -11,12 +11,14 @@
 struct report_series {
     const double *x, *y, *err; /* err may be NULL */
     size_t n;
-    int points; /* 1: symbols (with error bars), 0: line */
-    int colour; /* PLplot cmap0 index */
-    const char *label;
+    int points;        /* 1: symbols (with error bars), 0: line */
+    int colour;        /* PLplot cmap0 index */
+    const char *label; /* legend text (PLplot escapes allowed); NULL or "" = not in the legend */
 };
 
-/* A line/point plot to a PNG file with pngcairo. Returns 0 or -1. */
+/* A line/point plot to a PNG file with pngcairo; when any series has a label, a legend of the
+ * labelled series (at most 14 entries, the last then saying how many more) to the right of the
+ * plot. Returns 0 or -1. */
 int report_plot_xy(const char *png, const char *title, const char *xlabel, const char *ylabel,
                    const struct report_series *s, size_t ns);
 

@@ -1,6 +1,7 @@
 /*
  * report_plot.c: the report stage's figures, drawn with PLplot's pngcairo driver into PNG files
- * in the task's scratch directory, and their base64 embedding as data URIs.
+ * in the task's scratch directory (line/point plots with a legend of the labelled series, maps),
+ * and their base64 embedding as data URIs.
  */
 #include "report_int.h"
 
@@ -38,13 +39,70 @@ static void start(const char *png)
     plcol0(15);
 }
 
+#define POINT_CODE  17       /* plpoin code of the data symbols */
+#define POINT_GLYPH "#(850)" /* the same glyph as a string, for pllegend */
+#define LEGEND_MAX  14       /* legend entries; past that the last one says how many more */
+
+static size_t labelled(const struct report_series *s, size_t ns, size_t *maxlen)
+{
+    size_t n = 0;
+    *maxlen = 0;
+    for (size_t k = 0; k < ns; k++)
+        if (s[k].label && s[k].label[0]) {
+            n++;
+            if (strlen(s[k].label) > *maxlen) *maxlen = strlen(s[k].label);
+        }
+    return n;
+}
+
+/* The legend of the labelled series, outside the (narrowed) viewport on the right: a row of
+ * symbols for point series, a line segment for line series, in the series' colours. */
+static void legend(const struct report_series *s, size_t ns, size_t total)
+{
+    PLINT opt[LEGEND_MAX] = {0}, tcol[LEGEND_MAX] = {0}, lcol[LEGEND_MAX] = {0};
+    PLINT lsty[LEGEND_MAX] = {0}, scol[LEGEND_MAX] = {0}, snum[LEGEND_MAX] = {0};
+    PLFLT lwid[LEGEND_MAX] = {0}, sscl[LEGEND_MAX] = {0};
+    const char *text[LEGEND_MAX] = {0}, *sym[LEGEND_MAX] = {0};
+    char more[48];
+    size_t m = 0;
+    for (size_t k = 0; k < ns && m < LEGEND_MAX; k++) {
+        if (!s[k].label || !s[k].label[0]) continue;
+        tcol[m] = 15, lsty[m] = 1, lwid[m] = 1.0, sscl[m] = 1.0, snum[m] = 3, sym[m] = POINT_GLYPH;
+        if (m == LEGEND_MAX - 1 && total > LEGEND_MAX) {
+            snprintf(more, sizeof more, "and %zu more", total - m);
+            opt[m] = PL_LEGEND_NONE, text[m] = more, lcol[m] = scol[m] = 15;
+        } else {
+            opt[m] = s[k].points ? PL_LEGEND_SYMBOL : PL_LEGEND_LINE;
+            text[m] = s[k].label, lcol[m] = scol[m] = s[k].colour;
+        }
+        m++;
+    }
+    PLFLT w, h;
+    plcol0(15);
+    pllegend(&w, &h, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX,
+             PL_POSITION_OUTSIDE | PL_POSITION_RIGHT, 0.02, 0.0, 0.06, 0, 15, 1, 0, 0, (PLINT)m,
+             opt, 0.8, 0.8, 2.0, 0.0, tcol, text, NULL, NULL, NULL, NULL, lcol, lsty, lwid, scol,
+             sscl, snum, sym);
+}
+
 int report_plot_xy(const char *png, const char *title, const char *xlabel, const char *ylabel,
                    const struct report_series *s, size_t ns)
 {
     double x0, x1, y0, y1;
+    size_t maxlen, nlab = labelled(s, ns, &maxlen);
     range(s, ns, &x0, &x1, &y0, &y1);
     start(png);
-    plenv(x0, x1, y0, y1, 0, 0);
+    if (nlab) { /* the standard viewport narrowed to leave the right part for the legend */
+        PLFLT vx0, vx1, vy0, vy1;
+        pladv(0);
+        plvsta();
+        plgvpd(&vx0, &vx1, &vy0, &vy1);
+        plvpor(vx0, vx0 + (vx1 - vx0) * (maxlen > 26 ? 0.62 : 0.74), vy0, vy1);
+        plwind(x0, x1, y0, y1);
+        plbox("bcnst", 0.0, 0, "bcnstv", 0.0, 0);
+    } else {
+        plenv(x0, x1, y0, y1, 0, 0);
+    }
     pllab(xlabel, ylabel, title);
     for (size_t k = 0; k < ns; k++) {
         PLFLT *x = malloc((s[k].n + 1) * sizeof *x), *y = malloc((s[k].n + 1) * sizeof *y);
@@ -62,13 +120,14 @@ int report_plot_xy(const char *png, const char *title, const char *xlabel, const
         }
         plcol0(s[k].colour);
         if (s[k].points) {
-            plpoin((PLINT)m, x, y, 17);
+            plpoin((PLINT)m, x, y, POINT_CODE);
             if (s[k].err) plerry((PLINT)m, x, lo, hi);
         } else {
             plline((PLINT)m, x, y);
         }
         free(x), free(y), free(lo), free(hi);
     }
+    if (nlab) legend(s, ns, nlab);
     plcol0(15);
     plend();
     return 0;

@@ -20,5 +20,7 @@ gp_add_test_stage(test_basic test_basic.c)           # test.toy, test.source, te
 gp_add_test_stage(test_faults test_faults.c)         # test.create_fails, .segfault, .endless, ...
 gp_add_test_stage(test_wrong_abi test_wrong_abi.c)   # abi_major 99: refused with a warning
 gp_add_test_stage(test_no_descriptor test_no_descriptor.c) # no gp_stage_descriptor symbol
+gp_add_test_stage(test_fit test_fit.c)               # test.fit: analytic fit artifacts
+target_link_libraries(gpteststage_test_fit PRIVATE m)
 add_custom_target(gp_test_stages DEPENDS gpteststage_test_basic gpteststage_test_faults
-                  gpteststage_test_wrong_abi gpteststage_test_no_descriptor)
+                  gpteststage_test_wrong_abi gpteststage_test_no_descriptor gpteststage_test_fit)

@@ -26,8 +26,9 @@ add_library(gp_dem STATIC
 target_include_directories(gp_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 set_target_properties(gp_dem PROPERTIES POSITION_INDEPENDENT_CODE ON C_STANDARD 11)
-# The hot loop: -O3 and no math-errno (sqrt inlines); portable flags only (no -march=native).
-target_compile_options(gp_dem PRIVATE -O3 -fno-math-errno)
+# The hot loop: -O3 and no math-errno (sqrt inlines); portable flags only (no -march=native: the
+# contact law is cloned per instruction set instead); no FMA contraction, so all clones agree bitwise.
+target_compile_options(gp_dem PRIVATE -O3 -fno-math-errno -ffp-contract=off)
 target_compile_definitions(gp_dem PRIVATE _DEFAULT_SOURCE)
 target_link_libraries(gp_dem PUBLIC OpenMP::OpenMP_C m PRIVATE gp_warnings)
 

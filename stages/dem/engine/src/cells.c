@@ -199,8 +199,6 @@ static void permute_u32(struct gp_dem *sim, uint32_t *a, size_t n)
     memcpy(a, s, n * sizeof *a);
 }
 
-/* Append the neighbour-list row of particle i (partners j > i within r_i + r_j + skin, not both
- * fixed) to the thread's scratch; returns the row length (the scratch grows when full). */
 /* Cell index c along an axis of n cells: inside, wrapped across a periodic boundary (shift -1 or
  * +1 image), or outside a wall (returns 0). */
 static inline int neighbour_cell(int c, int n, int periodic, int *out, int *shift)
@@ -216,6 +214,26 @@ static inline int neighbour_cell(int c, int n, int periodic, int *out, int *shif
     return 1;
 }
 
+/* Grow thread th's row scratch to hold `more` further entries; nonzero (and tmp_err set) when
+ * out of memory. */
+static int grow_scratch(struct gp__thread *th, size_t more)
+{
+    size_t cap = th->tmp_cap ? th->tmp_cap : 4096;
+    while (cap < th->tmp_used + more) cap *= 2;
+    uint32_t *nj = realloc(th->tmp_j, cap * sizeof *nj);
+    if (nj) th->tmp_j = nj;
+    uint8_t *ni = realloc(th->tmp_img, cap);
+    if (ni) th->tmp_img = ni;
+    if (!nj || !ni) {
+        th->tmp_err = 1;
+        return 1;
+    }
+    th->tmp_cap = cap;
+    return 0;
+}
+
+/* Append the neighbour-list row of particle i (partners j > i within r_i + r_j + skin, not both
+ * fixed) to the thread's scratch; returns the row length (the scratch grows when full). */
 static uint32_t build_row(struct gp_dem *sim, size_t i, struct gp__thread *th)
 {
     const struct gp__grid *g = &sim->grid;
@@ -242,29 +260,24 @@ static uint32_t build_row(struct gp_dem *sim, size_t i, struct gp__thread *th)
                 if (j0 <= i) j0 = (uint32_t)i + 1;
                 const int code = (sx + 1) + 3 * (sy + 1) + 9 * (sz + 1);
                 const double *s = sim->shift[code];
+                if (th->tmp_used + (j1 - j0) > th->tmp_cap && grow_scratch(th, j1 - j0)) return cnt;
+                /* branch-free append: every candidate is written, the next one overwrites it
+                 * unless it is near (the near test is unpredictable) */
+                uint32_t *tj = th->tmp_j + th->tmp_used;
+                uint8_t *tc = th->tmp_img + th->tmp_used;
+                uint32_t m = 0;
                 for (uint32_t j = j0; j < j1; j++) {
-                    if (fixed_i && invm[j] == 0.0) continue;
                     const double d0 = xi0 - x[3 * j] - s[0], d1 = xi1 - x[3 * j + 1] - s[1],
                                  d2 = xi2 - x[3 * j + 2] - s[2];
                     const double rc = ri + rad[j] + skin;
-                    if (d0 * d0 + d1 * d1 + d2 * d2 >= rc * rc) continue;
-                    if (th->tmp_used == th->tmp_cap) { /* rare: grow the scratch */
-                        size_t cap = th->tmp_cap ? 2 * th->tmp_cap : 4096;
-                        uint32_t *nj = realloc(th->tmp_j, cap * sizeof *nj);
-                        if (nj) th->tmp_j = nj;
-                        uint8_t *ni = realloc(th->tmp_img, cap);
-                        if (ni) th->tmp_img = ni;
-                        if (!nj || !ni) {
-                            th->tmp_err = 1;
-                            return cnt;
-                        }
-                        th->tmp_cap = cap;
-                    }
-                    th->tmp_j[th->tmp_used] = j;
-                    th->tmp_img[th->tmp_used] = (uint8_t)code;
-                    th->tmp_used++;
-                    cnt++;
+                    unsigned near = d0 * d0 + d1 * d1 + d2 * d2 < rc * rc;
+                    if (fixed_i) near &= invm[j] != 0.0; /* two fixed particles never interact */
+                    tj[m] = j;
+                    tc[m] = (uint8_t)code;
+                    m += near;
                 }
+                th->tmp_used += m;
+                cnt += m;
             }
         }
     }
@@ -290,6 +303,7 @@ static void place_rows(struct gp_dem *sim, struct gp__thread *th, size_t a, size
                 code |= 0x80; /* history is set */
                 break;
             }
+            sim->nb_i[k] = (uint32_t)i;
             sim->nb_j[k] = j;
             sim->nb_img[k] = code;
         }
@@ -383,7 +397,8 @@ int gp__rebuild(struct gp_dem *sim)
             if (total > UINT32_MAX) fail = 1;
             if (!fail && total > sim->nb_cap) {
                 size_t cap = total + total / 4 + 1024;
-                if (ensure(sim, (void **)&sim->nb_j, sizeof(uint32_t), cap) ||
+                if (ensure(sim, (void **)&sim->nb_i, sizeof(uint32_t), cap) ||
+                    ensure(sim, (void **)&sim->nb_j, sizeof(uint32_t), cap) ||
                     ensure(sim, (void **)&sim->nb_img, 1, cap) ||
                     ensure(sim, (void **)&sim->nb_hist, 3 * sizeof(double), cap))
                     fail = 1;
@@ -402,6 +417,13 @@ int gp__rebuild(struct gp_dem *sim)
     return GP_DEM_OK;
 }
 
+void gp__list_rows(struct gp_dem *sim)
+{
+    for (size_t i = 0; i < sim->n; i++)
+        for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++)
+            sim->nb_i[k] = (uint32_t)i;
+}
+
 /* First index q in [lo, n] with pre[q] >= target (pre is non-decreasing, pre[0] = 0). */
 static size_t lower_bound(const uint32_t *pre, size_t lo, size_t n, double target)
 {
@@ -416,8 +438,9 @@ static size_t lower_bound(const uint32_t *pre, size_t lo, size_t n, double targe
     return a;
 }
 
-/* Split the work among threads by estimated cost. Pair rows: 2 per row + 1 per entry + 6 per
- * entry with a stored history (a touching pair costs several times a distance test). Particles:
+/* Split the work among threads by estimated cost. Pair rows: 2 per entry + 5 per entry with a
+ * stored history (measured: a touching pair costs about 2.5 separation tests; rows cost nothing
+ * of their own, the pair pass runs over the entries flat). Particles:
  * 2 per mobile particle + 3 if it tests walls, 1 per driven one. The cumulative weights use the
  * key and row_count scratch arrays (free after the rebuild). Deterministic: depends only on the
  * list and the particle kinds. */
@@ -433,7 +456,7 @@ void gp__partition(struct gp_dem *sim)
         qw[i] = accq;
         uint32_t h = 0;
         for (uint32_t k = st[i]; k < st[i + 1]; k++) h += sim->nb_img[k] >> 7;
-        accp += 2 + (st[i + 1] - st[i]) + 6 * h;
+        accp += 2 * (st[i + 1] - st[i]) + 5 * h;
         accq +=
             sim->kind[i] == GP_DEM_MOBILE ? 2 + 3 * sim->wnear[i] : sim->kind[i] == GP_DEM_DRIVEN;
     }

@@ -194,16 +194,18 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
     }
     sim->nwalls = nw;
     sim->nb_cap = nb + nb / 4 + 1024;
+    sim->nb_i = malloc(sim->nb_cap * sizeof(uint32_t));
     sim->nb_j = malloc(sim->nb_cap * sizeof(uint32_t));
     sim->nb_img = malloc(sim->nb_cap);
     sim->nb_hist = malloc(sim->nb_cap * 3 * sizeof(double));
-    if (!sim->nb_j || !sim->nb_img || !sim->nb_hist) {
+    if (!sim->nb_i || !sim->nb_j || !sim->nb_img || !sim->nb_hist) {
         rc = GP_DEM_ENOMEM;
         goto fail;
     }
     sim->n = n;
     sim->nb_start[0] = 0;
     if (n) CK_ARRAYS(ck_get, &c, sim, n, nb);
+    gp__list_rows(sim);
     uint64_t part[64][6];
     for (int t = 0; t < saved_threads; t++) ck_get(&c, part[t], sizeof part[t]);
     uint64_t sum_calc = c.sum, sum_file = 0;

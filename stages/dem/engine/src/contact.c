@@ -62,214 +62,191 @@ static inline void rolling(const struct gp__law *L, double fn, double reff, cons
     for (int k = 0; k < 3; k++) tr[k] = s * wrel[k];
 }
 
-/* Two-lane double vectors (GCC/Clang vector extensions: SSE2 on x86-64, NEON on arm64; no
- * -march flags needed). The contact law below evaluates two touching pairs of a row at once. */
-typedef double v2d __attribute__((vector_size(16)));
-typedef long long v2l __attribute__((vector_size(16)));
+/* Pair forces of rows [i0, i1), processed as one flat run over their neighbour-list entries
+ * (nb_i gives each entry's row), in batches of touching pairs, so that no loop is as short as a
+ * row (short loops end in mispredicted branches) and the contact law runs over contiguous arrays
+ * the compiler vectorises at the widest width the CPU has:
+ *   1. separation test of every entry, branch-free compaction of the touching ones into the batch
+ *      (a pair that just separated has its history reset: rare, bit 7 of nb_img marks a stored
+ *      non-zero history so that separated pairs are reset without reading it);
+ *   2. gather of the pair's relative velocity, surface velocity, 1/m_eff and spring;
+ *   3. the contact law over the batch (structure of arrays, no gathers, no branches);
+ *   4. scatter of the spring and of the forces and torques into the thread's buffer (partners of
+ *      a batch may repeat, so this is a plain scalar loop, in pair order: deterministic).
+ * No fused multiply-adds (-ffp-contract=off), so every vector width gives the same bits. */
+#define GP__BATCH 64
 
-static inline v2d vsel(v2l m, v2d a, v2d b)
+struct pair_batch {        /* structure of arrays over the touching pairs of a batch */
+    uint32_t k[GP__BATCH]; /* list entry (its row i and partner j are in nb_i, nb_j) */
+    double d0[GP__BATCH], d1[GP__BATCH], d2[GP__BATCH], r2[GP__BATCH], rs[GP__BATCH];
+    double im[GP__BATCH];                                  /* 1/m_i + 1/m_j */
+    double vr0[GP__BATCH], vr1[GP__BATCH], vr2[GP__BATCH]; /* v_i - v_j */
+    double c0[GP__BATCH], c1[GP__BATCH], c2[GP__BATCH];    /* r_i w_i + r_j w_j */
+    double h0[GP__BATCH], h1[GP__BATCH], h2[GP__BATCH];    /* spring, in and out */
+    double F0[GP__BATCH], F1[GP__BATCH], F2[GP__BATCH];    /* force on i */
+    double Q0[GP__BATCH], Q1[GP__BATCH], Q2[GP__BATCH];    /* F_t x n */
+    double fn[GP__BATCH];                                  /* normal force magnitude */
+};
+
+static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
 {
-    return (v2d)(((v2l)a & m) | ((v2l)b & ~m));
+    const double *restrict v = sim->v, *restrict w = sim->w, *restrict rad = sim->rad,
+                           *restrict invm = sim->invm, *restrict hist = sim->nb_hist;
+    for (int q = 0; q < m; q++) {
+        const size_t k = b->k[q], i = sim->nb_i[k], j = sim->nb_j[k];
+        const double ri = rad[i], rj = rad[j];
+        b->rs[q] = ri + rj;
+        b->im[q] = invm[i] + invm[j];
+        b->vr0[q] = v[3 * i] - v[3 * j];
+        b->vr1[q] = v[3 * i + 1] - v[3 * j + 1];
+        b->vr2[q] = v[3 * i + 2] - v[3 * j + 2];
+        b->c0[q] = ri * w[3 * i] + rj * w[3 * j];
+        b->c1[q] = ri * w[3 * i + 1] + rj * w[3 * j + 1];
+        b->c2[q] = ri * w[3 * i + 2] + rj * w[3 * j + 2];
+        b->h0[q] = hist[3 * k];
+        b->h1[q] = hist[3 * k + 1];
+        b->h2[q] = hist[3 * k + 2];
+    }
 }
 
-static inline v2d vsqrt(v2d a)
+/* The contact law of SCIENCE.md §4 over the batch; see tangential() for the same law, one pair at
+ * a time. Compiled for several instruction sets; the loader picks the widest the CPU runs. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+static void
+batch_law(const struct gp__law *L, double dt, struct pair_batch *restrict b, int m)
 {
-    return (v2d){sqrt(a[0]), sqrt(a[1])};
+    const double kn = L->kn, gn2 = 2.0 * L->gn, kt = L->kt, gt = L->gt, mu = L->mu;
+    const double ik = kt > 0 ? -1.0 / kt : 0.0;
+    const int clip = L->clip;
+#pragma omp simd
+    for (int q = 0; q < m; q++) {
+        const double r = sqrt(b->r2[q]), inv_r = 1.0 / r;
+        const double n0 = b->d0[q] * inv_r, n1 = b->d1[q] * inv_r, n2 = b->d2[q] * inv_r;
+        const double delta = b->rs[q] - r;
+        const double im = b->im[q], meff = 1.0 / im;
+        const double vr0 = b->vr0[q], vr1 = b->vr1[q], vr2 = b->vr2[q];
+        const double vn = vr0 * n0 + vr1 * n1 + vr2 * n2;
+        double fn = meff * (kn * delta - gn2 * vn);
+        if (clip) fn = fn < 0 ? 0 : fn;
+        /* slip velocity vt = vr - vn n - c x n */
+        const double c0 = b->c0[q], c1 = b->c1[q], c2 = b->c2[q];
+        const double vt0 = vr0 - vn * n0 - (c1 * n2 - c2 * n1);
+        const double vt1 = vr1 - vn * n1 - (c2 * n0 - c0 * n2);
+        const double vt2 = vr2 - vn * n2 - (c0 * n1 - c1 * n0);
+        /* spring: projected onto the tangent plane, advanced by vt dt */
+        double h0 = b->h0[q], h1 = b->h1[q], h2 = b->h2[q];
+        const double hn = h0 * n0 + h1 * n1 + h2 * n2;
+        h0 += vt0 * dt - hn * n0;
+        h1 += vt1 * dt - hn * n1;
+        h2 += vt2 * dt - hn * n2;
+        const double mk = -meff * kt, mg = -meff * gt;
+        double ft0 = mk * h0 + mg * vt0, ft1 = mk * h1 + mg * vt1, ft2 = mk * h2 + mg * vt2;
+        /* Coulomb cap; the stored spring is rescaled to carry exactly the capped force */
+        const double fsq = ft0 * ft0 + ft1 * ft1 + ft2 * ft2;
+        const double cap = mu * fabs(fn);
+        const int slide = fsq > cap * cap;
+        const double sc = slide ? cap / sqrt(fsq) : 1.0;
+        ft0 *= sc;
+        ft1 *= sc;
+        ft2 *= sc;
+        b->h0[q] = slide ? (ft0 * im + gt * vt0) * ik : h0;
+        b->h1[q] = slide ? (ft1 * im + gt * vt1) * ik : h1;
+        b->h2[q] = slide ? (ft2 * im + gt * vt2) * ik : h2;
+        b->fn[q] = fn;
+        b->F0[q] = fn * n0 + ft0;
+        b->F1[q] = fn * n1 + ft1;
+        b->F2[q] = fn * n2 + ft2;
+        b->Q0[q] = ft1 * n2 - ft2 * n1;
+        b->Q1[q] = ft2 * n0 - ft0 * n2;
+        b->Q2[q] = ft0 * n1 - ft1 * n0;
+    }
 }
 
-static inline v2d vload(const double *p)
+static void batch_scatter(struct gp_dem *sim, const struct pair_batch *b, int m, double *buf,
+                          int roll)
 {
-    v2d r;
-    memcpy(&r, p, sizeof r);
-    return r;
-}
-
-/* Pair forces of rows [i0, i1). Each row is processed in chunks: a branch-free first pass
- * computes the separations of all entries and compacts the touching ones (the touch/no-touch
- * branch is unpredictable, so it is kept out of the arithmetic); a second pass evaluates the
- * contact law for the touching ones only, two at a time (partners in a row are distinct, so the
- * two lanes never write the same particle). Bit 7 of nb_img marks a non-zero stored history, so
- * separated pairs are reset without reading their history. */
-#define GP__CHUNK 64
-static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i0, size_t i1)
-{
-    const struct gp__law L = sim->law;
-    const double dt = sim->p.dt;
-    const double *restrict x = sim->x, *restrict v = sim->v, *restrict w = sim->w;
-    const double *restrict rad = sim->rad, *restrict invm = sim->invm;
-    const uint32_t *restrict start = sim->nb_start, *restrict nj = sim->nb_j;
-    uint8_t *restrict img = sim->nb_img;
+    const double *restrict rad = sim->rad, *restrict w = sim->w;
     double *restrict hist = sim->nb_hist;
-    double *restrict buf = th->buf;
-    const int roll = L.mu_roll > 0;
-    const double ik = L.kt > 0 ? -1.0 / L.kt : 0.0;
-    const double(*shift)[3] = (const double(*)[3])sim->shift;
-    uint32_t tk[GP__CHUNK];
-    double td0[GP__CHUNK], td1[GP__CHUNK], td2[GP__CHUNK], tr2[GP__CHUNK];
-
-    for (size_t i = i0; i < i1; i++) {
-        const uint32_t k0 = start[i], k1 = start[i + 1];
-        if (k0 == k1) continue;
-        const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
-        const double ri = rad[i], mi = invm[i];
-        const double vi0 = v[3 * i], vi1 = v[3 * i + 1], vi2 = v[3 * i + 2];
-        const double wi0 = ri * w[3 * i], wi1 = ri * w[3 * i + 1], wi2 = ri * w[3 * i + 2];
-        double fi0 = 0, fi1 = 0, fi2 = 0, ti0 = 0, ti1 = 0, ti2 = 0;
-        v2d F0s = {0, 0}, F1s = {0, 0}, F2s = {0, 0}, Q0s = {0, 0}, Q1s = {0, 0}, Q2s = {0, 0};
-        for (uint32_t c0 = k0; c0 < k1; c0 += GP__CHUNK) {
-            const uint32_t c1 = c0 + GP__CHUNK < k1 ? c0 + GP__CHUNK : k1;
-            int m = 0;
-            for (uint32_t k = c0; k < c1; k++) {
-                const uint32_t j = nj[k];
-                const uint8_t code = img[k];
-                const double *s = shift[code & 0x7f];
-                const double d0 = xi0 - x[3 * j] - s[0];
-                const double d1 = xi1 - x[3 * j + 1] - s[1];
-                const double d2 = xi2 - x[3 * j + 2] - s[2];
-                const double rs = ri + rad[j];
-                const double r2 = d0 * d0 + d1 * d1 + d2 * d2;
-                const int touch = r2 < rs * rs;
-                if (!touch && (code & 0x80)) { /* rare: the pair just separated */
-                    double *h = hist + 3 * (size_t)k;
-                    h[0] = h[1] = h[2] = 0.0;
-                    img[k] = code & 0x7f;
-                }
-                tk[m] = k;
-                td0[m] = d0;
-                td1[m] = d1;
-                td2[m] = d2;
-                tr2[m] = r2;
-                m += touch;
-            }
-            int q = 0;
-            if (!roll) {
-                for (; q + 1 < m; q += 2) {
-                    const uint32_t ka = tk[q], kb = tk[q + 1], ja = nj[ka], jb = nj[kb];
-                    const v2d rj = {rad[ja], rad[jb]}, mj = {invm[ja], invm[jb]};
-                    const v2d r = vsqrt(vload(tr2 + q)), inv_r = 1.0 / r;
-                    const v2d n0 = vload(td0 + q) * inv_r, n1 = vload(td1 + q) * inv_r,
-                              n2 = vload(td2 + q) * inv_r;
-                    const v2d delta = ri + rj - r;
-                    const v2d inv_meff = mi + mj, meff = 1.0 / inv_meff;
-                    const v2d vr0 = vi0 - (v2d){v[3 * ja], v[3 * jb]};
-                    const v2d vr1 = vi1 - (v2d){v[3 * ja + 1], v[3 * jb + 1]};
-                    const v2d vr2 = vi2 - (v2d){v[3 * ja + 2], v[3 * jb + 2]};
-                    const v2d vn = vr0 * n0 + vr1 * n1 + vr2 * n2;
-                    v2d fn = meff * (L.kn * delta - 2.0 * L.gn * vn);
-                    const v2d zero = {0, 0};
-                    if (L.clip) fn = vsel(fn < zero, zero, fn);
-                    const v2d cc0 = wi0 + rj * (v2d){w[3 * ja], w[3 * jb]};
-                    const v2d cc1 = wi1 + rj * (v2d){w[3 * ja + 1], w[3 * jb + 1]};
-                    const v2d cc2 = wi2 + rj * (v2d){w[3 * ja + 2], w[3 * jb + 2]};
-                    const v2d vt0 = vr0 - vn * n0 - (cc1 * n2 - cc2 * n1);
-                    const v2d vt1 = vr1 - vn * n1 - (cc2 * n0 - cc0 * n2);
-                    const v2d vt2 = vr2 - vn * n2 - (cc0 * n1 - cc1 * n0);
-                    double *ha = hist + 3 * (size_t)ka, *hb = hist + 3 * (size_t)kb;
-                    v2d h0 = {ha[0], hb[0]}, h1 = {ha[1], hb[1]}, h2 = {ha[2], hb[2]};
-                    const v2d hn = h0 * n0 + h1 * n1 + h2 * n2;
-                    h0 += vt0 * dt - hn * n0;
-                    h1 += vt1 * dt - hn * n1;
-                    h2 += vt2 * dt - hn * n2;
-                    const v2d mk = -meff * L.kt, mg = -meff * L.gt;
-                    v2d ft0 = mk * h0 + mg * vt0, ft1 = mk * h1 + mg * vt1,
-                        ft2 = mk * h2 + mg * vt2;
-                    const v2d fsq = ft0 * ft0 + ft1 * ft1 + ft2 * ft2;
-                    const v2d cap = L.mu * vsel(fn < zero, -fn, fn);
-                    const v2l slide = fsq > cap * cap;
-                    if (slide[0] | slide[1]) {
-                        const v2d one = {1, 1};
-                        const v2d sc = vsel(slide, cap / vsqrt(fsq), one);
-                        ft0 *= sc;
-                        ft1 *= sc;
-                        ft2 *= sc;
-                        h0 = vsel(slide, (ft0 * inv_meff + L.gt * vt0) * ik, h0);
-                        h1 = vsel(slide, (ft1 * inv_meff + L.gt * vt1) * ik, h1);
-                        h2 = vsel(slide, (ft2 * inv_meff + L.gt * vt2) * ik, h2);
-                    }
-                    ha[0] = h0[0], ha[1] = h1[0], ha[2] = h2[0];
-                    hb[0] = h0[1], hb[1] = h1[1], hb[2] = h2[1];
-                    img[ka] |= 0x80;
-                    img[kb] |= 0x80;
-                    const v2d F0 = fn * n0 + ft0, F1 = fn * n1 + ft1, F2 = fn * n2 + ft2;
-                    const v2d q0 = ft1 * n2 - ft2 * n1, q1 = ft2 * n0 - ft0 * n2,
-                              q2 = ft0 * n1 - ft1 * n0;
-                    F0s += F0;
-                    F1s += F1;
-                    F2s += F2;
-                    Q0s += q0;
-                    Q1s += q1;
-                    Q2s += q2;
-                    const v2d t0 = rj * q0, t1 = rj * q1, t2 = rj * q2;
-                    double *ba = buf + 6 * (size_t)ja, *bb = buf + 6 * (size_t)jb;
-                    ba[0] -= F0[0], ba[1] -= F1[0], ba[2] -= F2[0];
-                    ba[3] += t0[0], ba[4] += t1[0], ba[5] += t2[0];
-                    bb[0] -= F0[1], bb[1] -= F1[1], bb[2] -= F2[1];
-                    bb[3] += t0[1], bb[4] += t1[1], bb[5] += t2[1];
-                }
-            }
-            for (; q < m; q++) {
-                const uint32_t k = tk[q], j = nj[k];
-                const double rj = rad[j], rs = ri + rj, mj = invm[j];
-                const double r = sqrt(tr2[q]), inv_r = 1.0 / r;
-                const double n0 = td0[q] * inv_r, n1 = td1[q] * inv_r, n2 = td2[q] * inv_r;
-                const double delta = rs - r;
-                const double inv_meff = mi + mj, meff = 1.0 / inv_meff;
-                const double vr0 = vi0 - v[3 * j], vr1 = vi1 - v[3 * j + 1],
-                             vr2 = vi2 - v[3 * j + 2];
-                const double vn = vr0 * n0 + vr1 * n1 + vr2 * n2;
-                double fn = meff * (L.kn * delta - 2.0 * L.gn * vn);
-                if (L.clip && fn < 0) fn = 0;
-                /* c = r_i w_i + r_j w_j; slip velocity vt = vr - vn n - c x n */
-                const double c0_ = wi0 + rj * w[3 * j], c1_ = wi1 + rj * w[3 * j + 1],
-                             c2_ = wi2 + rj * w[3 * j + 2];
-                const double n[3] = {n0, n1, n2};
-                const double vt[3] = {vr0 - vn * n0 - (c1_ * n2 - c2_ * n1),
-                                      vr1 - vn * n1 - (c2_ * n0 - c0_ * n2),
-                                      vr2 - vn * n2 - (c0_ * n1 - c1_ * n0)};
-                double *h = hist + 3 * (size_t)k;
-                double ft[3];
-                tangential(&L, L.mu, meff, inv_meff, dt, n, vt, fn, h, ft);
-                img[k] |= 0x80;
-                const double F0 = fn * n0 + ft[0], F1 = fn * n1 + ft[1], F2 = fn * n2 + ft[2];
-                /* ft x n */
-                const double q0 = ft[1] * n2 - ft[2] * n1;
-                const double q1 = ft[2] * n0 - ft[0] * n2;
-                const double q2 = ft[0] * n1 - ft[1] * n0;
-                fi0 += F0;
-                fi1 += F1;
-                fi2 += F2;
-                ti0 += ri * q0;
-                ti1 += ri * q1;
-                ti2 += ri * q2;
-                double *bj = buf + 6 * (size_t)j;
-                bj[0] -= F0;
-                bj[1] -= F1;
-                bj[2] -= F2;
-                bj[3] += rj * q0;
-                bj[4] += rj * q1;
-                bj[5] += rj * q2;
-                if (roll) {
-                    const double wrel[3] = {w[3 * i] - w[3 * j], w[3 * i + 1] - w[3 * j + 1],
-                                            w[3 * i + 2] - w[3 * j + 2]};
-                    double tr[3];
-                    rolling(&L, fn, ri * rj / rs, wrel, tr);
-                    ti0 += tr[0];
-                    ti1 += tr[1];
-                    ti2 += tr[2];
-                    bj[3] -= tr[0];
-                    bj[4] -= tr[1];
-                    bj[5] -= tr[2];
-                }
+    uint8_t *restrict img = sim->nb_img;
+    for (int q = 0; q < m; q++) {
+        const size_t k = b->k[q], i = sim->nb_i[k], j = sim->nb_j[k];
+        const double ri = rad[i], rj = rad[j];
+        hist[3 * k] = b->h0[q];
+        hist[3 * k + 1] = b->h1[q];
+        hist[3 * k + 2] = b->h2[q];
+        img[k] |= 0x80;
+        double *bi = buf + 6 * i, *bj = buf + 6 * j;
+        bi[0] += b->F0[q];
+        bi[1] += b->F1[q];
+        bi[2] += b->F2[q];
+        bi[3] += ri * b->Q0[q];
+        bi[4] += ri * b->Q1[q];
+        bi[5] += ri * b->Q2[q];
+        bj[0] -= b->F0[q];
+        bj[1] -= b->F1[q];
+        bj[2] -= b->F2[q];
+        bj[3] += rj * b->Q0[q];
+        bj[4] += rj * b->Q1[q];
+        bj[5] += rj * b->Q2[q];
+        if (roll) {
+            const double wrel[3] = {w[3 * i] - w[3 * j], w[3 * i + 1] - w[3 * j + 1],
+                                    w[3 * i + 2] - w[3 * j + 2]};
+            double tr[3];
+            rolling(&sim->law, b->fn[q], ri * rj / (ri + rj), wrel, tr);
+            for (int c = 0; c < 3; c++) {
+                bi[3 + c] += tr[c];
+                bj[3 + c] -= tr[c];
             }
         }
-        double *bi = buf + 6 * i;
-        bi[0] += fi0 + (F0s[0] + F0s[1]);
-        bi[1] += fi1 + (F1s[0] + F1s[1]);
-        bi[2] += fi2 + (F2s[0] + F2s[1]);
-        bi[3] += ti0 + ri * (Q0s[0] + Q0s[1]);
-        bi[4] += ti1 + ri * (Q1s[0] + Q1s[1]);
-        bi[5] += ti2 + ri * (Q2s[0] + Q2s[1]);
     }
+}
+
+static void batch_flush(struct gp_dem *sim, struct pair_batch *b, int m, double *buf)
+{
+    batch_gather(sim, b, m);
+    batch_law(&sim->law, sim->p.dt, b, m);
+    batch_scatter(sim, b, m, buf, sim->law.mu_roll > 0);
+}
+
+static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i0, size_t i1)
+{
+    const double *restrict x = sim->x, *restrict rad = sim->rad;
+    const uint32_t *restrict ni = sim->nb_i, *restrict nj = sim->nb_j;
+    uint8_t *restrict img = sim->nb_img;
+    const double(*shift)[3] = (const double(*)[3])sim->shift;
+    struct pair_batch b;
+    int m = 0;
+    for (size_t k = sim->nb_start[i0], k1 = sim->nb_start[i1]; k < k1; k++) {
+        const size_t i = ni[k], j = nj[k];
+        const uint8_t code = img[k];
+        const double *s = shift[code & 0x7f];
+        const double d0 = x[3 * i] - x[3 * j] - s[0];
+        const double d1 = x[3 * i + 1] - x[3 * j + 1] - s[1];
+        const double d2 = x[3 * i + 2] - x[3 * j + 2] - s[2];
+        const double rs = rad[i] + rad[j];
+        const double r2 = d0 * d0 + d1 * d1 + d2 * d2;
+        const unsigned touch = r2 < rs * rs;
+        /* one rarely taken branch on both conditions (touch alone is unpredictable) */
+        const unsigned separated = (unsigned)(code >> 7) & (touch ^ 1u);
+        if (__builtin_expect(separated, 0)) { /* rare: the pair just separated */
+            double *h = sim->nb_hist + 3 * k;
+            h[0] = h[1] = h[2] = 0.0;
+            img[k] = code & 0x7f;
+        }
+        b.k[m] = (uint32_t)k;
+        b.d0[m] = d0;
+        b.d1[m] = d1;
+        b.d2[m] = d2;
+        b.r2[m] = r2;
+        m += (int)touch;
+        if (m == GP__BATCH) {
+            batch_flush(sim, &b, m, th->buf);
+            m = 0;
+        }
+    }
+    if (m) batch_flush(sim, &b, m, th->buf);
 }
 
 static void linear_wall(struct gp_dem *sim, size_t i, int wall, const double n[3], double delta,

@@ -139,6 +139,7 @@ struct gp_dem {
     /* neighbour list (half list, CSR): row i holds partners j > i */
     size_t nb_cap;
     uint32_t *nb_start;  /* [cap + 1] */
+    uint32_t *nb_i;      /* [nb_cap] row of each entry (not state: from nb_start) */
     uint32_t *nb_j;      /* [nb_cap] */
     uint8_t *nb_img;     /* [nb_cap] periodic image code (sx+1) + 3 (sy+1) + 9 (sz+1) */
     double *nb_hist;     /* [3 nb_cap] tangential spring of pair (i, j) as seen by i */
@@ -210,6 +211,7 @@ void gp__motion_move(const struct gp__motion *m, double dt, double x[3], double 
 int gp__grid_setup(struct gp_dem *sim);
 int gp__rebuild(struct gp_dem *sim);
 int gp__rebuild_now(struct gp_dem *sim);
+void gp__list_rows(struct gp_dem *sim);
 void gp__partition(struct gp_dem *sim);
 size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3]);
 
@@ -222,7 +224,23 @@ struct gp__integrator {
 extern const struct gp__integrator *const gp__integrators[2];
 
 /* ---- step.c ---- */
-void gp__reduce_forces(struct gp_dem *sim, size_t i, double f[3], double tq[3]);
+/* Sum of the per-thread pair-force buffers of particle i, in fixed thread order (inline: it runs
+ * once per particle and step). */
+static inline void gp__reduce_forces(const struct gp_dem *sim, size_t i, double f[3], double tq[3])
+{
+    f[0] = f[1] = f[2] = tq[0] = tq[1] = tq[2] = 0.0;
+    for (int t = 0; t < sim->nthreads; t++) {
+        const struct gp__thread *th = &sim->th[t];
+        if (i < th->buf_lo || i >= th->buf_hi) continue;
+        const double *b = th->buf + 6 * i;
+        f[0] += b[0];
+        f[1] += b[1];
+        f[2] += b[2];
+        tq[0] += b[3];
+        tq[1] += b[4];
+        tq[2] += b[5];
+    }
+}
 double gp__max_approach(const struct gp_dem *sim);
 
 /* ---- insert.c ---- */

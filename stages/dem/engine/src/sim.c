@@ -134,6 +134,7 @@ void gp_dem_destroy(struct gp_dem *sim)
     free(sim->id);
     free(sim->index_of);
     free(sim->nb_start);
+    free(sim->nb_i);
     free(sim->nb_j);
     free(sim->nb_img);
     free(sim->hk_start);
@@ -446,7 +447,7 @@ size_t gp__bytes(const struct gp_dem *sim)
     size_t b = c * (6 * 24 + 4 * 8 + 3 + 4)   /* state */
                + (c + 1) * 8 + c * 8 + c * 24 /* nb_start, row_count, perm, key, scratch */
                + (size_t)sim->nwalls * c * 24 + (size_t)sim->nthreads * c * 48 + sim->id_cap * 8 +
-               sim->nb_cap * (4 + 1 + 24) + sim->hk_cap * (4 + 24) + sim->grid.ncells * 8 +
+               sim->nb_cap * (4 + 4 + 1 + 24) + sim->hk_cap * (4 + 24) + sim->grid.ncells * 8 +
                sizeof *sim;
     return b;
 }

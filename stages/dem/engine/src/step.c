@@ -10,22 +10,6 @@
 #include <omp.h>
 #include <string.h>
 
-void gp__reduce_forces(struct gp_dem *sim, size_t i, double f[3], double tq[3])
-{
-    f[0] = f[1] = f[2] = tq[0] = tq[1] = tq[2] = 0.0;
-    for (int t = 0; t < sim->nthreads; t++) {
-        const struct gp__thread *th = &sim->th[t];
-        if (i < th->buf_lo || i >= th->buf_hi) continue;
-        const double *b = th->buf + 6 * i;
-        f[0] += b[0];
-        f[1] += b[1];
-        f[2] += b[2];
-        tq[0] += b[3];
-        tq[1] += b[4];
-        tq[2] += b[5];
-    }
-}
-
 static void pair_pass(struct gp_dem *sim, struct gp__thread *th)
 {
     if (th->buf_hi > th->buf_lo)
