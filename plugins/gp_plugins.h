@@ -8,9 +8,9 @@
  * message (git style: lower case, no final full stop) to a caller buffer, or report through a
  * struct gp_plugins_sink. Nothing here prints on its own or exits.
  *
- * Thread-safety: a registry is immutable after gp_plugins_open(); its read-only functions may be
- * called from several threads at once. Everything else is reentrant (no global state) except
- * where noted.
+ * Thread-safety: a registry only grows after gp_plugins_open() (lazy loading, under a lock); its
+ * query functions may be called from several threads at once. Everything else is reentrant (no
+ * global state) except where noted.
  */
 #ifndef GP_PLUGINS_H
 #define GP_PLUGINS_H
@@ -35,10 +35,19 @@ struct gp_plugins_options {
     const char *const *dirs;
     /* Nonzero: do not search GRANPIPE_STAGE_PATH, the build-tree and the install stage dirs. */
     int no_default_dirs;
+    /* Nonzero: list the libraries but load them only when needed, so that a process running a
+     * few stages maps only their libraries (cheaper start-up and forks). gp_plugins_find()
+     * loads, in search order, the libraries named after the stage (the part of its name before
+     * the first '.': `dem.heap` -> dem.so), and all others only when none of those has it; a
+     * library so named thus wins over a differently named one earlier on the path, and once
+     * returned, a stage stays the answer. Every other query (count, stage, suggest, list,
+     * warnings) loads everything first. */
+    int lazy;
 };
 
 /*
- * Open a registry: load every *.so in every search directory, in search order:
+ * Open a registry: load every *.so (or, lazily, as needed) in every search directory, in search
+ * order:
  *   opt->dirs, then GRANPIPE_STAGE_PATH (colon-separated; empty entries are ignored, they never
  *   mean '.'), then the build-tree stage dir, then the install stage dir.
  * A library that cannot be used (unsafe permissions, dlopen failure, no descriptor symbol, ABI

@@ -508,9 +508,15 @@ int gp_plugins_params_resolve(const struct gp_stage_desc *desc, const char *pres
         } else {
             json_incref(v);
         }
-        json_t *entry = json_pack("{s:s, s:o, s:b}", "type", gp_plugins_type_name(p->type), "value",
-                                  v, "hashed", !(p->flags & GP_PARAM_RESOURCE));
-        if (!entry || json_object_set_new(out, p->name, entry)) bad = 1;
+        /* {type, value, hashed}, built directly (json_pack parses its format on every call) */
+        json_t *entry = json_object();
+        int fail = json_object_set_new(entry, "value", v); /* steals v, also on failure */
+        fail |= json_object_set_new(entry, "type", json_string(gp_plugins_type_name(p->type)));
+        fail |= json_object_set_new(entry, "hashed", json_boolean(!(p->flags & GP_PARAM_RESOURCE)));
+        if (fail || json_object_set_new(out, p->name, entry)) { /* the last steals entry */
+            if (fail) json_decref(entry);
+            bad = 1;
+        }
     }
     json_decref(vals);
     if (bad || !out) {

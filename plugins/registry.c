@@ -1,12 +1,14 @@
 /*
- * registry.c: the registry of stages: walks the search path in order, loads every library,
- * keeps the first stage of each name (later duplicates are warned about), answers lookups.
+ * registry.c: the registry of stages: walks the search path in order, lists the libraries,
+ * loads them (all at once, or in lazy mode only as lookups need them), keeps the first stage of
+ * each name in search order (later duplicates are warned about), answers lookups.
  */
 #include "plugin_load.h"
 
 #include <dirent.h>
 #include <errno.h>
 #include <limits.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -21,15 +23,27 @@
 
 struct gp__entry {
     const struct gp_stage_desc *desc;
-    size_t lib;
+    size_t lib;  /* index in libs */
+    size_t rank; /* the library's position in the search order (its candidate index) */
+    int pinned;  /* returned by a lookup: stays the answer (lazy mode loads more later) */
+};
+
+struct gp__candidate { /* a *.so found on the search path */
+    char *path;
+    const char *base; /* file name inside path */
+    int loaded;
 };
 
 struct gp_plugins {
     char **dirs;
     size_t n_dirs;
+    struct gp__candidate *cands; /* search order */
+    size_t n_cands;
+    int all_loaded;
+    pthread_mutex_t lock; /* lazy loading behind the const lookups */
     struct gp__library *libs;
     size_t n_libs;
-    struct gp__entry *stages;
+    struct gp__entry *stages; /* sorted by name */
     size_t n_stages;
     char **warnings;
     size_t n_warnings;
@@ -78,7 +92,7 @@ static int cmp_entry(const void *a, const void *b)
                   ((const struct gp__entry *)b)->desc->name);
 }
 
-static void load_lib(struct gp_plugins *r, const char *path)
+static void load_lib(struct gp_plugins *r, const char *path, size_t rank)
 {
     char err[2048];
     struct gp__library lib;
@@ -96,23 +110,55 @@ static void load_lib(struct gp_plugins *r, const char *path)
     libs[li] = lib;
     for (size_t k = 0; k < lib.n_descs; k++) {
         const struct gp_stage_desc *d = lib.descs[k];
-        const struct gp__entry *dup = NULL;
+        struct gp__entry *dup = NULL;
         for (size_t i = 0; i < r->n_stages; i++)
             if (!strcmp(r->stages[i].desc->name, d->name)) dup = &r->stages[i];
-        if (dup) {
+        if (dup && dup->pinned) { /* lazy mode found it in the library named after it */
             warn(r,
-                 "stage '%s' in '%s' is also in '%s', which comes first in the search path; "
-                 "using that one",
+                 "stage '%s' in '%s' is also in '%s', the library named after it; using that one",
                  d->name, path, r->libs[dup->lib].path);
             continue;
         }
+        if (dup) { /* the one earlier in the search order wins, whatever was loaded first */
+            const char *later = dup->rank < rank ? path : r->libs[dup->lib].path;
+            const char *first = dup->rank < rank ? r->libs[dup->lib].path : path;
+            warn(r,
+                 "stage '%s' in '%s' is also in '%s', which comes first in the search path; "
+                 "using that one",
+                 d->name, later, first);
+            if (rank < dup->rank) *dup = (struct gp__entry){d, li, rank, 0};
+            continue;
+        }
         struct gp__entry *s = realloc(r->stages, (r->n_stages + 1) * sizeof *s);
-        if (!s) return;
+        if (!s) break;
         r->stages = s;
-        s[r->n_stages].desc = d;
-        s[r->n_stages].lib = li;
-        r->n_stages++;
+        s[r->n_stages++] = (struct gp__entry){d, li, rank, 0};
     }
+    qsort(r->stages, r->n_stages, sizeof *r->stages, cmp_entry);
+}
+
+static void load_candidate(struct gp_plugins *r, size_t i)
+{
+    if (r->cands[i].loaded) return;
+    r->cands[i].loaded = 1;
+    load_lib(r, r->cands[i].path, i);
+}
+
+static void load_all(struct gp_plugins *r)
+{
+    if (r->all_loaded) return;
+    for (size_t i = 0; i < r->n_cands; i++) load_candidate(r, i);
+    r->all_loaded = 1;
+}
+
+/* Every query but a lookup by name needs the whole registry: load what lazy mode left out. */
+static const struct gp_plugins *complete(const struct gp_plugins *cr)
+{
+    struct gp_plugins *r = (struct gp_plugins *)cr; /* loading is invisible to callers */
+    pthread_mutex_lock(&r->lock);
+    load_all(r);
+    pthread_mutex_unlock(&r->lock);
+    return cr;
 }
 
 static void scan_dir(struct gp_plugins *r, const char *dir)
@@ -135,12 +181,17 @@ static void scan_dir(struct gp_plugins *r, const char *dir)
     }
     closedir(dh);
     qsort(names, n, sizeof *names, cmp_str);
+    struct gp__candidate *c = realloc(r->cands, (r->n_cands + n + 1) * sizeof *c);
     for (size_t i = 0; i < n; i++) {
-        char path[PATH_MAX];
-        snprintf(path, sizeof path, "%s/%s", dir, names[i]);
-        load_lib(r, path);
+        size_t len = strlen(dir) + strlen(names[i]) + 2;
+        char *path = c ? malloc(len) : NULL;
+        if (path) {
+            snprintf(path, len, "%s/%s", dir, names[i]);
+            c[r->n_cands++] = (struct gp__candidate){path, path + strlen(dir) + 1, 0};
+        }
         free(names[i]);
     }
+    if (c) r->cands = c;
     free(names);
 }
 
@@ -148,6 +199,7 @@ struct gp_plugins *gp_plugins_open(const struct gp_plugins_options *opt)
 {
     struct gp_plugins *r = calloc(1, sizeof *r);
     if (!r) return NULL;
+    pthread_mutex_init(&r->lock, NULL);
     for (const char *const *d = opt ? opt->dirs : NULL; d && *d; d++) add_dir(r, *d, 1);
     if (!opt || !opt->no_default_dirs) {
         const char *env = getenv("GRANPIPE_STAGE_PATH");
@@ -179,7 +231,7 @@ struct gp_plugins *gp_plugins_open(const struct gp_plugins_options *opt)
         }
         scan_dir(r, r->dirs[i]);
     }
-    qsort(r->stages, r->n_stages, sizeof *r->stages, cmp_entry);
+    if (!opt || !opt->lazy) load_all(r);
     return r;
 }
 
@@ -188,7 +240,10 @@ void gp_plugins_close(struct gp_plugins *r)
     if (!r) return;
     for (size_t i = 0; i < r->n_libs; i++) gp__library_close(&r->libs[i]);
     for (size_t i = 0; i < r->n_dirs; i++) free(r->dirs[i]);
+    for (size_t i = 0; i < r->n_cands; i++) free(r->cands[i].path);
     for (size_t i = 0; i < r->n_warnings; i++) free(r->warnings[i]);
+    free(r->cands);
+    pthread_mutex_destroy(&r->lock);
     free(r->libs);
     free(r->dirs);
     free(r->warnings);
@@ -198,17 +253,17 @@ void gp_plugins_close(struct gp_plugins *r)
 
 size_t gp_plugins_warning_count(const struct gp_plugins *r)
 {
-    return r->n_warnings;
+    return complete(r)->n_warnings;
 }
 
 const char *gp_plugins_warning(const struct gp_plugins *r, size_t i)
 {
-    return i < r->n_warnings ? r->warnings[i] : NULL;
+    return i < complete(r)->n_warnings ? r->warnings[i] : NULL;
 }
 
 void gp_plugins_print_warnings(const struct gp_plugins *r, FILE *out)
 {
-    for (size_t i = 0; i < r->n_warnings; i++)
+    for (size_t i = 0; i < complete(r)->n_warnings; i++)
         fprintf(out, "granpipe: warning: %s\n", r->warnings[i]);
 }
 
@@ -224,21 +279,24 @@ const char *gp_plugins_dir(const struct gp_plugins *r, size_t i)
 
 size_t gp_plugins_count(const struct gp_plugins *r)
 {
-    return r->n_stages;
+    return complete(r)->n_stages;
 }
 
 const struct gp_stage_desc *gp_plugins_stage(const struct gp_plugins *r, size_t i)
 {
-    return i < r->n_stages ? r->stages[i].desc : NULL;
+    return i < complete(r)->n_stages ? r->stages[i].desc : NULL;
 }
 
-const struct gp_stage_desc *gp_plugins_find(const struct gp_plugins *r, const char *name)
+static const struct gp_stage_desc *find_loaded(struct gp_plugins *r, const char *name)
 {
     size_t lo = 0, hi = r->n_stages;
     while (lo < hi) {
         size_t mid = (lo + hi) / 2;
         int c = strcmp(r->stages[mid].desc->name, name);
-        if (!c) return r->stages[mid].desc;
+        if (!c) {
+            r->stages[mid].pinned = 1;
+            return r->stages[mid].desc;
+        }
         if (c < 0)
             lo = mid + 1;
         else
@@ -247,8 +305,32 @@ const struct gp_stage_desc *gp_plugins_find(const struct gp_plugins *r, const ch
     return NULL;
 }
 
+const struct gp_stage_desc *gp_plugins_find(const struct gp_plugins *cr, const char *name)
+{
+    struct gp_plugins *r = (struct gp_plugins *)cr; /* loading is invisible to callers */
+    pthread_mutex_lock(&r->lock);
+    const struct gp_stage_desc *d = find_loaded(r, name);
+    if (!d && !r->all_loaded) { /* lazy: first the libraries named after the stage */
+        size_t n = strcspn(name, ".");
+        for (size_t i = 0; i < r->n_cands && !d; i++) {
+            const char *b = r->cands[i].base;
+            if (!strncmp(b, name, n) && !strcmp(b + n, ".so")) {
+                load_candidate(r, i);
+                d = find_loaded(r, name);
+            }
+        }
+        if (!d) {
+            load_all(r);
+            d = find_loaded(r, name);
+        }
+    }
+    pthread_mutex_unlock(&r->lock);
+    return d;
+}
+
 const char *gp_plugins_suggest(const struct gp_plugins *r, const char *name)
 {
+    complete(r);
     const char **names = calloc(r->n_stages + 1, sizeof *names);
     if (!names) return NULL;
     for (size_t i = 0; i < r->n_stages; i++) names[i] = r->stages[i].desc->name;
@@ -266,6 +348,7 @@ const char *gp_plugins_library(const struct gp_plugins *r, const struct gp_stage
 
 void gp_plugins_list(const struct gp_plugins *r, FILE *out)
 {
+    complete(r);
     size_t w = 4;
     for (size_t i = 0; i < r->n_stages; i++)
         if (strlen(r->stages[i].desc->name) > w) w = strlen(r->stages[i].desc->name);

@@ -15,12 +15,26 @@ target_link_libraries(gp_exec PUBLIC gp_pipeline gp_plugins gp_store gp_stage_ap
 add_executable(granpipe
   cli/cli_main.c cli/cli_common.c cli/cmd_run.c cli/cmd_query.c cli/cmd_show.c
   cli/cmd_results.c cli/cmd_stages.c cli/cmd_store.c cli/cmd_design.c cli/cmd_worker.c
-  cli/cmd_export.c cli/cmd_report.c)
+  cli/cmd_export.c cli/cmd_report.c cli/cli_tune.c)
 target_link_libraries(granpipe PRIVATE gp_exec gp_contours gp_warnings)
-# cmd_export.c reads HDF5 trajectories
+# The XDMF exporter reads HDF5: a module `granpipe export` opens (dlopen), so that HDF5 and the
+# libraries it pulls in are not mapped into every granpipe process.
 find_package(HDF5 REQUIRED COMPONENTS C)
-target_include_directories(granpipe PRIVATE ${HDF5_INCLUDE_DIRS})
-target_compile_definitions(granpipe PRIVATE ${HDF5_DEFINITIONS})
-target_link_libraries(granpipe PRIVATE ${HDF5_C_LIBRARIES})
+add_library(gp_xdmf MODULE cli/xdmf_h5md.c)
+set_target_properties(gp_xdmf PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden
+                      LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/granpipe)
+target_include_directories(gp_xdmf PRIVATE ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(gp_xdmf PRIVATE ${HDF5_DEFINITIONS})
+target_link_libraries(gp_xdmf PRIVATE ${HDF5_C_LIBRARIES} gp_warnings)
+install(TARGETS gp_xdmf LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/granpipe)
+target_compile_definitions(granpipe PRIVATE
+  GP_XDMF_BUILD_PATH="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/granpipe/gp_xdmf.so"
+  GP_XDMF_INSTALL_PATH="${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/granpipe/gp_xdmf.so")
+target_link_libraries(granpipe PRIVATE ${CMAKE_DL_LIBS})
+add_dependencies(granpipe gp_xdmf)
 set_target_properties(granpipe PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+# Bind every symbol at start-up (-z now, with full RELRO): each forked task would otherwise
+# resolve, on its first calls, the same lazily bound symbols again (measured: ~13% of a trivial
+# task's time).
+target_link_options(granpipe PRIVATE "LINKER:-z,now" "LINKER:-z,relro")
 install(TARGETS granpipe RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -52,6 +52,7 @@ struct gp_store {
     int writable;
     int wal;
     int lock_fd;       /* -1 if none */
+    int objects_fd;    /* objects/, -1 if none: object lookups start from it */
     int in_txn;        /* inside gp_store_begin() */
     int txn_failed;    /* an append failed inside the transaction: it was rolled back */
     int authorizer_on; /* the read-only authorizer is installed permanently (READ_ONLY) */

@@ -148,7 +148,10 @@ enum gp_status gp_store_object_check(const struct gp_store *s, const char *hex, 
     if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
         return gp_store_fail_(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
     struct stat sb;
-    if (stat(path, &sb) != 0) {
+    char rel[GP_SHA256_HEX_LEN + 4]; /* "xx/<hex>" under objects/: a short path walk (sweeps
+                                        check thousands of objects) */
+    snprintf(rel, sizeof rel, "%.2s/%s", hex, hex);
+    if (s->objects_fd >= 0 ? fstatat(s->objects_fd, rel, &sb, 0) != 0 : stat(path, &sb) != 0) {
         if (errno == ENOENT)
             return gp_store_fail_(err, GP_ENOTFOUND, "store: object %s is missing", hex);
         return gp_store_fail_(err, GP_EIO, "store: object %s: %s", hex, strerror(errno));

@@ -235,6 +235,7 @@ enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **o
     struct gp_store *s = calloc(1, sizeof *s);
     if (!s) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
     s->lock_fd = -1;
+    s->objects_fd = -1;
     s->writable = writable;
     char abs[PATH_MAX];
     if (!realpath(dir, abs)) {
@@ -254,6 +255,10 @@ enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **o
         if ((st = take_lock(s, (mode & GP_STORE_WAIT) != 0, err)) != GP_OK) goto fail;
     }
     if ((st = open_db(s, err)) != GP_OK) goto fail;
+    char *objects = join(s->dir, "objects");
+    if (objects)
+        s->objects_fd = open(objects, O_RDONLY | O_DIRECTORY | O_CLOEXEC); /* -1: none yet */
+    free(objects);
     if (writable) {
         char *tmp = join(s->dir, "tmp");
         if (tmp) empty_dir(tmp);
@@ -278,6 +283,7 @@ void gp_store_close(struct gp_store *s)
         sqlite3_close_v2(s->db);
     }
     if (s->lock_fd >= 0) close(s->lock_fd); /* releases the flock */
+    if (s->objects_fd >= 0) close(s->objects_fd);
     free(s->dir);
     free(s->db_path);
     free(s);

@@ -31,8 +31,15 @@ int gp_cli_fail(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 /* Print the usage of `cmd` (its table entry plus the text) to out. */
 void gp_cli_usage(FILE *out, const char *cmd, const char *options_text);
 
-/* Open the stage registry and print its warnings to stderr (quiet: only with GRANPIPE_VERBOSE
- * or when a stage is missing). NULL only when out of memory. */
+/* `granpipe run` only: re-execute the binary once with start-up settings that make forking
+ * thousands of tasks cheaper (cli_tune.c); returns in the re-executed process, or at once when
+ * they are applied already, turned off (GRANPIPE_NO_TUNE=1) or cannot be. Not thread-safe: call
+ * it first thing in main(). */
+void gp_cli_tune_process(char **argv);
+
+/* Open the stage registry, lazily (libraries load as stages are looked up), and print its
+ * warnings to stderr (quiet: only with GRANPIPE_VERBOSE or when a stage is missing). NULL only
+ * when out of memory. */
 struct gp_plugins *gp_cli_registry(void);
 
 /* Load a plan: on errors, print every diagnostic (with carets) to stderr and return NULL. */

@@ -38,7 +38,8 @@ int gp_cli_tty(void)
 
 struct gp_plugins *gp_cli_registry(void)
 {
-    struct gp_plugins *reg = gp_plugins_open(NULL);
+    struct gp_plugins_options opt = {.lazy = 1}; /* load only the stages a command uses */
+    struct gp_plugins *reg = gp_plugins_open(&opt);
     if (!reg) {
         gp_cli_fail("out of memory opening the stage registry");
         return NULL;

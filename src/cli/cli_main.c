@@ -62,6 +62,7 @@ int main(int argc, char **argv)
                GP_STAGE_ABI_MINOR);
         return 0;
     }
+    if (!strcmp(argv[1], "run")) gp_cli_tune_process(argv);
     for (const struct gp_cli_command *c = gp_cli_commands; c->name; c++)
         if (!strcmp(c->name, argv[1])) return c->run(argc - 1, argv + 1);
     const char *names[64];

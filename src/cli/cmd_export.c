@@ -1,17 +1,18 @@
 /*
  * cmd_export.c: `granpipe export TASK --xdmf [-o FILE]`: an XDMF sidecar (ECOSYSTEM.md §3.2) for
- * the H5MD trajectory artifact of a task, so ParaView/VisIt open it. The XML points into the
- * stored HDF5 datasets by absolute path (no copy): one Polyvertex grid per frame in a temporal
- * collection, position as geometry, velocity, image, id (and frozen) per frame and species and
- * diameter as time-independent attributes.
+ * the H5MD trajectory artifact of a task, so ParaView/VisIt open it: finds the artifact in the
+ * store and has the exporter module (xdmf_h5md.c, the only HDF5 user of the binary) write it.
  */
 #include "cli.h"
+#include "xdmf_h5md.h"
 
+#include <dlfcn.h>
 #include <getopt.h>
-#include <hdf5.h>
 #include <limits.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 struct export_art {
     char port[64], path[PATH_MAX], format[16];
@@ -29,118 +30,24 @@ static int art_row(void *ctx, const struct gp_store_row *row)
     return 0;
 }
 
-static int dims_of(hid_t f, const char *path, hsize_t *dims, int max)
+/* The exporter module: next to the binary in the build tree, else in the install tree. */
+static gp_xdmf_write_fn load_writer(void **handle)
 {
-    if (H5Lexists(f, path, H5P_DEFAULT) <= 0) return -1;
-    hid_t d = H5Dopen2(f, path, H5P_DEFAULT);
-    if (d < 0) return -1;
-    hid_t s = H5Dget_space(d);
-    int r = H5Sget_simple_extent_ndims(s);
-    if (r > max)
-        r = -1;
-    else
-        H5Sget_simple_extent_dims(s, dims, NULL);
-    H5Sclose(s);
-    H5Dclose(d);
-    return r;
-}
-
-static void slab_attr(FILE *o, const char *h5, const char *name, const char *ds, size_t t,
-                      hsize_t T, hsize_t N, int ncomp, const char *ntype, int prec)
-{
-    fprintf(o,
-            "      <Attribute Name=\"%s\" AttributeType=\"%s\" Center=\"Node\">\n"
-            "        <DataItem ItemType=\"HyperSlab\" Dimensions=\"%llu%s\" Type=\"HyperSlab\">\n",
-            name, ncomp == 3 ? "Vector" : "Scalar", (unsigned long long)N, ncomp == 3 ? " 3" : "");
-    if (ncomp == 3)
-        fprintf(o,
-                "          <DataItem Dimensions=\"3 3\" Format=\"XML\">%zu 0 0 1 1 1 1 %llu 3"
-                "</DataItem>\n"
-                "          <DataItem Dimensions=\"%llu %llu 3\" NumberType=\"%s\" Precision=\"%d\" "
-                "Format=\"HDF\">%s:%s</DataItem>\n",
-                t, (unsigned long long)N, (unsigned long long)T, (unsigned long long)N, ntype, prec,
-                h5, ds);
-    else
-        fprintf(
-            o,
-            "          <DataItem Dimensions=\"3 2\" Format=\"XML\">%zu 0 1 1 1 %llu</DataItem>\n"
-            "          <DataItem Dimensions=\"%llu %llu\" NumberType=\"%s\" Precision=\"%d\" "
-            "Format=\"HDF\">%s:%s</DataItem>\n",
-            t, (unsigned long long)N, (unsigned long long)T, (unsigned long long)N, ntype, prec, h5,
-            ds);
-    fprintf(o, "        </DataItem>\n      </Attribute>\n");
-}
-
-/* Write the sidecar for the H5MD file h5 (absolute path) to out. 0 or -1 (message printed). */
-static int write_xdmf(const char *h5, FILE *o)
-{
-    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
-    hid_t f = H5Fopen(h5, H5F_ACC_RDONLY, H5P_DEFAULT);
-    if (f < 0) return gp_cli_fail("cannot open '%s' as HDF5", h5), -1;
-    hsize_t pd[3] = {0, 0, 0}, td[1] = {0};
-    const char *P = "/particles/all/position/value";
-    if (dims_of(f, P, pd, 3) != 3 || pd[2] != 3 ||
-        dims_of(f, "/particles/all/position/time", td, 1) != 1 || td[0] != pd[0]) {
-        H5Fclose(f);
-        return gp_cli_fail("'%s' is not an H5MD trajectory (no %s)", h5, P), -1;
+    static const char *const paths[] = {GP_XDMF_BUILD_PATH, GP_XDMF_INSTALL_PATH};
+    const char *why = "not found";
+    for (size_t i = 0; i < sizeof paths / sizeof paths[0]; i++) {
+        if (access(paths[i], R_OK) != 0) continue;
+        if ((*handle = dlopen(paths[i], RTLD_NOW | RTLD_LOCAL))) {
+            gp_xdmf_write_fn fn = (gp_xdmf_write_fn)(uintptr_t)dlsym(*handle, GP_XDMF_SYMBOL);
+            if (fn) return fn;
+            dlclose(*handle);
+        }
+        why = dlerror();
     }
-    hsize_t T = pd[0], N = pd[1];
-    double *time = malloc((T + 1) * sizeof *time);
-    hid_t d = H5Dopen2(f, "/particles/all/position/time", H5P_DEFAULT);
-    if (!time || d < 0 || H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, time) < 0) {
-        if (d >= 0) H5Dclose(d);
-        free(time);
-        H5Fclose(f);
-        return gp_cli_fail("cannot read the frame times of '%s'", h5), -1;
-    }
-    H5Dclose(d);
-    int has_vel = H5Lexists(f, "/particles/all/velocity/value", H5P_DEFAULT) > 0;
-    int has_id = H5Lexists(f, "/particles/all/id/value", H5P_DEFAULT) > 0;
-    int has_frz = H5Lexists(f, "/particles/all/frozen/value", H5P_DEFAULT) > 0;
-    int has_sp = H5Lexists(f, "/particles/all/species", H5P_DEFAULT) > 0;
-    int has_dia = H5Lexists(f, "/particles/all/diameter", H5P_DEFAULT) > 0;
-    H5Fclose(f);
-    fprintf(o, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
-               "<Xdmf Version=\"3.0\">\n  <Domain>\n"
-               "    <Grid Name=\"particles\" GridType=\"Collection\" "
-               "CollectionType=\"Temporal\">\n");
-    for (size_t t = 0; t < T; t++) {
-        fprintf(o,
-                "    <Grid Name=\"frame_%zu\" GridType=\"Uniform\">\n      <Time Value=\"%.9g\"/>\n"
-                "      <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%llu\" "
-                "NodesPerElement=\"1\"/>\n"
-                "      <Geometry GeometryType=\"XYZ\">\n"
-                "        <DataItem ItemType=\"HyperSlab\" Dimensions=\"%llu 3\" "
-                "Type=\"HyperSlab\">\n"
-                "          <DataItem Dimensions=\"3 3\" Format=\"XML\">%zu 0 0 1 1 1 1 %llu 3"
-                "</DataItem>\n"
-                "          <DataItem Dimensions=\"%llu %llu 3\" NumberType=\"Float\" "
-                "Precision=\"4\" Format=\"HDF\">%s:%s</DataItem>\n"
-                "        </DataItem>\n      </Geometry>\n",
-                t, time[t], (unsigned long long)N, (unsigned long long)N, t, (unsigned long long)N,
-                (unsigned long long)T, (unsigned long long)N, h5, P);
-        if (has_vel)
-            slab_attr(o, h5, "velocity", "/particles/all/velocity/value", t, T, N, 3, "Float", 4);
-        if (has_id) slab_attr(o, h5, "id", "/particles/all/id/value", t, T, N, 1, "Int", 4);
-        if (has_frz)
-            slab_attr(o, h5, "frozen", "/particles/all/frozen/value", t, T, N, 1, "UChar", 1);
-        if (has_sp)
-            fprintf(o,
-                    "      <Attribute Name=\"species\" AttributeType=\"Scalar\" Center=\"Node\">"
-                    "<DataItem Dimensions=\"%llu\" NumberType=\"Int\" Precision=\"4\" "
-                    "Format=\"HDF\">%s:/particles/all/species</DataItem></Attribute>\n",
-                    (unsigned long long)N, h5);
-        if (has_dia)
-            fprintf(o,
-                    "      <Attribute Name=\"diameter\" AttributeType=\"Scalar\" Center=\"Node\">"
-                    "<DataItem Dimensions=\"%llu\" NumberType=\"Float\" Precision=\"4\" "
-                    "Format=\"HDF\">%s:/particles/all/diameter</DataItem></Attribute>\n",
-                    (unsigned long long)N, h5);
-        fprintf(o, "    </Grid>\n");
-    }
-    fprintf(o, "    </Grid>\n  </Domain>\n</Xdmf>\n");
-    free(time);
-    return ferror(o) ? -1 : 0;
+    *handle = NULL;
+    gp_cli_fail("cannot load the XDMF exporter (%s or %s): %s; rebuild or reinstall granpipe",
+                paths[0], paths[1], why ? why : "dlopen failed");
+    return NULL;
 }
 
 static const char export_text[] =
@@ -213,9 +120,17 @@ int cmd_export(int argc, char **argv)
         gp_cli_fail("cannot create '%s'", out);
         goto done;
     }
-    int w = write_xdmf(h5, o);
-    if (o != stdout && fclose(o) != 0) w = -1;
+    void *module = NULL;
+    gp_xdmf_write_fn write_xdmf = load_writer(&module);
+    char why[PATH_MAX + 256] = "";
+    int w = write_xdmf ? write_xdmf(h5, o, why, sizeof why) : -1;
+    if (module) dlclose(module);
+    if (o != stdout && fclose(o) != 0 && !w) {
+        w = -1;
+        snprintf(why, sizeof why, "cannot write '%s'", out);
+    }
     if (w) {
+        if (why[0]) gp_cli_fail("%s", why);
         if (o != stdout) remove(out);
         goto done;
     }

@@ -106,6 +106,7 @@ struct launch {
     const struct gp_exec_sweepval **sweep;
     size_t *n_sweep;
     struct gp_exec_sweepval *values;
+    struct gp_plugins_cfg *cfg; /* filled from the task's canonical params */
 };
 
 static void launch_free(struct launch *l)
@@ -118,6 +119,7 @@ static void launch_free(struct launch *l)
     free(l->sweep);
     free(l->n_sweep);
     free(l->values);
+    gp_plugins_cfg_destroy(l->cfg);
 }
 
 static char *path_join(const char *dir, const char *name, const char *ext)
@@ -187,7 +189,9 @@ static int launch_build(const struct gp_plan *plan, const struct gp_plan_task *t
     l->spec.key = t->key;
     l->spec.label = t->label;
     l->spec.desc = d;
-    l->spec.cfg = t->cfg;
+    char err[512];
+    if (gp_plugins_cfg_from_json(d, t->params_json, &l->cfg, err, sizeof err) != GP_OK) return -1;
+    l->spec.cfg = gp_plugins_cfg_data(l->cfg);
     l->spec.inputs = l->inputs;
     l->spec.n_inputs = t->n_inputs;
     l->spec.outputs = l->outputs;

@@ -99,9 +99,8 @@ struct gp_plan_task {
     const char *label;                /* "mix[R_rho=2,c_bar=0.1]", or "mix" when no variables */
     const struct gp_stage_desc *desc; /* borrowed from the registry */
     const char *library;              /* absolute path of the stage library */
-    const void *cfg;                  /* the filled config (desc->cfg_size bytes) */
-    size_t cfg_size;
-    const char *params_json;   /* canonical params {name: {type, value, hashed}} */
+    const char *params_json;   /* canonical params {name: {type, value, hashed}}; the executors
+                                  fill the config struct from it (gp_plugins_cfg_from_json) */
     const char *preimage_json; /* canonical pre-image, what key hashes */
     size_t n_values;           /* sweep values of this task, in sweep declaration order */
     const struct gp_sweep_value *values;

@@ -169,8 +169,6 @@ struct gp_plan {
     size_t n_tasks, cap_tasks;
     struct gp_plan_node *nodes; /* topological order */
     size_t n_nodes;
-    struct gp_plugins_cfg **cfgs; /* heap array (not the arena), freed by gp_plan_destroy */
-    size_t n_cfgs, cap_cfgs;
     const char **sweep_names;
     size_t max_tasks;
 };

@@ -128,8 +128,6 @@ struct gp_plan *gp_plan_load_text(const char *path, const char *text, size_t len
 void gp_plan_destroy(struct gp_plan *p)
 {
     if (!p) return;
-    for (size_t i = 0; i < p->n_cfgs; i++) gp_plugins_cfg_destroy(p->cfgs[i]);
-    free(p->cfgs);
     json_decref(p->spec.owned);
     free(p->tasks);
     free(p->task_idx);

@@ -38,21 +38,6 @@ static struct gp_plan_task *new_task(struct gp_plan *p)
     return t;
 }
 
-static void keep_cfg(struct gp_plan *p, struct gp_plugins_cfg *cfg)
-{
-    if (p->n_cfgs == p->cap_cfgs) { /* doubling: a 10^4-task sweep stays linear */
-        size_t cap = p->cap_cfgs ? 2 * p->cap_cfgs : 64;
-        struct gp_plugins_cfg **c = realloc(p->cfgs, cap * sizeof *c);
-        if (!c) {
-            gp_plugins_cfg_destroy(cfg);
-            return;
-        }
-        p->cfgs = c;
-        p->cap_cfgs = cap;
-    }
-    p->cfgs[p->n_cfgs++] = cfg;
-}
-
 /* The points of node n: an array of idx arrays (n_vars longs each). */
 static long *node_points(struct gp_plan *p, const struct gp__node *n, size_t *count)
 {
@@ -188,8 +173,10 @@ static int make_task(struct gp_plan *p, size_t ni, struct gp__node *n, const lon
         json_decref(params);
         return 0;
     }
-    keep_cfg(p, cfg);
+    /* filled and checked here, then dropped: the executors fill it again from params_json for
+     * the tasks that run, so a large, mostly cached sweep keeps no config structs */
     st = gp_plugins_cfg_check(d, cfg, err, sizeof err);
+    gp_plugins_cfg_destroy(cfg);
     if (st != GP_OK) {
         const char *label = make_label(p, n, idx);
         gp__err(s, n->src, n->line, n->col, NULL, "stage '%s' refused the parameters of %s: %s",
@@ -211,8 +198,6 @@ static int make_task(struct gp_plan *p, size_t ni, struct gp__node *n, const lon
     t->label = make_label(p, n, idx);
     t->desc = d;
     t->library = n->library;
-    t->cfg = gp_plugins_cfg_data(cfg);
-    t->cfg_size = gp_plugins_cfg_size(cfg);
     t->threads = resource_threads(n, params);
     t->timeout = n->timeout;
     t->partition = n->partition;

@@ -56,13 +56,22 @@ struct canon_memo {
 };
 static _Thread_local struct canon_memo canon_memo[CANON_MEMO];
 
+static void copy_text(char *out, size_t size, const char *text)
+{
+    size_t n = strlen(text);
+    if (!size) return;
+    if (n >= size) n = size - 1;
+    memcpy(out, text, n);
+    out[n] = 0;
+}
+
 void gp_canon_double(double x, char *out, size_t size)
 {
     uint64_t bits;
     memcpy(&bits, &x, sizeof bits);
     struct canon_memo *m = &canon_memo[(bits * 0x9E3779B97F4A7C15ULL) >> 56];
     if (m->text[0] && m->bits == bits) {
-        snprintf(out, size, "%s", m->text);
+        copy_text(out, size, m->text);
         return;
     }
     char t[40];
@@ -76,7 +85,7 @@ void gp_canon_double(double x, char *out, size_t size)
         m->bits = bits;
         memcpy(m->text, t, strlen(t) + 1);
     }
-    snprintf(out, size, "%s", t);
+    copy_text(out, size, t);
 }
 
 static void put_string(struct buf *b, const char *s, size_t n)

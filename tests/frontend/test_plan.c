@@ -292,7 +292,7 @@ GP_TEST(worker_rebuilds_cfg)
         char err[256];
         GP_ASSERT_EQ_INT(gp_plugins_cfg_from_json(t->desc, t->params_json, &cfg, err, sizeof err),
                          GP_OK);
-        GP_ASSERT_EQ_INT(gp_plugins_cfg_size(cfg), t->cfg_size);
+        GP_ASSERT_EQ_INT(gp_plugins_cfg_size(cfg), t->desc->cfg_size);
         gp_plugins_cfg_destroy(cfg);
     }
     gp_plan_destroy(p);

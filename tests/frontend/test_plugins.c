@@ -89,7 +89,7 @@ GP_TEST(unsafe_and_duplicates)
     chmod(dir, 0700);
     /* the copy comes after the real one: first wins, warning names both */
     const char *dirs[] = {GP_TEST_STAGE_DIR, dir, NULL};
-    struct gp_plugins_options o = {dirs, 1};
+    struct gp_plugins_options o = {.dirs = dirs, .no_default_dirs = 1};
     struct gp_plugins *r = gp_plugins_open(&o);
     int dup = 0;
     for (size_t i = 0; i < gp_plugins_warning_count(r); i++)
@@ -112,6 +112,37 @@ GP_TEST(unsafe_and_duplicates)
     rmdir(dir);
 }
 
+GP_TEST(lazy_loading)
+{
+    char dir[] = "/tmp/gp-fe-XXXXXX";
+    GP_ASSERT(mkdtemp(dir));
+    char so[256];
+    snprintf(so, sizeof so, "%s/test.so", dir); /* named after the test.* stages */
+    GP_ASSERT_EQ_INT(copy_file(GP_TEST_STAGE_DIR "/test_basic.so", so), 0);
+    chmod(so, 0755);
+    chmod(dir, 0700);
+    const char *dirs[] = {GP_TEST_STAGE_DIR, dir, NULL};
+    struct gp_plugins_options o = {.dirs = dirs, .no_default_dirs = 1, .lazy = 1};
+    struct gp_plugins *r = gp_plugins_open(&o);
+    /* the library named after the stage is loaded, and only it */
+    const struct gp_stage_desc *toy = gp_plugins_find(r, "test.toy");
+    GP_ASSERT(toy);
+    GP_ASSERT_STREQ(gp_plugins_library(r, toy), so);
+    /* a stage in no library of its name: everything is loaded, in search order */
+    GP_ASSERT(gp_plugins_find(r, "test.segfault"));
+    GP_ASSERT(!gp_plugins_find(r, "no.such.stage"));
+    GP_ASSERT(gp_plugins_count(r) > 3);
+    /* the first answer stays (the real test_basic.so came later), and the warning says why */
+    GP_ASSERT(gp_plugins_find(r, "test.toy") == toy);
+    int named = 0;
+    for (size_t i = 0; i < gp_plugins_warning_count(r); i++)
+        named |= strstr(gp_plugins_warning(r, i), "the library named after it") != NULL;
+    GP_ASSERT(named);
+    gp_plugins_close(r);
+    unlink(so);
+    rmdir(dir);
+}
+
 GP_TEST(empty_path_entry_is_not_cwd)
 {
     char old[4096];
@@ -119,7 +150,7 @@ GP_TEST(empty_path_entry_is_not_cwd)
              getenv("GRANPIPE_STAGE_PATH") ? getenv("GRANPIPE_STAGE_PATH") : "");
     setenv("GRANPIPE_STAGE_PATH", ":", 1);
     const char *dirs[] = {NULL};
-    struct gp_plugins_options o = {dirs, 0};
+    struct gp_plugins_options o = {.dirs = dirs};
     struct gp_plugins *r = gp_plugins_open(&o);
     char cwd[4096];
     GP_ASSERT(getcwd(cwd, sizeof cwd));
@@ -231,5 +262,5 @@ GP_TEST(nearest)
     GP_ASSERT_EQ_INT(gp_plugins_edit_distance("kitten", "sitting"), 3);
 }
 
-GP_TEST_MAIN(registry_warns_and_skips, check_library_messages, unsafe_and_duplicates,
+GP_TEST_MAIN(registry_warns_and_skips, check_library_messages, unsafe_and_duplicates, lazy_loading,
              empty_path_entry_is_not_cwd, describe_yaml, validate_and_fill, nearest)

@@ -26,7 +26,7 @@ static struct gp_plugins *fuzz_registry(void)
             dirs[n++] = GP_FUZZ_STAGE_DIR_2;
         }
         dirs[n] = NULL;
-        struct gp_plugins_options opt = {dirs, 1};
+        struct gp_plugins_options opt = {.dirs = dirs, .no_default_dirs = 1};
         reg = gp_plugins_open(&opt);
         if (!reg || gp_plugins_count(reg) == 0) {
             fprintf(stderr, "fuzz: no stages found in %s:%s\n", dirs[0], n > 1 ? dirs[1] : "");
