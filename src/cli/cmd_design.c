@@ -106,7 +106,6 @@ int cmd_design(int argc, char **argv)
         "  --R-rho Y --c C        size ratio R_d giving c_eq = C at density ratio Y\n"
         "  --R-d X --R-rho Y      c_eq at (X, Y)\n"
         "  --min-seg --R-rho Y    minimum-segregation R_d at density ratio Y\n"
-        "  --store DIR            the store (default GRANPIPE_STORE or .granpipe)\n"
         "  --from PIPELINE        the contours table of that pipeline (default: the latest in\n"
         "                         the store)\n";
     static const struct option opts[] = {

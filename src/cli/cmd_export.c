@@ -54,12 +54,13 @@ static const char export_text[] =
     "TASK is a key, a key prefix (at least 4 hex digits) or a task label such as 'sim'.\n"
     "--xdmf writes an XDMF sidecar for the task's H5MD trajectory artifact: XML that points\n"
     "into the stored HDF5 datasets (no copy), one Polyvertex grid per frame in a temporal\n"
-    "collection, so ParaView and VisIt open the trajectory ('Xdmf3ReaderS' in ParaView).\n\n"
+    "collection (HyperSlab selections of the [frame][particle] datasets), so ParaView and\n"
+    "VisIt open the trajectory. In ParaView choose the 'XDMF Reader': its Xdmf3 readers\n"
+    "(Xdmf3ReaderS/T) do not read HyperSlab items and show no points (ParaView 5.11).\n\n"
     "options:\n"
     "  --xdmf         write the XDMF sidecar (the only export format so far)\n"
     "  -o FILE        output file (default: <first 12 hex of the key>.xdmf; '-' = stdout)\n"
-    "  --port PORT    the artifact's output port (default: the first h5 artifact, trajectory)\n"
-    "  --store DIR    the store (default $GRANPIPE_STORE or .granpipe)\n";
+    "  --port PORT    the artifact's output port (default: trajectory, else the first h5 one)\n";
 
 int cmd_export(int argc, char **argv)
 {
@@ -69,7 +70,7 @@ int cmd_export(int argc, char **argv)
         {"help", no_argument, NULL, 'h'},       {NULL, 0, NULL, 0},
     };
     const char *dir = NULL, *out = NULL, *port = "trajectory";
-    int xdmf = 0, c;
+    int xdmf = 0, c, port_given = 0;
     optind = 0;
     while ((c = getopt_long(argc, argv, "ho:", opts, NULL)) != -1) {
         if (c == 'x')
@@ -77,7 +78,7 @@ int cmd_export(int argc, char **argv)
         else if (c == 'o')
             out = optarg;
         else if (c == 'p')
-            port = optarg;
+            port = optarg, port_given = 1;
         else if (c == 'S')
             dir = optarg;
         else if (c == 'h')
@@ -95,7 +96,7 @@ int cmd_export(int argc, char **argv)
     char sql[512];
     struct export_art a = {{0}, {0}, {0}, 0};
     struct gp_store_err err = {{0}};
-    for (int pass = 0; pass < 2 && !a.found; pass++) {
+    for (int pass = 0; pass < 2 - port_given && !a.found; pass++) { /* a named port or nothing */
         snprintf(sql, sizeof sql,
                  "SELECT port, path, format FROM artifacts WHERE key = '%s'%s%s%s ORDER BY port",
                  key, pass ? "" : " AND port = '", pass ? "" : port, pass ? "" : "'");
@@ -106,8 +107,12 @@ int cmd_export(int argc, char **argv)
         }
     }
     if (!a.found) {
-        gp_cli_fail("task %.12s has no HDF5 artifact to export (see 'granpipe show %.12s')", key,
-                    key);
+        if (port_given)
+            gp_cli_fail("task %.12s has no HDF5 artifact on port '%s' (see 'granpipe show %.12s')",
+                        key, port, key);
+        else
+            gp_cli_fail("task %.12s has no HDF5 artifact to export (see 'granpipe show %.12s')",
+                        key, key);
         goto done;
     }
     char h5[PATH_MAX + 512];

@@ -47,8 +47,7 @@ static const char report_text[] =
     "task), or copies it to FILE with -o (with several report tasks, the first one).\n\n"
     "options:\n"
     "  -o FILE        copy the page to FILE\n"
-    "  --set K=V      as for `granpipe run` (the same overrides select the same tasks)\n"
-    "  --store DIR    the store (default $GRANPIPE_STORE or .granpipe)\n";
+    "  --set K=V      as for `granpipe run` (the same overrides select the same tasks)\n";
 
 int cmd_report(int argc, char **argv)
 {

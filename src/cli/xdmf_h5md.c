@@ -3,13 +3,34 @@
  * loaded only by that command, so that HDF5 (and the libraries it pulls in) is not mapped into
  * every granpipe process: start-up and each forked task are cheaper without it. The XML points
  * into the stored HDF5 datasets by absolute path (no copy): one Polyvertex grid per frame in a
- * temporal collection, position as geometry, velocity, image, id (and frozen) per frame and
+ * temporal collection, position as geometry, velocity, id (and frozen) per frame and
  * species and diameter as time-independent attributes.
  */
 #include "xdmf_h5md.h"
 
 #include <hdf5.h>
 #include <stdlib.h>
+#include <string.h>
+
+/* The path as XML character data (& < > " ' escaped), malloc'd; NULL when out of memory. */
+static char *xml_escape(const char *s)
+{
+    static const char chars[] = "&<>\"'";
+    static const char *const ents[] = {"&amp;", "&lt;", "&gt;", "&quot;", "&apos;"};
+    size_t n = 1;
+    for (const char *p = s; *p; p++) n += strchr(chars, *p) ? 6 : 1;
+    char *e = malloc(n), *q = e;
+    if (!e) return NULL;
+    for (const char *p = s; *p; p++) {
+        const char *c = strchr(chars, *p);
+        if (c)
+            q = stpcpy(q, ents[c - chars]);
+        else
+            *q++ = *p;
+    }
+    *q = 0;
+    return e;
+}
 
 static int dims_of(hid_t f, const char *path, hsize_t *dims, int max)
 {
@@ -55,6 +76,13 @@ static void slab_attr(FILE *o, const char *h5, const char *name, const char *ds,
 
 int gp_xdmf_write(const char *h5, FILE *o, char *err, size_t err_size)
 {
+    /* XDMF names heavy data as "file:dataset" and both ParaView readers split at the first ':' */
+    if (strchr(h5, ':'))
+        return snprintf(err, err_size,
+                        "'%s' contains ':', which XDMF cannot name (\"file:dataset\"); move the "
+                        "store to a path without ':'",
+                        h5),
+               -1;
     H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
     hid_t f = H5Fopen(h5, H5F_ACC_RDONLY, H5P_DEFAULT);
     if (f < 0) return snprintf(err, err_size, "cannot open '%s' as HDF5", h5), -1;
@@ -81,6 +109,12 @@ int gp_xdmf_write(const char *h5, FILE *o, char *err, size_t err_size)
     int has_sp = H5Lexists(f, "/particles/all/species", H5P_DEFAULT) > 0;
     int has_dia = H5Lexists(f, "/particles/all/diameter", H5P_DEFAULT) > 0;
     H5Fclose(f);
+    char *path = xml_escape(h5);
+    if (!path) {
+        free(time);
+        return snprintf(err, err_size, "out of memory"), -1;
+    }
+    h5 = path;
     fprintf(o, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
                "<Xdmf Version=\"3.0\">\n  <Domain>\n"
                "    <Grid Name=\"particles\" GridType=\"Collection\" "
@@ -121,6 +155,7 @@ int gp_xdmf_write(const char *h5, FILE *o, char *err, size_t err_size)
     }
     fprintf(o, "    </Grid>\n  </Domain>\n</Xdmf>\n");
     free(time);
+    free(path);
     if (ferror(o)) return snprintf(err, err_size, "cannot write the sidecar"), -1;
     return 0;
 }
