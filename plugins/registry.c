@@ -339,11 +339,15 @@ const char *gp_plugins_suggest(const struct gp_plugins *r, const char *name)
     return near;
 }
 
-const char *gp_plugins_library(const struct gp_plugins *r, const struct gp_stage_desc *desc)
+const char *gp_plugins_library(const struct gp_plugins *cr, const struct gp_stage_desc *desc)
 {
-    for (size_t i = 0; i < r->n_stages; i++)
-        if (r->stages[i].desc == desc) return r->libs[r->stages[i].lib].path;
-    return NULL;
+    struct gp_plugins *r = (struct gp_plugins *)cr; /* a lazy lookup may be growing stages */
+    const char *path = NULL;
+    pthread_mutex_lock(&r->lock);
+    for (size_t i = 0; i < r->n_stages && !path; i++)
+        if (r->stages[i].desc == desc) path = r->libs[r->stages[i].lib].path;
+    pthread_mutex_unlock(&r->lock);
+    return path;
 }
 
 void gp_plugins_list(const struct gp_plugins *r, FILE *out)

@@ -413,7 +413,7 @@ int gp__rebuild(struct gp_dem *sim)
     gp__walls_mark(sim, sim->x);
     sim->rebuilds++;
     sim->need_rebuild = 0;
-    gp__partition(sim);
+    if (gp__partition(sim)) return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the buffer map");
     return GP_DEM_OK;
 }
 
@@ -444,7 +444,7 @@ static size_t lower_bound(const uint32_t *pre, size_t lo, size_t n, double targe
  * 2 per mobile particle + 3 if it tests walls, 1 per driven one. The cumulative weights use the
  * key and row_count scratch arrays (free after the rebuild). Deterministic: depends only on the
  * list and the particle kinds. */
-void gp__partition(struct gp_dem *sim)
+int gp__partition(struct gp_dem *sim)
 {
     const int T = sim->nthreads;
     const size_t n = sim->n;
@@ -467,16 +467,42 @@ void gp__partition(struct gp_dem *sim)
         struct gp__thread *th = &sim->th[t];
         size_t hi = t == T - 1 ? n : lower_bound(pw, lo, n, (double)accp * (t + 1) / T);
         size_t phi = t == T - 1 ? n : lower_bound(qw, plo, n, (double)accq * (t + 1) / T);
-        th->pair_lo = lo;
-        th->pair_hi = hi;
-        size_t bhi = hi;
-        for (uint32_t k = st[lo]; k < st[hi]; k++)
-            if ((size_t)sim->nb_j[k] + 1 > bhi) bhi = (size_t)sim->nb_j[k] + 1;
-        th->buf_lo = lo;
-        th->buf_hi = bhi;
+        th->pair_lo = th->buf_lo = lo;
+        th->pair_hi = th->buf_hi = hi;
         th->part_lo = plo;
         th->part_hi = phi;
         lo = hi;
         plo = phi;
     }
+    return gp__buffers_map(sim);
+}
+
+/* Which thread buffers hold which particles: a thread's buffer holds its rows and the partners
+ * of its rows beyond them (foreign), listed once each. The pair pass zeroes only those, and the
+ * reduction reads only the buffers that hold a particle (a dense range up to the farthest
+ * partner would make each thread zero, and the others read, lines it never wrote). */
+int gp__buffers_map(struct gp_dem *sim)
+{
+    const size_t n = sim->n;
+    memset(sim->bufmask, 0, n * sizeof *sim->bufmask);
+    for (int t = 0; t < sim->nthreads; t++) {
+        struct gp__thread *th = &sim->th[t];
+        const uint64_t bit = (uint64_t)1 << t;
+        for (size_t i = th->pair_lo; i < th->pair_hi; i++) sim->bufmask[i] |= bit;
+        th->n_foreign = 0;
+        for (uint32_t k = sim->nb_start[th->pair_lo]; k < sim->nb_start[th->pair_hi]; k++) {
+            const uint32_t j = sim->nb_j[k];
+            if (sim->bufmask[j] & bit) continue; /* a row of its own, or listed already */
+            if (th->n_foreign == th->foreign_cap) {
+                size_t cap = th->foreign_cap ? 2 * th->foreign_cap : 1024;
+                uint32_t *f = realloc(th->foreign, cap * sizeof *f);
+                if (!f) return GP_DEM_ENOMEM;
+                th->foreign = f;
+                th->foreign_cap = cap;
+            }
+            th->foreign[th->n_foreign++] = j;
+            sim->bufmask[j] |= bit;
+        }
+    }
+    return GP_DEM_OK;
 }

@@ -81,11 +81,13 @@ struct gp__grid {
 
 /* Per-thread scratch: force/torque buffer (6 doubles per particle) and the touched range. */
 struct gp__thread {
-    double *buf;                  /* [6 * cap] f(3), torque(3) */
-    size_t pair_lo, pair_hi;      /* rows of the neighbour list this thread computes */
-    size_t buf_lo, buf_hi;        /* particle range its buffer covers (rows + partners) */
-    size_t part_lo, part_hi;      /* particles it integrates */
-    double max_disp2, max_disp2b; /* largest and second-largest squared displacement */
+    double *buf;                   /* [6 * cap] f(3), torque(3) */
+    size_t pair_lo, pair_hi;       /* rows of the neighbour list this thread computes */
+    size_t buf_lo, buf_hi;         /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
+    uint32_t *foreign;             /* partners j >= pair_hi of its rows, each once: the other */
+    size_t n_foreign, foreign_cap; /* entries of its buffer (see gp_dem.bufmask) */
+    size_t part_lo, part_hi;       /* particles it integrates */
+    double max_disp2, max_disp2b;  /* largest and second-largest squared displacement */
     uint32_t *tmp_j; /* neighbour-build scratch: partners and image codes of this thread's rows */
     uint8_t *tmp_img;
     size_t tmp_cap, tmp_used;
@@ -130,7 +132,9 @@ struct gp_dem {
     double *rad, *invm, *invI; /* radius, 1/mass, 1/moment of inertia (0 for frozen/driven) */
     double *slow;              /* time spent slow (freezing rule) */
     uint8_t *sp, *kind, *motion;
-    uint8_t *wnear; /* 1 if within skin of a wall at the last rebuild (not state) */
+    uint8_t *wnear;    /* 1 if within skin of a wall at the last rebuild (not state) */
+    uint64_t *bufmask; /* bit t: thread t's force buffer holds particle i (its rows and foreign
+                          partners; not state: from the list and the partition) */
     uint32_t *id;
     double *whist[GP_DEM_MAX_WALLS]; /* wall tangential history, [3 cap] per wall */
     size_t id_cap;
@@ -212,7 +216,8 @@ int gp__grid_setup(struct gp_dem *sim);
 int gp__rebuild(struct gp_dem *sim);
 int gp__rebuild_now(struct gp_dem *sim);
 void gp__list_rows(struct gp_dem *sim);
-void gp__partition(struct gp_dem *sim);
+int gp__partition(struct gp_dem *sim);
+int gp__buffers_map(struct gp_dem *sim);
 size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3]);
 
 /* ---- integrate.c: integrator vtable ---- */
@@ -224,15 +229,15 @@ struct gp__integrator {
 extern const struct gp__integrator *const gp__integrators[2];
 
 /* ---- step.c ---- */
-/* Sum of the per-thread pair-force buffers of particle i, in fixed thread order (inline: it runs
- * once per particle and step). */
+/* Sum of the per-thread pair-force buffers that hold particle i, in fixed thread order (inline:
+ * it runs once per particle and step). */
 static inline void gp__reduce_forces(const struct gp_dem *sim, size_t i, double f[3], double tq[3])
 {
     f[0] = f[1] = f[2] = tq[0] = tq[1] = tq[2] = 0.0;
+    const uint64_t mask = sim->bufmask[i];
     for (int t = 0; t < sim->nthreads; t++) {
-        const struct gp__thread *th = &sim->th[t];
-        if (i < th->buf_lo || i >= th->buf_hi) continue;
-        const double *b = th->buf + 6 * i;
+        if (!(mask >> t & 1)) continue;
+        const double *b = sim->th[t].buf + 6 * i;
         f[0] += b[0];
         f[1] += b[1];
         f[2] += b[2];

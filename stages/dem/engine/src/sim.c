@@ -124,6 +124,7 @@ void gp_dem_destroy(struct gp_dem *sim)
     for (int k = 0; k < GP_DEM_MAX_WALLS; k++) free(sim->whist[k]);
     for (int k = 0; k < 64; k++) {
         free(sim->th[k].buf);
+        free(sim->th[k].foreign);
         free(sim->th[k].tmp_j);
         free(sim->th[k].tmp_img);
     }
@@ -131,6 +132,7 @@ void gp_dem_destroy(struct gp_dem *sim)
     free(sim->kind);
     free(sim->motion);
     free(sim->wnear);
+    free(sim->bufmask);
     free(sim->id);
     free(sim->index_of);
     free(sim->nb_start);
@@ -178,6 +180,7 @@ int gp__ensure_particles(struct gp_dem *sim, size_t n)
     if (!rc) rc = grow((void **)&sim->kind, 1, cap);
     if (!rc) rc = grow((void **)&sim->motion, 1, cap);
     if (!rc) rc = grow((void **)&sim->wnear, 1, cap);
+    if (!rc) rc = grow((void **)&sim->bufmask, sizeof(uint64_t), cap);
     if (!rc) rc = grow((void **)&sim->id, sizeof(uint32_t), cap);
     if (!rc) rc = grow((void **)&sim->nb_start, sizeof(uint32_t), cap + 1);
     if (!rc) rc = grow((void **)&sim->row_count, sizeof(uint32_t), cap + 1);
@@ -224,7 +227,8 @@ int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
     for (int k = 0; k < sim->nthreads; k++)
         if (grow((void **)&sim->th[k].buf, 6 * sizeof(double), sim->cap ? sim->cap : 1))
             return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
-    if (sim->resolved) gp__partition(sim);
+    if (sim->resolved && gp__partition(sim))
+        return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
     return GP_DEM_OK;
 }
 
@@ -448,6 +452,7 @@ size_t gp__bytes(const struct gp_dem *sim)
                + (c + 1) * 8 + c * 8 + c * 24 /* nb_start, row_count, perm, key, scratch */
                + (size_t)sim->nwalls * c * 24 + (size_t)sim->nthreads * c * 48 + sim->id_cap * 8 +
                sim->nb_cap * (4 + 4 + 1 + 24) + sim->hk_cap * (4 + 24) + sim->grid.ncells * 8 +
-               sizeof *sim;
+               c * 8 /* bufmask */ + sizeof *sim;
+    for (int t = 0; t < sim->nthreads; t++) b += sim->th[t].foreign_cap * 4;
     return b;
 }

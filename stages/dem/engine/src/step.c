@@ -12,8 +12,9 @@
 
 static void pair_pass(struct gp_dem *sim, struct gp__thread *th)
 {
-    if (th->buf_hi > th->buf_lo)
-        memset(th->buf + 6 * th->buf_lo, 0, 6 * sizeof(double) * (th->buf_hi - th->buf_lo));
+    if (th->pair_hi > th->pair_lo) /* its rows and its foreign partners: see gp__buffers_map */
+        memset(th->buf + 6 * th->pair_lo, 0, 6 * sizeof(double) * (th->pair_hi - th->pair_lo));
+    for (size_t q = 0; q < th->n_foreign; q++) memset(th->buf + 6 * (size_t)th->foreign[q], 0, 48);
     gp__linear_model.pair_rows(sim, th, th->pair_lo, th->pair_hi);
 }
 
