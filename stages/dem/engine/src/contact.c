@@ -109,6 +109,12 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
     }
 }
 
+#if defined(__GNUC__) && !defined(__clang__)
+#define GP__SIMD _Pragma("omp simd") /* GCC: vectorise the loop (clang decides on its own, and */
+#else                                /* warns when instrumentation, e.g. ASan, prevents it) */
+#define GP__SIMD
+#endif
+
 /* The contact law of SCIENCE.md §4 over the batch; see tangential() for the same law, one pair at
  * a time. Compiled for several instruction sets; the loader picks the widest the CPU runs. */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
@@ -120,7 +126,7 @@ batch_law(const struct gp__law *L, double dt, struct pair_batch *restrict b, int
     const double kn = L->kn, gn2 = 2.0 * L->gn, kt = L->kt, gt = L->gt, mu = L->mu;
     const double ik = kt > 0 ? -1.0 / kt : 0.0;
     const int clip = L->clip;
-#pragma omp simd
+    GP__SIMD
     for (int q = 0; q < m; q++) {
         const double r = sqrt(b->r2[q]), inv_r = 1.0 / r;
         const double n0 = b->d0[q] * inv_r, n1 = b->d1[q] * inv_r, n2 = b->d2[q] * inv_r;
