@@ -258,6 +258,7 @@ static uint32_t build_row(struct gp_dem *sim, size_t i, struct gp__thread *th)
                 uint32_t j0 = g->start[r], j1 = g->start[r + 1];
                 if (j1 <= i + 1) continue;
                 if (j0 <= i) j0 = (uint32_t)i + 1;
+                if (j0 >= j1) continue; /* an empty cell */
                 const int code = (sx + 1) + 3 * (sy + 1) + 9 * (sz + 1);
                 const double *s = sim->shift[code];
                 if (th->tmp_used + (j1 - j0) > th->tmp_cap && grow_scratch(th, j1 - j0)) return cnt;
@@ -484,7 +485,7 @@ int gp__partition(struct gp_dem *sim)
 int gp__buffers_map(struct gp_dem *sim)
 {
     const size_t n = sim->n;
-    memset(sim->bufmask, 0, n * sizeof *sim->bufmask);
+    if (n) memset(sim->bufmask, 0, n * sizeof *sim->bufmask);
     for (int t = 0; t < sim->nthreads; t++) {
         struct gp__thread *th = &sim->th[t];
         const uint64_t bit = (uint64_t)1 << t;
