@@ -205,7 +205,6 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
     sim->n = n;
     sim->nb_start[0] = 0;
     if (n) CK_ARRAYS(ck_get, &c, sim, n, nb);
-    gp__list_rows(sim);
     uint64_t part[64][6];
     for (int t = 0; t < saved_threads; t++) ck_get(&c, part[t], sizeof part[t]);
     uint64_t sum_calc = c.sum, sum_file = 0;
@@ -215,6 +214,18 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
     }
     fclose(c.fp);
     c.fp = NULL;
+    /* the rows must be in order and end at the list's end before the row of every entry is
+     * derived from them (the file is checksummed; this guards the derivation itself) */
+    for (uint64_t i = 0; i < n; i++)
+        if (sim->nb_start[i] > sim->nb_start[i + 1]) {
+            rc = GP_DEM_EFORMAT;
+            goto fail;
+        }
+    if (n && sim->nb_start[n] != nb) {
+        rc = GP_DEM_EFORMAT;
+        goto fail;
+    }
+    gp__list_rows(sim);
     if (sim->resolved && (rc = gp__grid_setup(sim))) goto fail;
     if (n) gp__walls_mark(sim, sim->x0);
     if (sim->resolved && n && sim->nthreads != saved_threads && gp__partition(sim)) {
