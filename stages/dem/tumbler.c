@@ -186,11 +186,11 @@ static int tumbler_build(struct tumbler *t)
     struct gp_dem_mix ml = {1, {sl}, {1}, 0}, ms = {1, {ss}, {1}, 0};
     size_t placed = 0;
     if (n_l && gp_dem_fill(sim, &hi, &ml, n_l, 0, NULL, &placed) != GP_DEM_OK)
-        return api->error(t->task, GP_ENUMERIC, "cannot place %zu large particles (%zu placed)",
-                          n_l, placed);
+        return api->error(t->task, GP_ENUMERIC, "cannot place %zu large particles (%zu placed)%s%s",
+                          n_l, placed, *gp_dem_errmsg(sim) ? ": " : "", gp_dem_errmsg(sim));
     if (n_s && gp_dem_fill(sim, &lo, &ms, n_s, 0, NULL, &placed) != GP_DEM_OK)
-        return api->error(t->task, GP_ENUMERIC, "cannot place %zu small particles (%zu placed)",
-                          n_s, placed);
+        return api->error(t->task, GP_ENUMERIC, "cannot place %zu small particles (%zu placed)%s%s",
+                          n_s, placed, *gp_dem_errmsg(sim) ? ": " : "", gp_dem_errmsg(sim));
     t->n_mobile = gp_dem_count(sim);
     double sign = !strcmp(c->direction, "clockwise") ? 1 : -1;
     t->omega = sign * c->rpm * 2 * M_PI / 60;
