@@ -122,6 +122,13 @@ static int ensure(struct gp_dem *sim, void **p, size_t elem, size_t n)
     return GP_DEM_OK;
 }
 
+/* Is the history h of a list entry with partner j carried over a rebuild (non-zero, partner
+ * alive)? The counting and the filling pass of gather_history must agree on it. */
+static inline int carried(const struct gp_dem *sim, const double h[3], uint32_t j)
+{
+    return !(h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0) && sim->kind[j] != GP__KIND_DEAD;
+}
+
 /* Gather the non-zero tangential histories of the current list keyed by the lower particle ID. */
 static int gather_history(struct gp_dem *sim)
 {
@@ -134,8 +141,7 @@ static int gather_history(struct gp_dem *sim)
         for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++) {
             const double *h = sim->nb_hist + 3 * (size_t)k;
             uint32_t j = sim->nb_j[k];
-            if ((h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0) || sim->kind[j] == GP__KIND_DEAD)
-                continue;
+            if (!carried(sim, h, j)) continue;
             uint32_t a = sim->id[i], b = sim->id[j];
             hs[(a < b ? a : b) + 1]++;
             total++;
@@ -154,8 +160,7 @@ static int gather_history(struct gp_dem *sim)
         for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++) {
             const double *h = sim->nb_hist + 3 * (size_t)k;
             uint32_t j = sim->nb_j[k];
-            if ((h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0) || sim->kind[j] == GP__KIND_DEAD)
-                continue;
+            if (!carried(sim, h, j)) continue;
             uint32_t a = sim->id[i], b = sim->id[j];
             uint32_t lo = a < b ? a : b, pos = hs[lo]++;
             double sg = a < b ? 1.0 : -1.0;

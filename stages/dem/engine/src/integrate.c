@@ -38,20 +38,25 @@ static inline void keep_two_largest(double d, double *dmax, double *dmax2)
     }
 }
 
-static void euler_post(struct gp_dem *sim, struct gp__thread *th)
+/* Kick and drift over th's particle range: v += (F/m + g) kick, w += T/I kick, x += v dt for
+ * mobile particles (F, T computed now when fresh, else the stored ones of the last step), the
+ * prescribed motion for driven ones; then the two largest displacements since the rebuild.
+ * Symplectic Euler: fresh forces, kick = dt; velocity Verlet's first half: stored, kick = dt/2. */
+static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double kick, int fresh)
 {
     const double dt = sim->p.dt, *g = sim->p.gravity;
     double dmax = 0, dmax2 = 0;
     for (size_t i = th->part_lo; i < th->part_hi; i++) {
         const uint8_t kind = sim->kind[i];
         if (kind == GP_DEM_MOBILE) {
-            double f[3], tq[3];
-            total_force(sim, i, f, tq);
+            double fn[3], tn[3];
+            if (fresh) total_force(sim, i, fn, tn);
+            const double *f = fresh ? fn : sim->f + 3 * i, *tq = fresh ? tn : sim->t + 3 * i;
             const double im = sim->invm[i], iI = sim->invI[i];
             double *v = sim->v + 3 * i, *w = sim->w + 3 * i, *x = sim->x + 3 * i;
             for (int k = 0; k < 3; k++) {
-                v[k] += (f[k] * im + g[k]) * dt;
-                w[k] += tq[k] * iI * dt;
+                v[k] += (f[k] * im + g[k]) * kick;
+                w[k] += tq[k] * iI * kick;
                 x[k] += v[k] * dt;
             }
         } else if (kind == GP_DEM_DRIVEN) {
@@ -66,31 +71,14 @@ static void euler_post(struct gp_dem *sim, struct gp__thread *th)
     th->max_disp2b = dmax2;
 }
 
+static void euler_post(struct gp_dem *sim, struct gp__thread *th)
+{
+    kick_drift(sim, th, sim->p.dt, 1);
+}
+
 static void verlet_pre(struct gp_dem *sim, struct gp__thread *th)
 {
-    const double dt = sim->p.dt, hdt = 0.5 * dt, *g = sim->p.gravity;
-    double dmax = 0, dmax2 = 0;
-    for (size_t i = th->part_lo; i < th->part_hi; i++) {
-        const uint8_t kind = sim->kind[i];
-        if (kind == GP_DEM_MOBILE) {
-            const double im = sim->invm[i], iI = sim->invI[i];
-            double *v = sim->v + 3 * i, *w = sim->w + 3 * i, *x = sim->x + 3 * i;
-            const double *f = sim->f + 3 * i, *tq = sim->t + 3 * i;
-            for (int k = 0; k < 3; k++) {
-                v[k] += (f[k] * im + g[k]) * hdt;
-                w[k] += tq[k] * iI * hdt;
-                x[k] += v[k] * dt;
-            }
-        } else if (kind == GP_DEM_DRIVEN) {
-            gp__motion_move(&sim->motions[sim->motion[i]], dt, sim->x + 3 * i, sim->v + 3 * i,
-                            sim->w + 3 * i);
-        } else {
-            continue;
-        }
-        keep_two_largest(disp2(sim, i), &dmax, &dmax2);
-    }
-    th->max_disp2 = dmax;
-    th->max_disp2b = dmax2;
+    kick_drift(sim, th, 0.5 * sim->p.dt, 0);
 }
 
 static void verlet_post(struct gp_dem *sim, struct gp__thread *th)
