@@ -42,9 +42,12 @@ function(gp_add_stage name)
   install(TARGETS gpstage_${name} LIBRARY DESTINATION ${GP_STAGE_INSTALL_DIR})
 endfunction()
 
-# gp_add_test(NAME src... [LIBS libs...] [LABELS labels...] [TIMEOUT s]): a gp_test.h program as a ctest.
+# gp_add_test(NAME src... [LIBS libs...] [LABELS labels...] [TIMEOUT s] [PROCESSORS n]): a gp_test.h
+# program as a ctest. PROCESSORS: the OpenMP threads the test runs, so that `ctest -j` never puts two
+# multi-threaded tests on the same cores (spinning OpenMP barriers on shared cores made a 5 s test
+# take over 900 s on CI).
 function(gp_add_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT;PROCESSORS" "LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PRIVATE ${GP_TEST_INCLUDE_DIR})
   target_link_libraries(${name} PRIVATE ${T_LIBS} gp_warnings m)
@@ -53,6 +56,10 @@ function(gp_add_test name)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
+  if(NOT T_PROCESSORS)
+    set(T_PROCESSORS 1)
+  endif()
   set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}"
+                       PROCESSORS ${T_PROCESSORS}
                        ENVIRONMENT "GRANPIPE_STAGE_PATH=${GP_STAGE_BUILD_DIR}")
 endfunction()

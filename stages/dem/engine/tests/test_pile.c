@@ -23,7 +23,7 @@ static double pile_angle(double mu, size_t *count)
     struct gp_dem_params p;
     gp_dem_params_default(&p);
     p.mu = mu;
-    p.nthreads = 2;
+    p.nthreads = 1;
     p.box_lo[0] = -0.11, p.box_hi[0] = 0.11;
     p.box_lo[1] = 0, p.box_hi[1] = 6 * D, p.periodic[1] = 1;
     p.box_lo[2] = -0.01, p.box_hi[2] = 0.07;

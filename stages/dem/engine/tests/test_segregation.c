@@ -15,7 +15,7 @@ static double run_chute(double d_a, double rho_a, double d_b, double rho_b, doub
     const double Lx = 0.03, Ly = 0.015, th = 24.0 * M_PI / 180;
     struct gp_dem_params p;
     gp_dem_params_default(&p);
-    p.nthreads = 2;
+    p.nthreads = 1;
     p.t_c = 1e-3; /* softer than the paper's 0.5 ms: half the steps */
     p.dt = 5e-5;
     p.box_lo[0] = 0, p.box_hi[0] = Lx, p.periodic[0] = 1;
