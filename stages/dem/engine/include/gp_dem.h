@@ -161,7 +161,7 @@ long gp_dem_index_of(const struct gp_dem *sim, uint32_t id);
 
 /* Per-particle arrays in current order (length 3*count for vectors, interleaved x,y,z; count
  * otherwise). Borrowed: see the conventions. Positions on periodic axes are wrapped into the box
- * at each neighbour-list rebuild and may lie up to skin/2 outside it in between. */
+ * at each neighbour-list rebuild and may lie up to one skin outside it in between. */
 const double *gp_dem_positions(const struct gp_dem *sim);
 const double *gp_dem_velocities(const struct gp_dem *sim);
 const double *gp_dem_omegas(const struct gp_dem *sim);

@@ -3,9 +3,9 @@
  * (Z-order) curve; at every rebuild particles are wrapped into the periodic box, sorted by cell
  * rank (counting sort, stable) so that neighbours are close in memory, and a half neighbour list
  * (partners j > i within r_i + r_j + skin) is built from the 27 surrounding cells. Tangential
- * contact history survives the reordering: before the sort it is gathered keyed by the pair's
- * particle IDs (lower ID first) and looked up again for each new list entry. Also computes the
- * per-thread work partition used by the step.
+ * contact history survives the reordering: the old list is kept, and each new entry finds its
+ * pair there through the sort's permutation. Also computes the per-thread work partition used
+ * by the step.
  */
 #include "dem_int.h"
 
@@ -122,86 +122,74 @@ static int ensure(struct gp_dem *sim, void **p, size_t elem, size_t n)
     return GP_DEM_OK;
 }
 
-/* Is the history h of a list entry with partner j carried over a rebuild (non-zero, partner
- * alive)? The counting and the filling pass of gather_history must agree on it. */
-static inline int carried(const struct gp_dem *sim, const double h[3], uint32_t j)
+/* Make the current list the old one (the rebuild reads the histories from it) and the other
+ * buffer the one to fill. */
+static void lists_swap(struct gp_dem *sim)
 {
-    return !(h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0) && sim->kind[j] != GP__KIND_DEAD;
+#define GP__SWAP(a, b)                                                                             \
+    do {                                                                                           \
+        __typeof__(a) t_ = (a);                                                                    \
+        (a) = (b);                                                                                 \
+        (b) = t_;                                                                                  \
+    } while (0)
+    GP__SWAP(sim->nb_cap, sim->ob_cap);
+    GP__SWAP(sim->nb_start, sim->ob_start);
+    GP__SWAP(sim->nb_j, sim->ob_j);
+    GP__SWAP(sim->nb_img, sim->ob_img);
+    GP__SWAP(sim->nb_hist, sim->ob_hist);
+#undef GP__SWAP
 }
 
-/* Gather the non-zero tangential histories of the current list keyed by the lower particle ID. */
-static int gather_history(struct gp_dem *sim)
+/* Permute the first `live` elements of the arrays a[0..m) (each of elem[r] bytes per element:
+ * 1, 4, 8 or 24; together at most 24) by perm, through the scratch buffer. Each thread of the
+ * calling team gathers and copies back its own block of elements. */
+static void permute_group(struct gp_dem *sim, void *const *a, const size_t *elem, int m,
+                          size_t live)
 {
-    const size_t n = sim->n, nid = sim->next_id;
-    uint32_t *hs = sim->hk_start;
-    memset(hs, 0, (nid + 1) * sizeof *hs);
-    size_t total = 0;
-    for (size_t i = 0; i < n; i++) {
-        if (sim->kind[i] == GP__KIND_DEAD) continue;
-        for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++) {
-            const double *h = sim->nb_hist + 3 * (size_t)k;
-            uint32_t j = sim->nb_j[k];
-            if (!carried(sim, h, j)) continue;
-            uint32_t a = sim->id[i], b = sim->id[j];
-            hs[(a < b ? a : b) + 1]++;
-            total++;
-        }
-    }
-    if (total > sim->hk_cap) {
-        size_t cap = total + total / 2 + 1024;
-        if (ensure(sim, (void **)&sim->hk_hi, sizeof(uint32_t), cap) ||
-            ensure(sim, (void **)&sim->hk_hist, 3 * sizeof(double), cap))
-            return GP_DEM_ENOMEM;
-        sim->hk_cap = cap;
-    }
-    for (size_t q = 0; q < nid; q++) hs[q + 1] += hs[q];
-    for (size_t i = 0; i < n; i++) {
-        if (sim->kind[i] == GP__KIND_DEAD) continue;
-        for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++) {
-            const double *h = sim->nb_hist + 3 * (size_t)k;
-            uint32_t j = sim->nb_j[k];
-            if (!carried(sim, h, j)) continue;
-            uint32_t a = sim->id[i], b = sim->id[j];
-            uint32_t lo = a < b ? a : b, pos = hs[lo]++;
-            double sg = a < b ? 1.0 : -1.0;
-            sim->hk_hi[pos] = a < b ? b : a;
-            for (int c = 0; c < 3; c++) sim->hk_hist[3 * (size_t)pos + c] = sg * h[c];
-        }
-    }
-    for (size_t q = nid; q > 0; q--) hs[q] = hs[q - 1];
-    hs[0] = 0;
-    return GP_DEM_OK;
-}
-
-static void permute_d(struct gp_dem *sim, double *a, int dim, size_t n)
-{
-    double *s = sim->scratch;
+    unsigned char *s = sim->scratch;
     const uint32_t *perm = sim->perm;
-    if (dim == 3) {
-        for (size_t q = 0; q < n; q++) {
-            const double *src = a + 3 * (size_t)perm[q];
-            s[3 * q] = src[0];
-            s[3 * q + 1] = src[1];
-            s[3 * q + 2] = src[2];
+    size_t lo, hi;
+    gp__block(live, &lo, &hi);
+    size_t off = 0;
+    for (int r = 0; r < m; r++) {
+        unsigned char *dst = s + off;
+        const unsigned char *src = a[r];
+        switch (elem[r]) {
+        case 24:
+            for (size_t q = lo; q < hi; q++) memcpy(dst + 24 * q, src + 24 * (size_t)perm[q], 24);
+            break;
+        case 8:
+            for (size_t q = lo; q < hi; q++) memcpy(dst + 8 * q, src + 8 * (size_t)perm[q], 8);
+            break;
+        case 4:
+            for (size_t q = lo; q < hi; q++) memcpy(dst + 4 * q, src + 4 * (size_t)perm[q], 4);
+            break;
+        default:
+            for (size_t q = lo; q < hi; q++) dst[q] = src[perm[q]];
         }
-    } else {
-        for (size_t q = 0; q < n; q++) s[q] = a[perm[q]];
+        off += elem[r] * live;
     }
-    memcpy(a, s, (size_t)dim * n * sizeof(double));
+#pragma omp barrier
+    off = 0;
+    for (int r = 0; r < m; r++) {
+        memcpy((unsigned char *)a[r] + elem[r] * lo, s + off + elem[r] * lo, elem[r] * (hi - lo));
+        off += elem[r] * live;
+    }
+#pragma omp barrier
 }
 
-static void permute_u8(struct gp_dem *sim, uint8_t *a, size_t n)
+/* Every per-particle array into the sorted order (called by all threads of the team). */
+static void permute_all(struct gp_dem *sim, size_t live)
 {
-    uint8_t *s = sim->scratch;
-    for (size_t q = 0; q < n; q++) s[q] = a[sim->perm[q]];
-    memcpy(a, s, n);
-}
-
-static void permute_u32(struct gp_dem *sim, uint32_t *a, size_t n)
-{
-    uint32_t *s = sim->scratch;
-    for (size_t q = 0; q < n; q++) s[q] = a[sim->perm[q]];
-    memcpy(a, s, n * sizeof *a);
+    double *v3[] = {sim->x, sim->v, sim->w, sim->f, sim->t};
+    for (size_t k = 0; k < sizeof v3 / sizeof v3[0]; k++)
+        permute_group(sim, (void *const[]){v3[k]}, (const size_t[]){24}, 1, live);
+    for (int k = 0; k < sim->nwalls; k++)
+        permute_group(sim, (void *const[]){sim->whist[k]}, (const size_t[]){24}, 1, live);
+    permute_group(sim, (void *const[]){sim->rad, sim->invm, sim->invI}, (const size_t[]){8, 8, 8},
+                  3, live);
+    permute_group(sim, (void *const[]){sim->slow, sim->id, sim->sp, sim->kind, sim->motion},
+                  (const size_t[]){8, 4, 1, 1, 1}, 5, live);
 }
 
 /* Cell index c along an axis of n cells: inside, wrapped across a periodic boundary (shift -1 or
@@ -290,23 +278,31 @@ static uint32_t build_row(struct gp_dem *sim, size_t i, struct gp__thread *th)
     return cnt;
 }
 
-/* Copy thread th's scratch rows [a, b) into the list and restore their tangential history. */
+/* Copy thread th's scratch rows [a, b) into the list and carry their tangential history over:
+ * the pair (i, j) was, before the sort, the pair (perm[i], perm[j]), listed in the old list's row
+ * of the lower of the two (rows are short, and in nearly the same order as the new ones). */
 static void place_rows(struct gp_dem *sim, struct gp__thread *th, size_t a, size_t b)
 {
+    const uint32_t *restrict perm = sim->perm, *restrict os = sim->ob_start,
+                             *restrict oj = sim->ob_j;
+    const uint8_t *restrict oimg = sim->ob_img;
+    const double *restrict ohist = sim->ob_hist;
     size_t q = 0;
     for (size_t i = a; i < b; i++) {
-        const uint32_t ida = sim->id[i];
+        const uint32_t io = perm[i];
         for (uint32_t k = sim->nb_start[i]; k < sim->nb_start[i + 1]; k++, q++) {
-            const uint32_t j = th->tmp_j[q];
+            const uint32_t j = th->tmp_j[q], jo = perm[j];
+            const uint32_t lo = io < jo ? io : jo, hi = io < jo ? jo : io;
             uint8_t code = th->tmp_img[q];
             double *h = sim->nb_hist + 3 * (size_t)k;
             h[0] = h[1] = h[2] = 0.0;
-            const uint32_t idb = sim->id[j], lo = ida < idb ? ida : idb, hi = ida < idb ? idb : ida;
-            for (uint32_t e = sim->hk_start[lo]; e < sim->hk_start[lo + 1]; e++) {
-                if (sim->hk_hi[e] != hi) continue;
-                const double sg = ida < idb ? 1.0 : -1.0;
-                for (int c = 0; c < 3; c++) h[c] = sg * sim->hk_hist[3 * (size_t)e + c];
-                code |= 0x80; /* history is set */
+            for (uint32_t e = os[lo]; e < os[lo + 1]; e++) {
+                if (oj[e] != hi) continue;
+                if (oimg[e] & 0x80) { /* a stored history, as seen by the old row's particle */
+                    const double sg = io < jo ? 1.0 : -1.0, *o = ohist + 3 * (size_t)e;
+                    for (int c = 0; c < 3; c++) h[c] = sg * o[c];
+                    if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) code |= 0x80;
+                }
                 break;
             }
             sim->nb_i[k] = (uint32_t)i;
@@ -316,110 +312,130 @@ static void place_rows(struct gp_dem *sim, struct gp__thread *th, size_t a, size
     }
 }
 
+/* Wrap particle i's periodic coordinates into [lo, hi). */
+static inline void wrap(struct gp_dem *sim, size_t i)
+{
+    for (int k = 0; k < 3; k++) {
+        if (!sim->p.periodic[k]) continue;
+        const double lo = sim->p.box_lo[k], len = sim->grid.len[k], hi = sim->p.box_hi[k];
+        double u = sim->x[3 * i + k];
+        if (u < lo || u >= hi) {
+            u -= len * floor((u - lo) / len);
+            if (u >= hi) u -= len;
+            if (u < lo) u = lo;
+            sim->x[3 * i + k] = u;
+        }
+    }
+}
+
+/* Stable counting sort of the particles by key (cell rank; dead particles have key ncells and go
+ * last) into perm; grid.start gets each ranked cell's first particle. Returns the live count. */
+static size_t sort_by_key(struct gp_dem *sim)
+{
+    const size_t n = sim->n, nc = sim->grid.ncells;
+    uint32_t *start = sim->grid.start, *key = sim->key;
+    memset(start, 0, (nc + 2) * sizeof *start);
+    for (size_t i = 0; i < n; i++) start[key[i] + 1]++;
+    for (size_t r = 0; r <= nc; r++) start[r + 1] += start[r];
+    for (size_t i = 0; i < n; i++) sim->perm[start[key[i]]++] = (uint32_t)i;
+    for (size_t r = nc + 1; r > 0; r--) start[r] = start[r - 1];
+    start[0] = 0;
+    for (size_t i = 0; i < n; i++)
+        if (sim->kind[i] == GP__KIND_DEAD) sim->index_of[sim->id[i]] = -1;
+    return start[nc];
+}
+
+/* Row offsets of the new list from the row counts, and room for it; nonzero when out of memory
+ * or past 2^32 entries. */
+static int list_offsets(struct gp_dem *sim, size_t live)
+{
+    int fail = 0;
+    for (int u = 0; u < sim->nthreads; u++) fail |= sim->th[u].tmp_err;
+    size_t total = 0;
+    for (size_t i = 0; i < live; i++) {
+        sim->nb_start[i] = (uint32_t)total;
+        total += sim->row_count[i];
+    }
+    sim->nb_start[live] = (uint32_t)total;
+    if (fail || total > UINT32_MAX) return 1;
+    const size_t cap = total + total / 4 + 1024;
+    if (total > sim->nb_cap) {
+        if (ensure(sim, (void **)&sim->nb_j, sizeof(uint32_t), cap) ||
+            ensure(sim, (void **)&sim->nb_img, 1, cap) ||
+            ensure(sim, (void **)&sim->nb_hist, 3 * sizeof(double), cap))
+            return 1;
+        sim->nb_cap = cap;
+    }
+    if (total > sim->ni_cap) {
+        if (ensure(sim, (void **)&sim->nb_i, sizeof(uint32_t), cap)) return 1;
+        sim->ni_cap = cap;
+    }
+    return 0;
+}
+
+/* The rebuild runs in one parallel region: each thread wraps and keys, permutes, builds rows of,
+ * marks walls of and partitions its own block of particles; the sort and the row offsets are
+ * serial (single). Rows are independent of each other, so the list does not depend on the
+ * thread count. */
 int gp__rebuild(struct gp_dem *sim)
 {
     int rc = gp__ensure_ids(sim, (size_t)sim->next_id + 1);
     if (!rc) rc = gp__ensure_particles(sim, sim->n + 1);
-    if (!rc) rc = gather_history(sim);
     if (rc) return rc;
-    const struct gp__grid *g = &sim->grid;
-    const size_t n = sim->n, nc = g->ncells;
-    double *x = sim->x;
-
-    /* wrap periodic axes into [lo, hi) */
-    for (int k = 0; k < 3; k++) {
-        if (!sim->p.periodic[k]) continue;
-        const double lo = sim->p.box_lo[k], len = g->len[k], hi = sim->p.box_hi[k];
-        for (size_t i = 0; i < n; i++) {
-            double u = x[3 * i + k];
-            if (u < lo || u >= hi) {
-                u -= len * floor((u - lo) / len);
-                if (u >= hi) u -= len;
-                if (u < lo) u = lo;
-                x[3 * i + k] = u;
-            }
-        }
-    }
-    /* counting sort by Morton cell rank; dead particles (key nc) go last */
-    uint32_t *start = g->start;
-    memset(start, 0, (nc + 2) * sizeof *start);
-    for (size_t i = 0; i < n; i++) {
-        int c[3];
-        uint32_t key = sim->kind[i] == GP__KIND_DEAD ? (uint32_t)nc
-                                                     : g->rank[gp__cell_linear(sim, x + 3 * i, c)];
-        sim->key[i] = key;
-        start[key + 1]++;
-    }
-    for (size_t r = 0; r <= nc; r++) start[r + 1] += start[r];
-    for (size_t i = 0; i < n; i++) sim->perm[start[sim->key[i]]++] = (uint32_t)i;
-    for (size_t r = nc + 1; r > 0; r--) start[r] = start[r - 1];
-    start[0] = 0;
-    const size_t live = start[nc];
-
-    for (size_t i = 0; i < n; i++)
-        if (sim->kind[i] == GP__KIND_DEAD) sim->index_of[sim->id[i]] = -1;
-    permute_d(sim, sim->x, 3, live);
-    permute_d(sim, sim->v, 3, live);
-    permute_d(sim, sim->w, 3, live);
-    permute_d(sim, sim->f, 3, live);
-    permute_d(sim, sim->t, 3, live);
-    permute_d(sim, sim->rad, 1, live);
-    permute_d(sim, sim->invm, 1, live);
-    permute_d(sim, sim->invI, 1, live);
-    permute_d(sim, sim->slow, 1, live);
-    for (int k = 0; k < sim->nwalls; k++) permute_d(sim, sim->whist[k], 3, live);
-    permute_u8(sim, sim->sp, live);
-    permute_u8(sim, sim->kind, live);
-    permute_u8(sim, sim->motion, live);
-    permute_u32(sim, sim->id, live);
-    sim->n = live;
-    for (size_t i = 0; i < live; i++) sim->index_of[sim->id[i]] = (int32_t)i;
-    memcpy(sim->x0, sim->x, 3 * live * sizeof(double));
-
-    /* neighbour list: each thread builds the rows of its particle range into its scratch (in
-     * one pass), then the rows are placed at their prefix-sum offsets. Rows are independent, so
-     * the list does not depend on the thread count. */
-    const int T = sim->nthreads;
-    uint32_t *cnt = sim->row_count;
-    int fail = 0;
-#pragma omp parallel num_threads(T)
+    lists_swap(sim);
+    const size_t n = sim->n, nc = sim->grid.ncells;
+    size_t live = 0;
+    int fail = 0, map_fail = 0;
+#pragma omp parallel num_threads(sim->nthreads)
     {
-        const int t = omp_get_thread_num();
-        struct gp__thread *th = &sim->th[t];
-        const size_t a = live * (size_t)t / (size_t)T, b = live * (size_t)(t + 1) / (size_t)T;
+        struct gp__thread *th = &sim->th[omp_get_thread_num()];
+        size_t a, b;
+        gp__block(n, &a, &b);
+        for (size_t i = a; i < b; i++) {
+            int c[3];
+            wrap(sim, i);
+            sim->key[i] = sim->kind[i] == GP__KIND_DEAD
+                              ? (uint32_t)nc
+                              : sim->grid.rank[gp__cell_linear(sim, sim->x + 3 * i, c)];
+        }
+#pragma omp barrier
+#pragma omp single
+        live = sort_by_key(sim);
+        permute_all(sim, live);
+        gp__block(live, &a, &b);
+        for (size_t i = a; i < b; i++) {
+            sim->index_of[sim->id[i]] = (int32_t)i;
+            memcpy(sim->x0 + 3 * i, sim->x + 3 * i, 3 * sizeof(double));
+        }
+        /* every thread builds the rows of its block into its scratch, then places them at
+         * their offsets */
         th->tmp_used = 0;
         th->tmp_err = 0;
-        for (size_t i = a; i < b; i++) cnt[i] = build_row(sim, i, th);
+        for (size_t i = a; i < b; i++) sim->row_count[i] = build_row(sim, i, th);
 #pragma omp barrier
 #pragma omp single
         {
-            size_t total = 0;
-            for (int u = 0; u < T; u++) fail |= sim->th[u].tmp_err;
-            for (size_t i = 0; i < live; i++) {
-                sim->nb_start[i] = (uint32_t)total;
-                total += cnt[i];
-            }
-            sim->nb_start[live] = (uint32_t)total;
-            if (total > UINT32_MAX) fail = 1;
-            if (!fail && total > sim->nb_cap) {
-                size_t cap = total + total / 4 + 1024;
-                if (ensure(sim, (void **)&sim->nb_i, sizeof(uint32_t), cap) ||
-                    ensure(sim, (void **)&sim->nb_j, sizeof(uint32_t), cap) ||
-                    ensure(sim, (void **)&sim->nb_img, 1, cap) ||
-                    ensure(sim, (void **)&sim->nb_hist, 3 * sizeof(double), cap))
-                    fail = 1;
-                else
-                    sim->nb_cap = cap;
+            sim->n = live;
+            fail = list_offsets(sim, live);
+        }
+        if (!fail) {
+            place_rows(sim, th, a, b);
+            gp__walls_mark(sim, sim->x);
+#pragma omp barrier
+            if (gp__partition(sim)) {
+#pragma omp atomic write
+                map_fail = 1;
             }
         }
-        if (!fail) place_rows(sim, th, a, b);
     }
-    if (fail) return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the neighbour list");
-
-    gp__walls_mark(sim, sim->x);
+    if (fail) { /* an empty list, so that the next rebuild's old list is valid */
+        memset(sim->nb_start, 0, (live + 1) * sizeof *sim->nb_start);
+        sim->need_rebuild = 1;
+        return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the neighbour list");
+    }
     sim->rebuilds++;
     sim->need_rebuild = 0;
-    if (gp__partition(sim)) return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the buffer map");
+    if (map_fail) return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the buffer map");
     return GP_DEM_OK;
 }
 
@@ -448,67 +464,89 @@ static size_t lower_bound(const uint32_t *pre, size_t lo, size_t n, double targe
  * stored history (measured: a touching pair costs about 2.5 separation tests; rows cost nothing
  * of their own, the pair pass runs over the entries flat). Particles:
  * 2 per mobile particle + 3 if it tests walls, 1 per driven one. The cumulative weights use the
- * key and row_count scratch arrays (free after the rebuild). Deterministic: depends only on the
- * list and the particle kinds. */
+ * row_count and key scratch arrays (free after the rebuild). Deterministic: depends only on the
+ * list and the particle kinds. Called by every thread of a team (the rebuild's) or outside one. */
 int gp__partition(struct gp_dem *sim)
 {
     const int T = sim->nthreads;
     const size_t n = sim->n;
     const uint32_t *st = sim->nb_start;
     uint32_t *pw = sim->row_count, *qw = sim->key;
-    uint32_t accp = 0, accq = 0;
-    for (size_t i = 0; i < n; i++) {
-        pw[i] = accp;
-        qw[i] = accq;
+    size_t a, b;
+    gp__block(n, &a, &b);
+    for (size_t i = a; i < b; i++) {
         uint32_t h = 0;
         for (uint32_t k = st[i]; k < st[i + 1]; k++) h += sim->nb_img[k] >> 7;
-        accp += 2 * (st[i + 1] - st[i]) + 5 * h;
-        accq +=
+        pw[i] = 2 * (st[i + 1] - st[i]) + 5 * h;
+        qw[i] =
             sim->kind[i] == GP_DEM_MOBILE ? 2 + 3 * sim->wnear[i] : sim->kind[i] == GP_DEM_DRIVEN;
     }
-    pw[n] = accp;
-    qw[n] = accq;
-    size_t lo = 0, plo = 0;
-    for (int t = 0; t < T; t++) {
-        struct gp__thread *th = &sim->th[t];
-        size_t hi = t == T - 1 ? n : lower_bound(pw, lo, n, (double)accp * (t + 1) / T);
-        size_t phi = t == T - 1 ? n : lower_bound(qw, plo, n, (double)accq * (t + 1) / T);
-        th->pair_lo = th->buf_lo = lo;
-        th->pair_hi = th->buf_hi = hi;
-        th->part_lo = plo;
-        th->part_hi = phi;
-        lo = hi;
-        plo = phi;
+#pragma omp barrier
+#pragma omp single
+    {
+        uint32_t accp = 0, accq = 0;
+        for (size_t i = 0; i < n; i++) {
+            const uint32_t cp = pw[i], cq = qw[i];
+            pw[i] = accp;
+            qw[i] = accq;
+            accp += cp;
+            accq += cq;
+        }
+        pw[n] = accp;
+        qw[n] = accq;
+        size_t lo = 0, plo = 0;
+        for (int t = 0; t < T; t++) {
+            struct gp__thread *th = &sim->th[t];
+            size_t hi = t == T - 1 ? n : lower_bound(pw, lo, n, (double)accp * (t + 1) / T);
+            size_t phi = t == T - 1 ? n : lower_bound(qw, plo, n, (double)accq * (t + 1) / T);
+            th->pair_lo = th->buf_lo = lo;
+            th->pair_hi = th->buf_hi = hi;
+            th->part_lo = plo;
+            th->part_hi = phi;
+            lo = hi;
+            plo = phi;
+        }
     }
     return gp__buffers_map(sim);
+}
+
+/* Thread t's partners beyond its rows, each once, into its foreign list, their bit t set. */
+static int map_foreign(struct gp_dem *sim, int t)
+{
+    struct gp__thread *th = &sim->th[t];
+    const uint64_t bit = (uint64_t)1 << t;
+    th->n_foreign = 0;
+    for (uint32_t k = sim->nb_start[th->pair_lo]; k < sim->nb_start[th->pair_hi]; k++) {
+        const uint32_t j = sim->nb_j[k];
+        /* only thread t sets bit t: a relaxed load sees its own marks */
+        if (__atomic_load_n(&sim->bufmask[j], __ATOMIC_RELAXED) & bit) continue;
+        if (th->n_foreign == th->foreign_cap) {
+            size_t cap = th->foreign_cap ? 2 * th->foreign_cap : 1024;
+            uint32_t *f = realloc(th->foreign, cap * sizeof *f);
+            if (!f) return GP_DEM_ENOMEM;
+            th->foreign = f;
+            th->foreign_cap = cap;
+        }
+        th->foreign[th->n_foreign++] = j;
+        __atomic_fetch_or(&sim->bufmask[j], bit, __ATOMIC_RELAXED);
+    }
+    return GP_DEM_OK;
 }
 
 /* Which thread buffers hold which particles: a thread's buffer holds its rows and the partners
  * of its rows beyond them (foreign), listed once each. The pair pass zeroes only those, and the
  * reduction reads only the buffers that hold a particle (a dense range up to the farthest
- * partner would make each thread zero, and the others read, lines it never wrote). */
+ * partner would make each thread zero, and the others read, lines it never wrote). Called by
+ * every thread of a team (thread t maps buffers t, t + team size, ...; the team's end
+ * synchronises) or outside one. */
 int gp__buffers_map(struct gp_dem *sim)
 {
-    const size_t n = sim->n;
-    if (n) memset(sim->bufmask, 0, n * sizeof *sim->bufmask);
-    for (int t = 0; t < sim->nthreads; t++) {
-        struct gp__thread *th = &sim->th[t];
-        const uint64_t bit = (uint64_t)1 << t;
-        for (size_t i = th->pair_lo; i < th->pair_hi; i++) sim->bufmask[i] |= bit;
-        th->n_foreign = 0;
-        for (uint32_t k = sim->nb_start[th->pair_lo]; k < sim->nb_start[th->pair_hi]; k++) {
-            const uint32_t j = sim->nb_j[k];
-            if (sim->bufmask[j] & bit) continue; /* a row of its own, or listed already */
-            if (th->n_foreign == th->foreign_cap) {
-                size_t cap = th->foreign_cap ? 2 * th->foreign_cap : 1024;
-                uint32_t *f = realloc(th->foreign, cap * sizeof *f);
-                if (!f) return GP_DEM_ENOMEM;
-                th->foreign = f;
-                th->foreign_cap = cap;
-            }
-            th->foreign[th->n_foreign++] = j;
-            sim->bufmask[j] |= bit;
-        }
-    }
-    return GP_DEM_OK;
+    const int me = omp_get_thread_num(), nt = omp_get_num_threads();
+    for (int t = me; t < sim->nthreads; t += nt) /* every particle is the row of one thread */
+        for (size_t i = sim->th[t].pair_lo; i < sim->th[t].pair_hi; i++)
+            sim->bufmask[i] = (uint64_t)1 << t;
+#pragma omp barrier
+    int rc = GP_DEM_OK;
+    for (int t = me; t < sim->nthreads; t += nt) rc |= map_foreign(sim, t);
+    return rc;
 }

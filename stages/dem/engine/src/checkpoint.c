@@ -193,7 +193,7 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
         }
     }
     sim->nwalls = nw;
-    sim->nb_cap = nb + nb / 4 + 1024;
+    sim->nb_cap = sim->ni_cap = nb + nb / 4 + 1024;
     sim->nb_i = malloc(sim->nb_cap * sizeof(uint32_t));
     sim->nb_j = malloc(sim->nb_cap * sizeof(uint32_t));
     sim->nb_img = malloc(sim->nb_cap);

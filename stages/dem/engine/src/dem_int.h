@@ -11,6 +11,7 @@
 
 #include "gp_dem.h"
 
+#include <omp.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -142,22 +143,27 @@ struct gp_dem {
 
     /* neighbour list (half list, CSR): row i holds partners j > i */
     size_t nb_cap;
-    uint32_t *nb_start;  /* [cap + 1] */
-    uint32_t *nb_i;      /* [nb_cap] row of each entry (not state: from nb_start) */
-    uint32_t *nb_j;      /* [nb_cap] */
-    uint8_t *nb_img;     /* [nb_cap] periodic image code (sx+1) + 3 (sy+1) + 9 (sz+1) */
-    double *nb_hist;     /* [3 nb_cap] tangential spring of pair (i, j) as seen by i */
+    uint32_t *nb_start; /* [cap + 1] */
+    uint32_t *nb_j;     /* [nb_cap] */
+    uint8_t *nb_img;    /* [nb_cap] periodic image code (sx+1) + 3 (sy+1) + 9 (sz+1); bit 7:
+                           the pair has a stored history */
+    double *nb_hist;    /* [3 nb_cap] tangential spring of pair (i, j) as seen by i */
+    uint32_t *nb_i;     /* [ni_cap] row of each entry (not state: from nb_start) */
+    size_t ni_cap;
     double shift[27][3]; /* image code -> shift added to x_j */
 
-    /* history carried over a rebuild, keyed by the lower particle ID */
-    size_t hk_cap;
-    uint32_t *hk_start; /* [id_cap + 1] */
-    uint32_t *hk_hi;    /* [hk_cap] partner (higher) ID */
-    double *hk_hist;    /* [3 hk_cap] history as seen by the lower ID */
+    /* The list before the last rebuild, in the particle order before its sort (perm maps the new
+     * order to it): the rebuild looks each new pair's history up there, and the next rebuild
+     * swaps the two lists (not state). */
+    size_t ob_cap;
+    uint32_t *ob_start; /* [cap + 1] */
+    uint32_t *ob_j;     /* [ob_cap] */
+    uint8_t *ob_img;    /* [ob_cap] */
+    double *ob_hist;    /* [3 ob_cap] */
 
     struct gp__grid grid;
     void *scratch;       /* [cap * 24 bytes] permutation scratch */
-    uint32_t *perm;      /* [cap] */
+    uint32_t *perm;      /* [cap] new index -> index before the last rebuild's sort */
     uint32_t *key;       /* [cap] sort key of each particle */
     uint32_t *row_count; /* [cap + 1] per-row counts during the neighbour build */
 
@@ -211,11 +217,21 @@ void gp__walls_apply(struct gp_dem *sim, size_t i, double f[3], double tq[3]);
 void gp__walls_mark(struct gp_dem *sim, const double *pos);
 void gp__motion_move(const struct gp__motion *m, double dt, double x[3], double v[3], double w[3]);
 
+/* The calling thread's share [lo, hi) of n items, in thread order (all of them outside a
+ * parallel region). Functions that use it are called by every thread of a team. */
+static inline void gp__block(size_t n, size_t *lo, size_t *hi)
+{
+    const size_t t = (size_t)omp_get_thread_num(), T = (size_t)omp_get_num_threads();
+    *lo = n * t / T;
+    *hi = n * (t + 1) / T;
+}
+
 /* ---- cells.c ---- */
 int gp__grid_setup(struct gp_dem *sim);
 int gp__rebuild(struct gp_dem *sim);
 int gp__rebuild_now(struct gp_dem *sim);
 void gp__list_rows(struct gp_dem *sim);
+/* The thread partition and the buffer map; called by every thread of a team or outside one. */
 int gp__partition(struct gp_dem *sim);
 int gp__buffers_map(struct gp_dem *sim);
 size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3]);

@@ -119,7 +119,7 @@ void gp_dem_destroy(struct gp_dem *sim)
 {
     if (!sim) return;
     double **d[] = {&sim->x,   &sim->v,    &sim->w,    &sim->f,    &sim->t,       &sim->x0,
-                    &sim->rad, &sim->invm, &sim->invI, &sim->slow, &sim->nb_hist, &sim->hk_hist};
+                    &sim->rad, &sim->invm, &sim->invI, &sim->slow, &sim->nb_hist, &sim->ob_hist};
     for (size_t k = 0; k < sizeof d / sizeof d[0]; k++) free(*d[k]);
     for (int k = 0; k < GP_DEM_MAX_WALLS; k++) free(sim->whist[k]);
     for (int k = 0; k < 64; k++) {
@@ -139,8 +139,9 @@ void gp_dem_destroy(struct gp_dem *sim)
     free(sim->nb_i);
     free(sim->nb_j);
     free(sim->nb_img);
-    free(sim->hk_start);
-    free(sim->hk_hi);
+    free(sim->ob_start);
+    free(sim->ob_j);
+    free(sim->ob_img);
     free(sim->grid.rank);
     free(sim->grid.start);
     free(sim->scratch);
@@ -183,6 +184,7 @@ int gp__ensure_particles(struct gp_dem *sim, size_t n)
     if (!rc) rc = grow((void **)&sim->bufmask, sizeof(uint64_t), cap);
     if (!rc) rc = grow((void **)&sim->id, sizeof(uint32_t), cap);
     if (!rc) rc = grow((void **)&sim->nb_start, sizeof(uint32_t), cap + 1);
+    if (!rc) rc = grow((void **)&sim->ob_start, sizeof(uint32_t), cap + 1);
     if (!rc) rc = grow((void **)&sim->row_count, sizeof(uint32_t), cap + 1);
     if (!rc) rc = grow((void **)&sim->perm, sizeof(uint32_t), cap);
     if (!rc) rc = grow((void **)&sim->key, sizeof(uint32_t), cap + 1);
@@ -203,8 +205,7 @@ int gp__ensure_ids(struct gp_dem *sim, size_t n)
     if (n <= sim->id_cap) return GP_DEM_OK;
     size_t cap = sim->id_cap ? sim->id_cap : 256;
     while (cap < n) cap *= 2;
-    if (grow((void **)&sim->index_of, sizeof(int32_t), cap) ||
-        grow((void **)&sim->hk_start, sizeof(uint32_t), cap + 1))
+    if (grow((void **)&sim->index_of, sizeof(int32_t), cap))
         return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the id table to %zu", cap);
     for (size_t k = sim->id_cap; k < cap; k++) sim->index_of[k] = -1;
     sim->id_cap = cap;
@@ -448,10 +449,10 @@ int gp__resolve(struct gp_dem *sim)
 size_t gp__bytes(const struct gp_dem *sim)
 {
     size_t c = sim->cap;
-    size_t b = c * (6 * 24 + 4 * 8 + 3 + 4)   /* state */
-               + (c + 1) * 8 + c * 8 + c * 24 /* nb_start, row_count, perm, key, scratch */
-               + (size_t)sim->nwalls * c * 24 + (size_t)sim->nthreads * c * 48 + sim->id_cap * 8 +
-               sim->nb_cap * (4 + 4 + 1 + 24) + sim->hk_cap * (4 + 24) + sim->grid.ncells * 8 +
+    size_t b = c * (6 * 24 + 4 * 8 + 3 + 4)    /* state */
+               + (c + 1) * 12 + c * 8 + c * 24 /* nb/ob_start, row_count, perm, key, scratch */
+               + (size_t)sim->nwalls * c * 24 + (size_t)sim->nthreads * c * 48 + sim->id_cap * 4 +
+               (sim->nb_cap + sim->ob_cap) * (4 + 1 + 24) + sim->ni_cap * 4 + sim->grid.ncells * 8 +
                c * 8 /* bufmask */ + sizeof *sim;
     for (int t = 0; t < sim->nthreads; t++) b += sim->th[t].foreign_cap * 4;
     return b;

@@ -79,11 +79,14 @@ void gp__walls_apply(struct gp_dem *sim, size_t i, double f[3], double tq[3])
 
 /* Flag the mobile particles within skin of a wall (static geometry) or of any moving plane; clear
  * the wall history of the others (they cannot touch a wall before the next rebuild, because no
- * particle moves more than skin/2 between rebuilds). */
+ * particle moves more than skin between rebuilds). Called by every thread of a team (each marks
+ * its block) or outside one. */
 void gp__walls_mark(struct gp_dem *sim, const double *pos)
 {
     const double skin = sim->p.skin;
-    for (size_t i = 0; i < sim->n; i++) {
+    size_t lo, hi;
+    gp__block(sim->n, &lo, &hi);
+    for (size_t i = lo; i < hi; i++) {
         int near = 0;
         for (int k = 0; k < sim->nwalls && !near; k++) {
             const struct gp__wall *w = &sim->walls[k];
