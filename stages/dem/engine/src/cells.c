@@ -460,54 +460,80 @@ static size_t lower_bound(const uint32_t *pre, size_t lo, size_t n, double targe
     return a;
 }
 
-/* Split the work among threads by estimated cost. Pair rows: 2 per entry + 5 per entry with a
- * stored history (measured: a touching pair costs about 2.5 separation tests; rows cost nothing
- * of their own, the pair pass runs over the entries flat). Particles:
- * 2 per mobile particle + 3 if it tests walls, 1 per driven one. The cumulative weights use the
- * row_count and key scratch arrays (free after the rebuild). Deterministic: depends only on the
- * list and the particle kinds. Called by every thread of a team (the rebuild's) or outside one. */
+/* Exclusive prefix sums of w[0..n) in place, the total in w[n]. */
+static void prefix_sums(uint32_t *w, size_t n)
+{
+    uint32_t acc = 0;
+    for (size_t i = 0; i < n; i++) {
+        const uint32_t c = w[i];
+        w[i] = acc;
+        acc += c;
+    }
+    w[n] = acc;
+}
+
+/* Split the prefix-summed weights w[0..n] into T ranges of equal weight: range t is
+ * [cut[t], cut[t + 1]). */
+static void split(const uint32_t *w, size_t n, int T, size_t *cut)
+{
+    cut[0] = 0;
+    for (int t = 1; t < T; t++) cut[t] = lower_bound(w, cut[t - 1], n, (double)w[n] * t / T);
+    cut[T] = n;
+}
+
+/* Split the work among threads by estimated cost (weights measured on the tumbler benchmark).
+ * Pair rows: 2 per entry + 5 per entry with a stored history (a touching pair costs about 2.5
+ * separation tests; rows cost nothing of their own, the pair pass runs over the entries flat).
+ * Particles (integration pass): 2 per mobile particle + 3 if it tests walls, 1 per driven one,
+ * and GP__FOREIGN_COST more for each other thread's buffer that holds it (its buffer entries and
+ * its position and velocities cross between cores every step; 32 against 0: +2 % at 2 threads).
+ * The rows are split first, the particles once the buffer map is known. The cumulative weights
+ * use the row_count and key scratch arrays (free after the rebuild). Deterministic: depends only
+ * on the list and the particle kinds. Called by every thread of a team (the rebuild's) or outside
+ * one. */
+#define GP__FOREIGN_COST 32
 int gp__partition(struct gp_dem *sim)
 {
     const int T = sim->nthreads;
     const size_t n = sim->n;
     const uint32_t *st = sim->nb_start;
     uint32_t *pw = sim->row_count, *qw = sim->key;
-    size_t a, b;
+    size_t a, b, cut[65];
     gp__block(n, &a, &b);
     for (size_t i = a; i < b; i++) {
         uint32_t h = 0;
         for (uint32_t k = st[i]; k < st[i + 1]; k++) h += sim->nb_img[k] >> 7;
         pw[i] = 2 * (st[i + 1] - st[i]) + 5 * h;
-        qw[i] =
-            sim->kind[i] == GP_DEM_MOBILE ? 2 + 3 * sim->wnear[i] : sim->kind[i] == GP_DEM_DRIVEN;
     }
 #pragma omp barrier
 #pragma omp single
     {
-        uint32_t accp = 0, accq = 0;
-        for (size_t i = 0; i < n; i++) {
-            const uint32_t cp = pw[i], cq = qw[i];
-            pw[i] = accp;
-            qw[i] = accq;
-            accp += cp;
-            accq += cq;
-        }
-        pw[n] = accp;
-        qw[n] = accq;
-        size_t lo = 0, plo = 0;
+        prefix_sums(pw, n);
+        split(pw, n, T, cut);
         for (int t = 0; t < T; t++) {
-            struct gp__thread *th = &sim->th[t];
-            size_t hi = t == T - 1 ? n : lower_bound(pw, lo, n, (double)accp * (t + 1) / T);
-            size_t phi = t == T - 1 ? n : lower_bound(qw, plo, n, (double)accq * (t + 1) / T);
-            th->pair_lo = th->buf_lo = lo;
-            th->pair_hi = th->buf_hi = hi;
-            th->part_lo = plo;
-            th->part_hi = phi;
-            lo = hi;
-            plo = phi;
+            sim->th[t].pair_lo = sim->th[t].buf_lo = cut[t];
+            sim->th[t].pair_hi = sim->th[t].buf_hi = cut[t + 1];
         }
     }
-    return gp__buffers_map(sim);
+    int rc = gp__buffers_map(sim);
+#pragma omp barrier
+    for (size_t i = a; i < b; i++) {
+        const int held = __builtin_popcountll(sim->bufmask[i]);
+        qw[i] = sim->kind[i] == GP_DEM_MOBILE
+                    ? 2 + 3 * sim->wnear[i] + GP__FOREIGN_COST * (uint32_t)(held - 1)
+                    : sim->kind[i] == GP_DEM_DRIVEN;
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+        prefix_sums(qw, n);
+        split(qw, n, T, cut);
+        for (int t = 0; t < T; t++) {
+            sim->th[t].part_lo = cut[t];
+            sim->th[t].part_hi = cut[t + 1];
+        }
+    }
+    return rc;
 }
 
 /* Thread t's partners beyond its rows, each once, into its foreign list, their bit t set. */
