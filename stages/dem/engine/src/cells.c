@@ -1,7 +1,11 @@
 /*
- * cells.c: the cell grid and the neighbour-list rebuild. Cells are ranked along a Morton
- * (Z-order) curve; at every rebuild particles are wrapped into the periodic box, sorted by cell
- * rank (counting sort, stable) so that neighbours are close in memory, and a half neighbour list
+ * cells.c: the cell grid and the neighbour-list rebuild. Cells are ranked in lexicographic
+ * order, the axis with the most cells outermost and the one with the fewest innermost, so that
+ * the cells around any cell lie within two slabs of the outer axis (measured against a Morton
+ * curve: equal at 3e3 particles, +4 % at 1.3e4, +18 % at 1e5 on one thread, and a split between
+ * threads is a plane: +17 % at two threads); at every rebuild particles are wrapped into the
+ * periodic box, sorted by cell rank (counting sort, stable) so that neighbours are close in
+ * memory, and a half neighbour list
  * (partners j > i within r_i + r_j + skin) is built from the 27 surrounding cells. Tangential
  * contact history survives the reordering: the old list is kept, and each new entry finds its
  * pair there through the sort's permutation. Also computes the per-thread work partition used
@@ -13,28 +17,6 @@
 #include <omp.h>
 #include <stdlib.h>
 #include <string.h>
-
-static uint64_t spread3(uint64_t v)
-{
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffULL;
-    v = (v | v << 16) & 0x1f0000ff0000ffULL;
-    v = (v | v << 8) & 0x100f00f00f00f00fULL;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-    v = (v | v << 2) & 0x1249249249249249ULL;
-    return v;
-}
-
-struct cell_code {
-    uint64_t code;
-    uint32_t lin;
-};
-
-static int cmp_code(const void *a, const void *b)
-{
-    const struct cell_code *x = a, *y = b;
-    return x->code < y->code ? -1 : x->code > y->code;
-}
 
 int gp__grid_setup(struct gp_dem *sim)
 {
@@ -69,26 +51,30 @@ int gp__grid_setup(struct gp_dem *sim)
     }
     if (nc > (size_t)1 << 28)
         return gp__error(sim, GP_DEM_EINVAL, "cell grid of %zu cells is too large", nc);
-    struct cell_code *cc = malloc(nc * sizeof *cc);
     uint32_t *rank = malloc(nc * sizeof *rank);
     uint32_t *start = malloc((nc + 2) * sizeof *start);
-    if (!cc || !rank || !start) {
-        free(cc);
+    if (!rank || !start) {
         free(rank);
         free(start);
         return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate a grid of %zu cells", nc);
     }
+    /* axes nested by increasing cell count (ties: lower axis inner): ax[0] varies fastest */
+    int ax[3] = {0, 1, 2};
+    for (int pass = 0; pass < 2; pass++)
+        for (int q = 0; q < 2; q++)
+            if (g->n[ax[q]] > g->n[ax[q + 1]]) {
+                const int t = ax[q];
+                ax[q] = ax[q + 1];
+                ax[q + 1] = t;
+            }
     for (int cz = 0; cz < g->n[2]; cz++)
         for (int cy = 0; cy < g->n[1]; cy++)
             for (int cx = 0; cx < g->n[0]; cx++) {
-                size_t lin = (size_t)cx + (size_t)g->n[0] * ((size_t)cy + (size_t)g->n[1] * cz);
-                cc[lin].code =
-                    spread3((uint64_t)cx) | spread3((uint64_t)cy) << 1 | spread3((uint64_t)cz) << 2;
-                cc[lin].lin = (uint32_t)lin;
+                const size_t c[3] = {(size_t)cx, (size_t)cy, (size_t)cz};
+                const size_t lin = c[0] + (size_t)g->n[0] * (c[1] + (size_t)g->n[1] * c[2]);
+                rank[lin] = (uint32_t)(c[ax[0]] + (size_t)g->n[ax[0]] *
+                                                      (c[ax[1]] + (size_t)g->n[ax[1]] * c[ax[2]]));
             }
-    qsort(cc, nc, sizeof *cc, cmp_code);
-    for (size_t r = 0; r < nc; r++) rank[cc[r].lin] = (uint32_t)r;
-    free(cc);
     free(g->rank);
     free(g->start);
     g->rank = rank;

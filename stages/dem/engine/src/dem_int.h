@@ -69,14 +69,15 @@ struct gp__feed {
     double fed[GP_DEM_MAX_SPECIES]; /* solid volume fed per mix entry [m^3] */
 };
 
-/* The cell grid (cells.c). Cells are ranked along a Morton curve; particles are sorted by rank. */
+/* The cell grid (cells.c). Cells are ranked in lexicographic order, the axis with the most cells
+ * outermost; particles are sorted by rank. */
 struct gp__grid {
     int n[3];    /* cells per axis */
     double h[3]; /* cell size per axis */
     double inv_h[3];
     double len[3]; /* box length per axis */
     size_t ncells;
-    uint32_t *rank;  /* [ncells] Morton rank of the cell with linear index cx + n0 (cy + n1 cz) */
+    uint32_t *rank;  /* [ncells] rank of the cell with linear index cx + n0 (cy + n1 cz) */
     uint32_t *start; /* [ncells + 1] first sorted particle of each ranked cell */
 };
 
