@@ -6,10 +6,12 @@
  * threads is a plane: +17 % at two threads); at every rebuild particles are wrapped into the
  * periodic box, sorted by cell rank (counting sort, stable) so that neighbours are close in
  * memory, and a half neighbour list
- * (partners j > i within r_i + r_j + skin) is built from the 27 surrounding cells. Tangential
- * contact history survives the reordering: the old list is kept, and each new entry finds its
- * pair there through the sort's permutation. Also computes the per-thread work partition used
- * by the step.
+ * (partners j > i within r_i + r_j + skin) is built from the 27 surrounding cells, searched as
+ * runs of consecutive particles (9 runs of 3 cells along the innermost axis, once per cell: rebuild
+ * -15 to -24 % against a search cell by cell, and rows come out with partners ascending).
+ * Tangential contact history survives the reordering: the old list is kept, and each new entry
+ * finds its pair there through the sort's permutation. Also computes the per-thread work partition
+ * used by the step.
  */
 #include "dem_int.h"
 
@@ -67,6 +69,7 @@ int gp__grid_setup(struct gp_dem *sim)
                 ax[q] = ax[q + 1];
                 ax[q + 1] = t;
             }
+    for (int q = 0; q < 3; q++) g->ax[q] = ax[q];
     for (int cz = 0; cz < g->n[2]; cz++)
         for (int cy = 0; cy < g->n[1]; cy++)
             for (int cx = 0; cx < g->n[0]; cx++) {
@@ -211,57 +214,104 @@ static int grow_scratch(struct gp__thread *th, size_t more)
     return 0;
 }
 
-/* Append the neighbour-list row of particle i (partners j > i within r_i + r_j + skin, not both
- * fixed) to the thread's scratch; returns the row length (the scratch grows when full). */
-static uint32_t build_row(struct gp_dem *sim, size_t i, struct gp__thread *th)
+/* The particles to search for the rows of one cell's particles: its 27 surrounding cells (those
+ * inside the box or across a periodic boundary) visited in rank order, cells whose particles
+ * follow each other in memory with the same periodic image merged into one run (without
+ * wrapping, the 3 cells along the innermost axis are one run: 9 runs instead of 27 cells, and a
+ * row's partners come out in ascending order). */
+struct stencil {
+    int n;
+    uint32_t j0[27], j1[27]; /* run k: particles [j0, j1) */
+    uint8_t code[27];        /* periodic image code of run k */
+};
+
+static void stencil_of_cell(const struct gp_dem *sim, const int c[3], struct stencil *st)
 {
     const struct gp__grid *g = &sim->grid;
+    const int *ax = g->ax;
+    st->n = 0;
+    for (int d2 = -1; d2 <= 1; d2++)
+        for (int d1 = -1; d1 <= 1; d1++)
+            for (int d0 = -1; d0 <= 1; d0++) {
+                const int d[3] = {d0, d1, d2};
+                int cc[3], sh[3] = {0, 0, 0}, inside = 1;
+                for (int q = 0; q < 3 && inside; q++) {
+                    const int k = ax[q];
+                    inside =
+                        neighbour_cell(c[k] + d[q], g->n[k], sim->p.periodic[k], &cc[k], &sh[k]);
+                }
+                if (!inside) continue;
+                const size_t lin =
+                    (size_t)cc[0] + (size_t)g->n[0] * ((size_t)cc[1] + (size_t)g->n[1] * cc[2]);
+                const uint32_t r = g->rank[lin], j0 = g->start[r], j1 = g->start[r + 1];
+                if (j0 == j1) continue; /* an empty cell */
+                const uint8_t code = (uint8_t)((sh[0] + 1) + 3 * (sh[1] + 1) + 9 * (sh[2] + 1));
+                const int m = st->n;
+                if (m && st->j1[m - 1] == j0 && st->code[m - 1] == code) {
+                    st->j1[m - 1] = j1;
+                } else {
+                    st->j0[m] = j0;
+                    st->j1[m] = j1;
+                    st->code[m] = code;
+                    st->n = m + 1;
+                }
+            }
+}
+
+/* Append the neighbour-list row of particle i (partners j > i within r_i + r_j + skin, not both
+ * fixed) from the runs of its cell's stencil to the thread's scratch; returns the row length
+ * (the scratch grows when full). */
+static uint32_t build_row(struct gp_dem *sim, size_t i, const struct stencil *st,
+                          struct gp__thread *th)
+{
     const double *x = sim->x, *rad = sim->rad, *invm = sim->invm;
     const double skin = sim->p.skin;
     const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2], ri = rad[i];
     const int fixed_i = invm[i] == 0.0;
-    int c[3];
-    gp__cell_linear(sim, x + 3 * i, c);
     uint32_t cnt = 0;
-    for (int dz = -1; dz <= 1; dz++) {
-        int cz, sz;
-        if (!neighbour_cell(c[2] + dz, g->n[2], sim->p.periodic[2], &cz, &sz)) continue;
-        for (int dy = -1; dy <= 1; dy++) {
-            int cy, sy;
-            if (!neighbour_cell(c[1] + dy, g->n[1], sim->p.periodic[1], &cy, &sy)) continue;
-            for (int dx = -1; dx <= 1; dx++) {
-                int cx, sx;
-                if (!neighbour_cell(c[0] + dx, g->n[0], sim->p.periodic[0], &cx, &sx)) continue;
-                size_t lin = (size_t)cx + (size_t)g->n[0] * ((size_t)cy + (size_t)g->n[1] * cz);
-                uint32_t r = g->rank[lin];
-                uint32_t j0 = g->start[r], j1 = g->start[r + 1];
-                if (j1 <= i + 1) continue;
-                if (j0 <= i) j0 = (uint32_t)i + 1;
-                if (j0 >= j1) continue; /* an empty cell */
-                const int code = (sx + 1) + 3 * (sy + 1) + 9 * (sz + 1);
-                const double *s = sim->shift[code];
-                if (th->tmp_used + (j1 - j0) > th->tmp_cap && grow_scratch(th, j1 - j0)) return cnt;
-                /* branch-free append: every candidate is written, the next one overwrites it
-                 * unless it is near (the near test is unpredictable) */
-                uint32_t *tj = th->tmp_j + th->tmp_used;
-                uint8_t *tc = th->tmp_img + th->tmp_used;
-                uint32_t m = 0;
-                for (uint32_t j = j0; j < j1; j++) {
-                    const double d0 = xi0 - x[3 * j] - s[0], d1 = xi1 - x[3 * j + 1] - s[1],
-                                 d2 = xi2 - x[3 * j + 2] - s[2];
-                    const double rc = ri + rad[j] + skin;
-                    unsigned near = d0 * d0 + d1 * d1 + d2 * d2 < rc * rc;
-                    if (fixed_i) near &= invm[j] != 0.0; /* two fixed particles never interact */
-                    tj[m] = j;
-                    tc[m] = (uint8_t)code;
-                    m += near;
-                }
-                th->tmp_used += m;
-                cnt += m;
-            }
+    for (int r = 0; r < st->n; r++) {
+        const uint32_t j1 = st->j1[r];
+        const uint32_t j0 = st->j0[r] > i ? st->j0[r] : (uint32_t)i + 1;
+        if (j0 >= j1) continue;
+        const uint8_t code = st->code[r];
+        const double *s = sim->shift[code];
+        if (th->tmp_used + (j1 - j0) > th->tmp_cap && grow_scratch(th, j1 - j0)) return cnt;
+        /* branch-free append: every candidate is written, the next one overwrites it unless it
+         * is near (the near test is unpredictable) */
+        uint32_t *tj = th->tmp_j + th->tmp_used;
+        uint8_t *tc = th->tmp_img + th->tmp_used;
+        uint32_t m = 0;
+        for (uint32_t j = j0; j < j1; j++) {
+            const double d0 = xi0 - x[3 * j] - s[0], d1 = xi1 - x[3 * j + 1] - s[1],
+                         d2 = xi2 - x[3 * j + 2] - s[2];
+            const double rc = ri + rad[j] + skin;
+            unsigned near = d0 * d0 + d1 * d1 + d2 * d2 < rc * rc;
+            if (fixed_i) near &= invm[j] != 0.0; /* two fixed particles never interact */
+            tj[m] = j;
+            tc[m] = code;
+            m += near;
         }
+        th->tmp_used += m;
+        cnt += m;
     }
     return cnt;
+}
+
+/* The rows of particles [a, b) (sorted by cell) into the thread's scratch, their lengths into
+ * row_count; the stencil is computed once per cell. */
+static void build_rows(struct gp_dem *sim, size_t a, size_t b, struct gp__thread *th)
+{
+    struct stencil st = {0};
+    uint32_t cur = UINT32_MAX;
+    for (size_t i = a; i < b; i++) {
+        int c[3];
+        const uint32_t r = sim->grid.rank[gp__cell_linear(sim, sim->x + 3 * i, c)];
+        if (r != cur) {
+            stencil_of_cell(sim, c, &st);
+            cur = r;
+        }
+        sim->row_count[i] = build_row(sim, i, &st, th);
+    }
 }
 
 /* Copy thread th's scratch rows [a, b) into the list and carry their tangential history over:
@@ -397,7 +447,7 @@ int gp__rebuild(struct gp_dem *sim)
          * their offsets */
         th->tmp_used = 0;
         th->tmp_err = 0;
-        for (size_t i = a; i < b; i++) sim->row_count[i] = build_row(sim, i, th);
+        build_rows(sim, a, b, th);
 #pragma omp barrier
 #pragma omp single
         {

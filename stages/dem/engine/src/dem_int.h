@@ -73,6 +73,7 @@ struct gp__feed {
  * outermost; particles are sorted by rank. */
 struct gp__grid {
     int n[3];    /* cells per axis */
+    int ax[3];   /* rank nesting: ax[0] the innermost (fastest varying) axis, ax[2] the outermost */
     double h[3]; /* cell size per axis */
     double inv_h[3];
     double len[3]; /* box length per axis */

@@ -1,0 +1,113 @@
+/*
+ * test_threads.c: the thread split changes nothing but round-off. A settled bidisperse bed
+ * (periodic x, y, a floor, a frozen particle among the mobile ones) is tilted by 20 degrees so
+ * that it creeps (contacts open and close, the list is rebuilt) and run from one checkpoint with
+ * 1, 2, 3 and 4 threads, with both integrators. Each thread sums its rows' pair forces into its
+ * own buffer, partners beyond its rows included, and the integration sums the buffers that hold a
+ * particle (cells.c, gp__buffers_map), so a partner left out of a buffer map, a buffer not zeroed
+ * or a particle integrated by two threads or none moves it by far more than round-off. Measured
+ * when broken on purpose: foreign buffer entries not zeroed between steps, 0.09 m (Verlet) to
+ * 2e4 m (Euler); every second foreign partner left out of the buffer map, 3e-2 m.
+ * Tolerance: 1e-10 m per particle after 1000 steps (the thread counts sum forces in different
+ * orders).
+ */
+#include "gp_dem.h"
+#include "gp_test.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+#define D 0.002
+#define L (16 * D)
+
+/* Positions by particle ID after `steps` steps from checkpoint ck with `threads` threads. */
+static double *run_from(const char *ck, int threads, int steps, size_t *n, uint64_t *rebuilds)
+{
+    struct gp_dem *sim = gp_dem_checkpoint_read(ck, threads, NULL);
+    if (!sim) return NULL;
+    const double g = 9.81, th = 20.0 * M_PI / 180;
+    const double tilt[3] = {g * sin(th), 0, -g * cos(th)};
+    gp_dem_gravity_set(sim, tilt);
+    struct gp_dem_stats st;
+    gp_dem_stats_get(sim, &st);
+    const uint64_t rb0 = st.rebuilds;
+    gp_dem_run(sim, (uint64_t)steps, NULL, 0, NULL);
+    *n = gp_dem_count(sim);
+    const uint32_t *id = gp_dem_ids(sim);
+    const double *x = gp_dem_positions(sim);
+    double *out = calloc(3 * *n, sizeof *out);
+    for (size_t i = 0; out && i < *n; i++)
+        for (int k = 0; k < 3; k++) out[3 * (size_t)id[i] + k] = x[3 * i + k];
+    gp_dem_stats_get(sim, &st);
+    *rebuilds = st.rebuilds - rb0;
+    gp_dem_destroy(sim);
+    return out;
+}
+
+static void compare_threads(int *gp_test_failed_, int integrator)
+{
+    struct gp_dem_params p;
+    gp_dem_params_default(&p);
+    p.nthreads = 1;
+    p.integrator = integrator;
+    p.t_c = 1e-3;
+    p.dt = 5e-5;
+    p.mu = 0.5;
+    p.box_lo[0] = p.box_lo[1] = 0, p.box_hi[0] = p.box_hi[1] = L;
+    p.box_lo[2] = -0.01, p.box_hi[2] = 0.1;
+    p.periodic[0] = p.periodic[1] = 1;
+    struct gp_dem *sim = gp_dem_create(&p, NULL);
+    int small = gp_dem_species_add(sim, D, 2500), large = gp_dem_species_add(sim, 1.5 * D, 2500);
+    double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
+    gp_dem_plane_add(sim, pt, nz, 0.5, NULL);
+    const double xf[3] = {0.5 * L, 0.5 * L, 0.002};
+    uint32_t frozen;
+    GP_ASSERT_EQ_INT(gp_dem_particle_add(sim, large, xf, NULL, &frozen), GP_DEM_OK);
+    GP_ASSERT_EQ_INT(gp_dem_particle_kind_set(sim, frozen, GP_DEM_FROZEN), GP_DEM_OK);
+    struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0.004}, {L, L, 0.04}, 0, {0, 0}, 0};
+    struct gp_dem_mix mix = {2, {small, large}, {0.5, 0.5}, 1};
+    GP_ASSERT_EQ_INT(gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL), GP_DEM_OK);
+    gp_dem_run(sim, 6000, NULL, 0, NULL); /* settle: 0.3 s */
+    char ck[] = "/tmp/gp_dem_threads_XXXXXX";
+    int fd = mkstemp(ck);
+    GP_ASSERT(fd >= 0);
+    close(fd);
+    GP_ASSERT_EQ_INT(gp_dem_checkpoint_write(sim, ck), GP_DEM_OK);
+    gp_dem_destroy(sim);
+
+    size_t n1 = 0;
+    uint64_t rb1 = 0;
+    double *x1 = run_from(ck, 1, 1000, &n1, &rb1);
+    GP_ASSERT(x1 != NULL);
+    GP_ASSERT(n1 > 1000);
+    GP_ASSERT(rb1 >= 2); /* the bed creeps: the list is rebuilt during the comparison */
+    for (int threads = 2; threads <= 4; threads++) {
+        size_t n = 0;
+        uint64_t rb = 0;
+        double *x = run_from(ck, threads, 1000, &n, &rb);
+        GP_ASSERT(x != NULL);
+        GP_ASSERT_EQ_INT((int)n, (int)n1);
+        double worst = 0;
+        for (size_t q = 0; q < 3 * n; q++) worst = fmax(worst, fabs(x[q] - x1[q]));
+        printf("integrator %d, %d threads: largest position difference to 1 thread %.3g m "
+               "(%llu rebuilds)\n",
+               integrator, threads, worst, (unsigned long long)rb);
+        GP_ASSERT(worst < 1e-10);
+        free(x);
+    }
+    free(x1);
+    unlink(ck);
+}
+
+GP_TEST(threads_match_euler)
+{
+    compare_threads(gp_test_failed_, GP_DEM_SYMPLECTIC_EULER);
+}
+
+GP_TEST(threads_match_verlet)
+{
+    compare_threads(gp_test_failed_, GP_DEM_VELOCITY_VERLET);
+}
+
+GP_TEST_MAIN(threads_match_euler, threads_match_verlet)
