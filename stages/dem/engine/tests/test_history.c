@@ -12,6 +12,7 @@
  */
 #include "gp_dem.h"
 #include "gp_test.h"
+#include "tilted_bed.h"
 
 #include <stdlib.h>
 #include <unistd.h>
@@ -28,19 +29,12 @@ static double *run_from(const char *ck, int steps, int hop, uint32_t marker, siz
 {
     struct gp_dem *sim = gp_dem_checkpoint_read(ck, -1, NULL);
     if (!sim) return NULL;
-    const double g = 9.81, th = 20.0 * M_PI / 180;
-    const double tilt[3] = {g * sin(th), 0, -g * cos(th)};
-    gp_dem_gravity_set(sim, tilt);
+    tilted_bed_tilt(sim);
     for (int s = 0; s < steps; s++) {
         if (hop) gp_dem_particle_state_set(sim, marker, s & 1 ? marker_b : marker_a, NULL, NULL);
         gp_dem_step(sim);
     }
-    *n = gp_dem_count(sim);
-    const uint32_t *id = gp_dem_ids(sim);
-    const double *x = gp_dem_positions(sim);
-    double *out = calloc(3 * *n, sizeof *out);
-    for (size_t i = 0; out && i < *n; i++)
-        for (int k = 0; k < 3; k++) out[3 * (size_t)id[i] + k] = x[3 * i + k];
+    double *out = tilted_bed_positions(sim, n);
     struct gp_dem_stats st;
     gp_dem_stats_get(sim, &st);
     *rebuilds = st.rebuilds;
@@ -51,14 +45,7 @@ static double *run_from(const char *ck, int steps, int hop, uint32_t marker, siz
 GP_TEST(history_survives_rebuilds)
 {
     struct gp_dem_params p;
-    gp_dem_params_default(&p);
-    p.nthreads = 1;
-    p.t_c = 1e-3;
-    p.dt = 5e-5;
-    p.mu = 0.5;
-    p.box_lo[0] = p.box_lo[1] = 0, p.box_hi[0] = p.box_hi[1] = L;
-    p.box_lo[2] = -0.01, p.box_hi[2] = 0.1;
-    p.periodic[0] = p.periodic[1] = 1;
+    tilted_bed_params(&p, L);
     struct gp_dem *sim = gp_dem_create(&p, NULL);
     int s = gp_dem_species_add(sim, D, 2500);
     double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
@@ -87,13 +74,7 @@ GP_TEST(history_survives_rebuilds)
     unlink(ck);
     GP_ASSERT(xa && xb);
     GP_ASSERT_EQ_INT(na, nb);
-    double dmax = 0;
-    for (size_t q = 0; q < 3 * na; q++) {
-        if (q / 3 == marker) continue;
-        double d = xa[q] - xb[q];
-        if (q % 3 < 2) d -= L * floor(d / L + 0.5); /* periodic x, y: wrapped at rebuilds */
-        dmax = fmax(dmax, fabs(d));
-    }
+    const double dmax = tilted_bed_diff(xa, xb, na, L, (long)marker);
     printf("history: N=%zu, %zu contacts; rebuilds %llu (own) and %llu (forced) in %d steps; "
            "largest position difference %.3g m\n",
            na, st0.pair_contacts, (unsigned long long)(ra - st0.rebuilds),

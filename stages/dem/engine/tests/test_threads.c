@@ -13,6 +13,7 @@
  */
 #include "gp_dem.h"
 #include "gp_test.h"
+#include "tilted_bed.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -26,19 +27,12 @@ static double *run_from(const char *ck, int threads, int steps, size_t *n, uint6
 {
     struct gp_dem *sim = gp_dem_checkpoint_read(ck, threads, NULL);
     if (!sim) return NULL;
-    const double g = 9.81, th = 20.0 * M_PI / 180;
-    const double tilt[3] = {g * sin(th), 0, -g * cos(th)};
-    gp_dem_gravity_set(sim, tilt);
+    tilted_bed_tilt(sim);
     struct gp_dem_stats st;
     gp_dem_stats_get(sim, &st);
     const uint64_t rb0 = st.rebuilds;
     gp_dem_run(sim, (uint64_t)steps, NULL, 0, NULL);
-    *n = gp_dem_count(sim);
-    const uint32_t *id = gp_dem_ids(sim);
-    const double *x = gp_dem_positions(sim);
-    double *out = calloc(3 * *n, sizeof *out);
-    for (size_t i = 0; out && i < *n; i++)
-        for (int k = 0; k < 3; k++) out[3 * (size_t)id[i] + k] = x[3 * i + k];
+    double *out = tilted_bed_positions(sim, n);
     gp_dem_stats_get(sim, &st);
     *rebuilds = st.rebuilds - rb0;
     gp_dem_destroy(sim);
@@ -48,15 +42,8 @@ static double *run_from(const char *ck, int threads, int steps, size_t *n, uint6
 static void compare_threads(int *gp_test_failed_, int integrator)
 {
     struct gp_dem_params p;
-    gp_dem_params_default(&p);
-    p.nthreads = 1;
+    tilted_bed_params(&p, L);
     p.integrator = integrator;
-    p.t_c = 1e-3;
-    p.dt = 5e-5;
-    p.mu = 0.5;
-    p.box_lo[0] = p.box_lo[1] = 0, p.box_hi[0] = p.box_hi[1] = L;
-    p.box_lo[2] = -0.01, p.box_hi[2] = 0.1;
-    p.periodic[0] = p.periodic[1] = 1;
     struct gp_dem *sim = gp_dem_create(&p, NULL);
     int small = gp_dem_species_add(sim, D, 2500), large = gp_dem_species_add(sim, 1.5 * D, 2500);
     double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
@@ -88,8 +75,7 @@ static void compare_threads(int *gp_test_failed_, int integrator)
         double *x = run_from(ck, threads, 1000, &n, &rb);
         GP_ASSERT(x != NULL);
         GP_ASSERT_EQ_INT((int)n, (int)n1);
-        double worst = 0;
-        for (size_t q = 0; q < 3 * n; q++) worst = fmax(worst, fabs(x[q] - x1[q]));
+        const double worst = tilted_bed_diff(x, x1, n, L, -1);
         printf("integrator %d, %d threads: largest position difference to 1 thread %.3g m "
                "(%llu rebuilds)\n",
                integrator, threads, worst, (unsigned long long)rb);
