@@ -58,16 +58,13 @@ GP_TEST(history_survives_rebuilds)
     GP_ASSERT_EQ_INT(gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL), GP_DEM_OK);
     gp_dem_run(sim, 8000, NULL, 0, NULL); /* settle: 0.4 s */
     char ck[] = "/tmp/gp_dem_history_XXXXXX";
-    int fd = mkstemp(ck);
-    GP_ASSERT(fd >= 0);
-    close(fd);
-    GP_ASSERT_EQ_INT(gp_dem_checkpoint_write(sim, ck), GP_DEM_OK);
+    GP_ASSERT_EQ_INT(tilted_bed_checkpoint(sim, ck), GP_DEM_OK);
     struct gp_dem_stats st0;
     gp_dem_stats_get(sim, &st0);
     gp_dem_destroy(sim);
 
-    size_t na, nb;
-    uint64_t ra, rb;
+    size_t na = 0, nb = 0;
+    uint64_t ra = 0, rb = 0;
     const int steps = 400;
     double *xa = run_from(ck, steps, 0, marker, &na, &ra);
     double *xb = run_from(ck, steps, 1, marker, &nb, &rb);

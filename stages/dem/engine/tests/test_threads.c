@@ -15,7 +15,6 @@
 #include "gp_test.h"
 #include "tilted_bed.h"
 
-#include <math.h>
 #include <stdlib.h>
 #include <unistd.h>
 
@@ -57,10 +56,7 @@ static void compare_threads(int *gp_test_failed_, int integrator)
     GP_ASSERT_EQ_INT(gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL), GP_DEM_OK);
     gp_dem_run(sim, 6000, NULL, 0, NULL); /* settle: 0.3 s */
     char ck[] = "/tmp/gp_dem_threads_XXXXXX";
-    int fd = mkstemp(ck);
-    GP_ASSERT(fd >= 0);
-    close(fd);
-    GP_ASSERT_EQ_INT(gp_dem_checkpoint_write(sim, ck), GP_DEM_OK);
+    GP_ASSERT_EQ_INT(tilted_bed_checkpoint(sim, ck), GP_DEM_OK);
     gp_dem_destroy(sim);
 
     size_t n1 = 0;

@@ -1,8 +1,8 @@
 /*
  * tilted_bed.h: the creeping bed that test_history and test_threads run twice and compare: its
  * parameters (periodic x and y of side L, a floor at z = 0), the 20-degree tilt that makes a
- * settled frictional bed creep, positions by particle ID, and the largest difference between two
- * sets of them.
+ * settled frictional bed creep, its checkpoint in a temporary file, positions by particle ID,
+ * and the largest difference between two sets of them.
  */
 #ifndef GP_DEM_TILTED_BED_H
 #define GP_DEM_TILTED_BED_H
@@ -12,6 +12,7 @@
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <unistd.h>
 
 /* One thread, t_c = 1 ms, dt = 50 us, mu = 0.5, box [0, L]^2 x [-0.01, 0.1] m periodic in x, y. */
 static inline void tilted_bed_params(struct gp_dem_params *p, double L)
@@ -45,6 +46,16 @@ static inline double *tilted_bed_positions(const struct gp_dem *sim, size_t *n)
     for (size_t i = 0; out && i < *n; i++)
         for (int k = 0; k < 3; k++) out[3 * (size_t)id[i] + k] = x[3 * i + k];
     return out;
+}
+
+/* Write sim's checkpoint to a new temporary file named from the mkstemp template `path` (its
+ * last six characters are replaced); GP_DEM_OK, or GP_DEM_EIO if the file cannot be made. */
+static inline int tilted_bed_checkpoint(const struct gp_dem *sim, char *path)
+{
+    const int fd = mkstemp(path);
+    if (fd < 0) return GP_DEM_EIO;
+    close(fd);
+    return gp_dem_checkpoint_write(sim, path);
 }
 
 /* Largest coordinate difference of a and b (n particles by ID), x and y taken modulo L (the runs
