@@ -421,7 +421,7 @@ int gp__rebuild(struct gp_dem *sim)
     lists_swap(sim);
     const size_t n = sim->n, nc = sim->grid.ncells;
     size_t live = 0;
-    int fail = 0, map_fail = 0;
+    int fail = 0;
 #pragma omp parallel num_threads(sim->nthreads)
     {
         struct gp__thread *th = &sim->th[omp_get_thread_num()];
@@ -458,10 +458,7 @@ int gp__rebuild(struct gp_dem *sim)
             place_rows(sim, th, a, b);
             gp__walls_mark(sim, sim->x);
 #pragma omp barrier
-            if (gp__partition(sim)) {
-#pragma omp atomic write
-                map_fail = 1;
-            }
+            gp__partition(sim);
         }
     }
     if (fail) { /* an empty list, so that the next rebuild's old list is valid */
@@ -471,7 +468,6 @@ int gp__rebuild(struct gp_dem *sim)
     }
     sim->rebuilds++;
     sim->need_rebuild = 0;
-    if (map_fail) return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the buffer map");
     return GP_DEM_OK;
 }
 
@@ -528,7 +524,7 @@ static void split(const uint32_t *w, size_t n, int T, size_t *cut)
  * on the list and the particle kinds. Called by every thread of a team (the rebuild's) or outside
  * one. */
 #define GP__FOREIGN_COST 32
-int gp__partition(struct gp_dem *sim)
+void gp__partition(struct gp_dem *sim)
 {
     const int T = sim->nthreads;
     const size_t n = sim->n;
@@ -551,7 +547,7 @@ int gp__partition(struct gp_dem *sim)
             sim->th[t].pair_hi = sim->th[t].buf_hi = cut[t + 1];
         }
     }
-    int rc = gp__buffers_map(sim);
+    gp__buffers_map(sim);
 #pragma omp barrier
     for (size_t i = a; i < b; i++) {
         const int held = __builtin_popcountll(sim->bufmask[i]);
@@ -569,46 +565,36 @@ int gp__partition(struct gp_dem *sim)
             sim->th[t].part_hi = cut[t + 1];
         }
     }
-    return rc;
 }
 
-/* Thread t's partners beyond its rows, each once, into its foreign list, their bit t set. */
-static int map_foreign(struct gp_dem *sim, int t)
+/* Mark thread t's buffer as holding the partners of its rows beyond them (bit t), and note how
+ * far ahead of its row a partner lies (th->lead, for the pair pass's prefetch). */
+static void map_foreign(struct gp_dem *sim, int t)
 {
     struct gp__thread *th = &sim->th[t];
     const uint64_t bit = (uint64_t)1 << t;
-    th->n_foreign = 0;
+    th->lead = 0;
     for (uint32_t k = sim->nb_start[th->pair_lo]; k < sim->nb_start[th->pair_hi]; k++) {
         const uint32_t j = sim->nb_j[k];
+        if ((sim->nb_img[k] & 0x7f) == GP__NOSHIFT && j - sim->nb_i[k] > th->lead)
+            th->lead = j - sim->nb_i[k];
         /* only thread t sets bit t: a relaxed load sees its own marks */
-        if (__atomic_load_n(&sim->bufmask[j], __ATOMIC_RELAXED) & bit) continue;
-        if (th->n_foreign == th->foreign_cap) {
-            size_t cap = th->foreign_cap ? 2 * th->foreign_cap : 1024;
-            uint32_t *f = realloc(th->foreign, cap * sizeof *f);
-            if (!f) return GP_DEM_ENOMEM;
-            th->foreign = f;
-            th->foreign_cap = cap;
-        }
-        th->foreign[th->n_foreign++] = j;
-        __atomic_fetch_or(&sim->bufmask[j], bit, __ATOMIC_RELAXED);
+        if (!(__atomic_load_n(&sim->bufmask[j], __ATOMIC_RELAXED) & bit))
+            __atomic_fetch_or(&sim->bufmask[j], bit, __ATOMIC_RELAXED);
     }
-    return GP_DEM_OK;
 }
 
 /* Which thread buffers hold which particles: a thread's buffer holds its rows and the partners
- * of its rows beyond them (foreign), listed once each. The pair pass zeroes only those, and the
- * reduction reads only the buffers that hold a particle (a dense range up to the farthest
- * partner would make each thread zero, and the others read, lines it never wrote). Called by
- * every thread of a team (thread t maps buffers t, t + team size, ...; the team's end
- * synchronises) or outside one. */
-int gp__buffers_map(struct gp_dem *sim)
+ * of its rows beyond them (foreign). The integration reads and clears only the buffers that hold
+ * a particle (a dense range up to the farthest partner would make each thread read and clear
+ * lines another thread never wrote). Called by every thread of a team (thread t maps buffers t,
+ * t + team size, ...; the team's end synchronises) or outside one. */
+void gp__buffers_map(struct gp_dem *sim)
 {
     const int me = omp_get_thread_num(), nt = omp_get_num_threads();
     for (int t = me; t < sim->nthreads; t += nt) /* every particle is the row of one thread */
         for (size_t i = sim->th[t].pair_lo; i < sim->th[t].pair_hi; i++)
             sim->bufmask[i] = (uint64_t)1 << t;
 #pragma omp barrier
-    int rc = GP_DEM_OK;
-    for (int t = me; t < sim->nthreads; t += nt) rc |= map_foreign(sim, t);
-    return rc;
+    for (int t = me; t < sim->nthreads; t += nt) map_foreign(sim, t);
 }

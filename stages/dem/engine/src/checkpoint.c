@@ -228,17 +228,14 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
     gp__list_rows(sim);
     if (sim->resolved && (rc = gp__grid_setup(sim))) goto fail;
     if (n) gp__walls_mark(sim, sim->x0);
-    if (sim->resolved && n && sim->nthreads != saved_threads && gp__partition(sim)) {
-        rc = GP_DEM_ENOMEM;
-        goto fail;
-    }
+    if (sim->resolved && n && sim->nthreads != saved_threads) gp__partition(sim);
     if (sim->nthreads == saved_threads) {
         for (int t = 0; t < saved_threads; t++) {
             struct gp__thread *th = &sim->th[t];
             th->pair_lo = part[t][0], th->pair_hi = part[t][1], th->buf_lo = part[t][2];
             th->buf_hi = part[t][3], th->part_lo = part[t][4], th->part_hi = part[t][5];
         }
-        if (n && (rc = gp__buffers_map(sim))) goto fail;
+        if (n) gp__buffers_map(sim);
     }
     sim->th[0].max_disp2 = dmax[0];
     sim->th[0].max_disp2b = dmax[1];

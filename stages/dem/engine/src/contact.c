@@ -77,7 +77,8 @@ static inline void rolling(const struct gp__law *L, double fn, double reff, cons
 #define GP__BATCH 64
 
 struct pair_batch {        /* structure of arrays over the touching pairs of a batch */
-    uint32_t k[GP__BATCH]; /* list entry (its row i and partner j are in nb_i, nb_j) */
+    uint32_t k[GP__BATCH]; /* list entry */
+    uint32_t i[GP__BATCH], j[GP__BATCH]; /* its row and partner */
     double d0[GP__BATCH], d1[GP__BATCH], d2[GP__BATCH], r2[GP__BATCH], rs[GP__BATCH];
     double im[GP__BATCH];                                  /* 1/m_i + 1/m_j */
     double vr0[GP__BATCH], vr1[GP__BATCH], vr2[GP__BATCH]; /* v_i - v_j */
@@ -93,9 +94,8 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
     const double *restrict v = sim->v, *restrict w = sim->w, *restrict rad = sim->rad,
                            *restrict invm = sim->invm, *restrict hist = sim->nb_hist;
     for (int q = 0; q < m; q++) {
-        const size_t k = b->k[q], i = sim->nb_i[k], j = sim->nb_j[k];
+        const size_t k = b->k[q], i = b->i[q], j = b->j[q];
         const double ri = rad[i], rj = rad[j];
-        b->rs[q] = ri + rj;
         b->im[q] = invm[i] + invm[j];
         b->vr0[q] = v[3 * i] - v[3 * j];
         b->vr1[q] = v[3 * i + 1] - v[3 * j + 1];
@@ -108,12 +108,6 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
         b->h2[q] = hist[3 * k + 2];
     }
 }
-
-#if defined(__GNUC__) && !defined(__clang__)
-#define GP__SIMD _Pragma("omp simd") /* GCC: vectorise the loop (clang decides on its own, and */
-#else                                /* warns when instrumentation, e.g. ASan, prevents it) */
-#define GP__SIMD
-#endif
 
 /* The contact law of SCIENCE.md §4 over the batch; see tangential() for the same law, one pair at
  * a time. Compiled for several instruction sets; the loader picks the widest the CPU runs. */
@@ -177,7 +171,7 @@ static void batch_scatter(struct gp_dem *sim, const struct pair_batch *b, int m,
     double *restrict hist = sim->nb_hist;
     uint8_t *restrict img = sim->nb_img;
     for (int q = 0; q < m; q++) {
-        const size_t k = b->k[q], i = sim->nb_i[k], j = sim->nb_j[k];
+        const size_t k = b->k[q], i = b->i[q], j = b->j[q];
         const double ri = rad[i], rj = rad[j];
         hist[3 * k] = b->h0[q];
         hist[3 * k + 1] = b->h1[q];
@@ -216,6 +210,19 @@ static void batch_flush(struct gp_dem *sim, struct pair_batch *b, int m, double 
     batch_scatter(sim, b, m, buf, sim->law.mu_roll > 0);
 }
 
+/* Prefetch the lines of particles [p, p + 8) of the arrays the pair pass reads and writes. */
+static inline void prefetch_partners(const struct gp_dem *sim, const double *buf, size_t p)
+{
+    for (int o = 0; o < 192; o += 64) {
+        __builtin_prefetch((const char *)(sim->x + 3 * p) + o);
+        __builtin_prefetch((const char *)(sim->v + 3 * p) + o);
+        __builtin_prefetch((const char *)(sim->w + 3 * p) + o);
+    }
+    for (int o = 0; o < 384; o += 64) __builtin_prefetch((const char *)(buf + 6 * p) + o, 1);
+    __builtin_prefetch(sim->rad + p);
+    __builtin_prefetch(sim->invm + p);
+}
+
 static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i0, size_t i1)
 {
     const double *restrict x = sim->x, *restrict rad = sim->rad;
@@ -224,8 +231,18 @@ static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i
     const double(*shift)[3] = (const double(*)[3])sim->shift;
     struct pair_batch b;
     int m = 0;
+    /* Partners lie up to th->lead particles ahead of their row; their data is first touched there,
+     * far ahead of what the hardware prefetches on the rows' own stream (at 1e5 particles it has
+     * left the cache since the last step), so it is prefetched th->lead ahead, 8 particles at a
+     * time: whole lines of the arrays the pair pass reads. */
+    const size_t lead = th->lead, n = sim->n;
+    size_t pf = i0 + lead;
     for (size_t k = sim->nb_start[i0], k1 = sim->nb_start[i1]; k < k1; k++) {
         const size_t i = ni[k], j = nj[k];
+        if (i + lead >= pf && pf < n) {
+            prefetch_partners(sim, th->buf, pf);
+            pf += 8;
+        }
         const uint8_t code = img[k];
         const double *s = shift[code & 0x7f];
         const double d0 = x[3 * i] - x[3 * j] - s[0];
@@ -241,7 +258,11 @@ static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i
             h[0] = h[1] = h[2] = 0.0;
             img[k] = code & 0x7f;
         }
+        __builtin_prefetch(sim->nb_hist + 3 * (k + 32)); /* read by the gather a batch later */
         b.k[m] = (uint32_t)k;
+        b.i[m] = (uint32_t)i;
+        b.j[m] = (uint32_t)j;
+        b.rs[m] = rs;
         b.d0[m] = d0;
         b.d1[m] = d1;
         b.d2[m] = d2;

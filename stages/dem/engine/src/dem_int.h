@@ -84,13 +84,12 @@ struct gp__grid {
 
 /* Per-thread scratch: force/torque buffer (6 doubles per particle) and the touched range. */
 struct gp__thread {
-    double *buf;                   /* [6 * cap] f(3), torque(3) */
-    size_t pair_lo, pair_hi;       /* rows of the neighbour list this thread computes */
-    size_t buf_lo, buf_hi;         /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
-    uint32_t *foreign;             /* partners j >= pair_hi of its rows, each once: the other */
-    size_t n_foreign, foreign_cap; /* entries of its buffer (see gp_dem.bufmask) */
-    size_t part_lo, part_hi;       /* particles it integrates */
-    double max_disp2, max_disp2b;  /* largest and second-largest squared displacement */
+    double *buf;             /* [6 * cap] f(3), torque(3) */
+    size_t pair_lo, pair_hi; /* rows of the neighbour list this thread computes */
+    size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
+    size_t part_lo, part_hi; /* particles it integrates */
+    size_t lead; /* farthest partner (j - i) of its rows without a periodic shift (not state) */
+    double max_disp2, max_disp2b; /* largest and second-largest squared displacement */
     uint32_t *tmp_j; /* neighbour-build scratch: partners and image codes of this thread's rows */
     uint8_t *tmp_img;
     size_t tmp_cap, tmp_used;
@@ -180,6 +179,13 @@ struct gp_dem {
     struct gp__thread th[64];
 };
 
+/* Loops written for vectorisation across particles or pairs. */
+#if defined(__GNUC__) && !defined(__clang__)
+#define GP__SIMD _Pragma("omp simd") /* GCC: vectorise the loop (clang decides on its own, and */
+#else                                /* warns when instrumentation, e.g. ASan, prevents it) */
+#define GP__SIMD
+#endif
+
 /* ---- sim.c ---- */
 int gp__error(struct gp_dem *sim, int status, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -234,8 +240,8 @@ int gp__rebuild(struct gp_dem *sim);
 int gp__rebuild_now(struct gp_dem *sim);
 void gp__list_rows(struct gp_dem *sim);
 /* The thread partition and the buffer map; called by every thread of a team or outside one. */
-int gp__partition(struct gp_dem *sim);
-int gp__buffers_map(struct gp_dem *sim);
+void gp__partition(struct gp_dem *sim);
+void gp__buffers_map(struct gp_dem *sim);
 size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3]);
 
 /* ---- integrate.c: integrator vtable ---- */
@@ -247,21 +253,23 @@ struct gp__integrator {
 extern const struct gp__integrator *const gp__integrators[2];
 
 /* ---- step.c ---- */
-/* Sum of the per-thread pair-force buffers that hold particle i, in fixed thread order (inline:
- * it runs once per particle and step). */
-static inline void gp__reduce_forces(const struct gp_dem *sim, size_t i, double f[3], double tq[3])
+/* Sum of the per-thread pair-force buffers that hold particle i, in fixed thread order, and clear
+ * those entries: the buffers are zero outside the pair pass, so it accumulates without zeroing
+ * first (inline: it runs once per particle and step). */
+static inline void gp__take_forces(struct gp_dem *sim, size_t i, double f[3], double tq[3])
 {
     f[0] = f[1] = f[2] = tq[0] = tq[1] = tq[2] = 0.0;
     const uint64_t mask = sim->bufmask[i];
     for (int t = 0; t < sim->nthreads; t++) {
         if (!(mask >> t & 1)) continue;
-        const double *b = sim->th[t].buf + 6 * i;
+        double *b = sim->th[t].buf + 6 * i;
         f[0] += b[0];
         f[1] += b[1];
         f[2] += b[2];
         tq[0] += b[3];
         tq[1] += b[4];
         tq[2] += b[5];
+        b[0] = b[1] = b[2] = b[3] = b[4] = b[5] = 0.0;
     }
 }
 double gp__max_approach(const struct gp_dem *sim);

@@ -7,14 +7,35 @@
  */
 #include "dem_int.h"
 
-/* Contact + wall force and torque on mobile particle i (gravity excluded); stored in f, t. */
-static inline void total_force(struct gp_dem *sim, size_t i, double f[3], double tq[3])
+#include <string.h>
+
+/* Contact force and torque of particles [lo, hi) into f, t, and their buffer entries cleared: the
+ * sum of the thread buffers that hold each (bit t of bufmask), in thread order, as
+ * gp__take_forces (adding 0.0 for a buffer that does not hold it changes no bit: the sum is never
+ * -0.0), branch-free over the block. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+static void
+reduce_block(struct gp_dem *sim, size_t lo, size_t hi)
 {
-    gp__reduce_forces(sim, i, f, tq);
-    if (sim->wnear[i]) gp__walls_apply(sim, i, f, tq);
-    for (int k = 0; k < 3; k++) {
-        sim->f[3 * i + k] = f[k];
-        sim->t[3 * i + k] = tq[k];
+    double *restrict f = sim->f + 3 * lo, *restrict tq = sim->t + 3 * lo;
+    const uint64_t *restrict mask = sim->bufmask + lo;
+    const size_t m = hi - lo;
+    for (size_t q = 0; q < 3 * m; q++) f[q] = tq[q] = 0.0;
+    for (int t = 0; t < sim->nthreads; t++) {
+        double *restrict b = sim->th[t].buf + 6 * lo;
+        GP__SIMD
+        for (size_t q = 0; q < m; q++) {
+            const int held = (int)(mask[q] >> t & 1);
+            for (int k = 0; k < 3; k++) {
+                f[3 * q + k] += held ? b[6 * q + k] : 0.0;
+                tq[3 * q + k] += held ? b[6 * q + 3 + k] : 0.0;
+            }
+            /* clear only the entries this buffer holds: others may be another thread's lines */
+            if (held)
+                for (int k = 0; k < 6; k++) b[6 * q + k] = 0.0;
+        }
     }
 }
 
@@ -38,34 +59,102 @@ static inline void keep_two_largest(double d, double *dmax, double *dmax2)
     }
 }
 
-/* Kick and drift over th's particle range: v += (F/m + g) kick, w += T/I kick, x += v dt for
- * mobile particles (F, T computed now when fresh, else the stored ones of the last step), the
- * prescribed motion for driven ones; then the two largest displacements since the rebuild.
- * Symplectic Euler: fresh forces, kick = dt; velocity Verlet's first half: stored, kick = dt/2. */
+/* Integration runs over blocks of GP__IBLOCK particles: a scalar pass sums the forces of the
+ * block's mobile particles (buffers, walls), then a branch-free pass kicks and drifts the whole
+ * block (the compiler vectorises it across particles), then the rare driven particles move along
+ * their motion and the block's displacements are ranked. */
+#define GP__IBLOCK 128
+
+/* Kick and drift of particles [lo, hi): v += (F/m + g) kick, w += T/I kick, x += v dt for mobile
+ * ones (the others are selected unchanged: the same bits as the scalar form); the squared
+ * displacement since the last rebuild of each mobile one into d2 (0 for the others). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+static void
+kick_block(struct gp_dem *sim, size_t lo, size_t hi, double kick, double *restrict d2)
+{
+    const double dt = sim->p.dt, g0 = sim->p.gravity[0], g1 = sim->p.gravity[1],
+                 g2 = sim->p.gravity[2];
+    const uint8_t *restrict kind = sim->kind;
+    const double *restrict f = sim->f, *restrict tq = sim->t, *restrict x0 = sim->x0,
+                           *restrict invm = sim->invm, *restrict invI = sim->invI;
+    double *restrict v = sim->v, *restrict w = sim->w, *restrict x = sim->x;
+    const size_t m = hi - lo;
+    GP__SIMD
+    for (size_t q = 0; q < m; q++) {
+        const size_t i = lo + q;
+        const int mob = kind[i] == GP_DEM_MOBILE;
+        const double im = invm[i], iI = invI[i];
+        const double v0 = v[3 * i] + (f[3 * i] * im + g0) * kick;
+        const double v1 = v[3 * i + 1] + (f[3 * i + 1] * im + g1) * kick;
+        const double v2 = v[3 * i + 2] + (f[3 * i + 2] * im + g2) * kick;
+        const double w0 = w[3 * i] + tq[3 * i] * iI * kick;
+        const double w1 = w[3 * i + 1] + tq[3 * i + 1] * iI * kick;
+        const double w2 = w[3 * i + 2] + tq[3 * i + 2] * iI * kick;
+        const double x0n = x[3 * i] + v0 * dt, x1n = x[3 * i + 1] + v1 * dt,
+                     x2n = x[3 * i + 2] + v2 * dt;
+        v[3 * i] = mob ? v0 : v[3 * i];
+        v[3 * i + 1] = mob ? v1 : v[3 * i + 1];
+        v[3 * i + 2] = mob ? v2 : v[3 * i + 2];
+        w[3 * i] = mob ? w0 : w[3 * i];
+        w[3 * i + 1] = mob ? w1 : w[3 * i + 1];
+        w[3 * i + 2] = mob ? w2 : w[3 * i + 2];
+        x[3 * i] = mob ? x0n : x[3 * i];
+        x[3 * i + 1] = mob ? x1n : x[3 * i + 1];
+        x[3 * i + 2] = mob ? x2n : x[3 * i + 2];
+        const double a = x[3 * i] - x0[3 * i], b = x[3 * i + 1] - x0[3 * i + 1],
+                     c = x[3 * i + 2] - x0[3 * i + 2];
+        d2[q] = mob ? a * a + b * b + c * c : 0.0;
+    }
+}
+
+/* Force and torque (contact + walls, gravity excluded) of the mobile particles of [lo, hi) into
+ * f, t (the others' entries are left as they are); the buffer entries of all are cleared. */
+static void forces_block(struct gp_dem *sim, size_t lo, size_t hi)
+{
+    int any_other = 0, nw = 0;
+    uint32_t near[GP__IBLOCK];
+    for (size_t i = lo; i < hi; i++) {
+        any_other |= sim->kind[i] != GP_DEM_MOBILE;
+        near[nw] = (uint32_t)i;
+        nw += sim->wnear[i]; /* only mobile particles are marked */
+    }
+    if (any_other) { /* frozen or driven particles keep their stored f, t */
+        for (size_t i = lo; i < hi; i++) {
+            double fn[3], tn[3];
+            gp__take_forces(sim, i, fn, tn);
+            if (sim->kind[i] != GP_DEM_MOBILE) continue;
+            if (sim->wnear[i]) gp__walls_apply(sim, i, fn, tn);
+            memcpy(sim->f + 3 * i, fn, sizeof fn);
+            memcpy(sim->t + 3 * i, tn, sizeof tn);
+        }
+        return;
+    }
+    reduce_block(sim, lo, hi);
+    for (int q = 0; q < nw; q++)
+        gp__walls_apply(sim, near[q], sim->f + 3 * (size_t)near[q], sim->t + 3 * (size_t)near[q]);
+}
+
+/* Kick and drift over th's particle range (forces computed now when fresh, else the stored ones
+ * of the last step), the prescribed motion for driven particles, then the two largest
+ * displacements since the rebuild. Symplectic Euler: fresh forces, kick = dt; velocity Verlet's
+ * first half: stored, kick = dt/2. */
 static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double kick, int fresh)
 {
-    const double dt = sim->p.dt, *g = sim->p.gravity;
-    double dmax = 0, dmax2 = 0;
-    for (size_t i = th->part_lo; i < th->part_hi; i++) {
-        const uint8_t kind = sim->kind[i];
-        if (kind == GP_DEM_MOBILE) {
-            double fn[3], tn[3];
-            if (fresh) total_force(sim, i, fn, tn);
-            const double *f = fresh ? fn : sim->f + 3 * i, *tq = fresh ? tn : sim->t + 3 * i;
-            const double im = sim->invm[i], iI = sim->invI[i];
-            double *v = sim->v + 3 * i, *w = sim->w + 3 * i, *x = sim->x + 3 * i;
-            for (int k = 0; k < 3; k++) {
-                v[k] += (f[k] * im + g[k]) * kick;
-                w[k] += tq[k] * iI * kick;
-                x[k] += v[k] * dt;
+    double dmax = 0, dmax2 = 0, d2[GP__IBLOCK];
+    for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
+        const size_t hi = lo + GP__IBLOCK < th->part_hi ? lo + GP__IBLOCK : th->part_hi;
+        if (fresh) forces_block(sim, lo, hi);
+        kick_block(sim, lo, hi, kick, d2);
+        for (size_t i = lo; i < hi; i++) {
+            if (sim->kind[i] == GP_DEM_DRIVEN) {
+                gp__motion_move(&sim->motions[sim->motion[i]], sim->p.dt, sim->x + 3 * i,
+                                sim->v + 3 * i, sim->w + 3 * i);
+                d2[i - lo] = disp2(sim, i);
             }
-        } else if (kind == GP_DEM_DRIVEN) {
-            gp__motion_move(&sim->motions[sim->motion[i]], dt, sim->x + 3 * i, sim->v + 3 * i,
-                            sim->w + 3 * i);
-        } else {
-            continue;
+            keep_two_largest(d2[i - lo], &dmax, &dmax2);
         }
-        keep_two_largest(disp2(sim, i), &dmax, &dmax2);
     }
     th->max_disp2 = dmax;
     th->max_disp2b = dmax2;
@@ -84,15 +173,18 @@ static void verlet_pre(struct gp_dem *sim, struct gp__thread *th)
 static void verlet_post(struct gp_dem *sim, struct gp__thread *th)
 {
     const double hdt = 0.5 * sim->p.dt, *g = sim->p.gravity;
-    for (size_t i = th->part_lo; i < th->part_hi; i++) {
-        if (sim->kind[i] != GP_DEM_MOBILE) continue;
-        double f[3], tq[3];
-        total_force(sim, i, f, tq);
-        const double im = sim->invm[i], iI = sim->invI[i];
-        double *v = sim->v + 3 * i, *w = sim->w + 3 * i;
-        for (int k = 0; k < 3; k++) {
-            v[k] += (f[k] * im + g[k]) * hdt;
-            w[k] += tq[k] * iI * hdt;
+    for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
+        const size_t hi = lo + GP__IBLOCK < th->part_hi ? lo + GP__IBLOCK : th->part_hi;
+        forces_block(sim, lo, hi);
+        for (size_t i = lo; i < hi; i++) {
+            if (sim->kind[i] != GP_DEM_MOBILE) continue;
+            const double im = sim->invm[i], iI = sim->invI[i], *f = sim->f + 3 * i,
+                         *tq = sim->t + 3 * i;
+            double *v = sim->v + 3 * i, *w = sim->w + 3 * i;
+            for (int k = 0; k < 3; k++) {
+                v[k] += (f[k] * im + g[k]) * hdt;
+                w[k] += tq[k] * iI * hdt;
+            }
         }
     }
 }

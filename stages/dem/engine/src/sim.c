@@ -124,7 +124,6 @@ void gp_dem_destroy(struct gp_dem *sim)
     for (int k = 0; k < GP_DEM_MAX_WALLS; k++) free(sim->whist[k]);
     for (int k = 0; k < 64; k++) {
         free(sim->th[k].buf);
-        free(sim->th[k].foreign);
         free(sim->th[k].tmp_j);
         free(sim->th[k].tmp_img);
     }
@@ -193,9 +192,11 @@ int gp__ensure_particles(struct gp_dem *sim, size_t n)
         rc = grow((void **)&sim->th[k].buf, 6 * sizeof(double), cap);
     if (rc) return gp__error(sim, rc, "cannot grow particle storage to %zu", cap);
     if (sim->cap == 0) sim->nb_start[0] = 0;
-    /* zero the wall history of the new slots */
+    /* zero the wall history and the force buffers (zero outside the pair pass) of the new slots */
     for (int k = 0; k < sim->nwalls; k++)
         memset(sim->whist[k] + 3 * sim->cap, 0, 3 * sizeof(double) * (cap - sim->cap));
+    for (int k = 0; k < sim->nthreads; k++)
+        memset(sim->th[k].buf + 6 * sim->cap, 0, 6 * sizeof(double) * (cap - sim->cap));
     sim->cap = cap;
     return GP_DEM_OK;
 }
@@ -225,11 +226,12 @@ int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
         return gp__error(sim, GP_DEM_EINVAL, "nthreads %d out of 0..64", nthreads);
     sim->p.nthreads = nthreads;
     gp__set_threads(sim, nthreads);
-    for (int k = 0; k < sim->nthreads; k++)
+    for (int k = 0; k < sim->nthreads; k++) {
         if (grow((void **)&sim->th[k].buf, 6 * sizeof(double), sim->cap ? sim->cap : 1))
             return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
-    if (sim->resolved && gp__partition(sim))
-        return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
+        memset(sim->th[k].buf, 0, 6 * sizeof(double) * (sim->cap ? sim->cap : 1));
+    }
+    if (sim->resolved) gp__partition(sim);
     return GP_DEM_OK;
 }
 
@@ -454,6 +456,5 @@ size_t gp__bytes(const struct gp_dem *sim)
                + (size_t)sim->nwalls * c * 24 + (size_t)sim->nthreads * c * 48 + sim->id_cap * 4 +
                (sim->nb_cap + sim->ob_cap) * (4 + 1 + 24) + sim->ni_cap * 4 + sim->grid.ncells * 8 +
                c * 8 /* bufmask */ + sizeof *sim;
-    for (int t = 0; t < sim->nthreads; t++) b += sim->th[t].foreign_cap * 4;
     return b;
 }

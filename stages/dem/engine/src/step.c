@@ -10,11 +10,11 @@
 #include <omp.h>
 #include <string.h>
 
+/* Pair forces of th's rows into its buffer, which is zero here: the integration pass that read
+ * the last step's forces cleared the entries it read (gp__take_forces), every entry the map
+ * (gp__buffers_map) lets the pair pass write. */
 static void pair_pass(struct gp_dem *sim, struct gp__thread *th)
 {
-    if (th->pair_hi > th->pair_lo) /* its rows and its foreign partners: see gp__buffers_map */
-        memset(th->buf + 6 * th->pair_lo, 0, 6 * sizeof(double) * (th->pair_hi - th->pair_lo));
-    for (size_t q = 0; q < th->n_foreign; q++) memset(th->buf + 6 * (size_t)th->foreign[q], 0, 48);
     gp__linear_model.pair_rows(sim, th, th->pair_lo, th->pair_hi);
 }
 
@@ -37,9 +37,9 @@ static void forces_only(struct gp_dem *sim)
         pair_pass(sim, th);
 #pragma omp barrier
         for (size_t i = th->part_lo; i < th->part_hi; i++) {
-            if (sim->kind[i] != GP_DEM_MOBILE) continue;
             double f[3], tq[3];
-            gp__reduce_forces(sim, i, f, tq);
+            gp__take_forces(sim, i, f, tq); /* and clear, for every kind */
+            if (sim->kind[i] != GP_DEM_MOBILE) continue;
             /* wall forces are evaluated again in the next post pass: keep the history as is */
             for (int k = 0; k < 3; k++) {
                 sim->f[3 * i + k] = f[k];

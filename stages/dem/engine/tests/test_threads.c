@@ -4,10 +4,12 @@
  * that it creeps (contacts open and close, the list is rebuilt) and run from one checkpoint with
  * 1, 2, 3 and 4 threads, with both integrators. Each thread sums its rows' pair forces into its
  * own buffer, partners beyond its rows included, and the integration sums the buffers that hold a
- * particle (cells.c, gp__buffers_map), so a partner left out of a buffer map, a buffer not zeroed
- * or a particle integrated by two threads or none moves it by far more than round-off. Measured
- * when broken on purpose: foreign buffer entries not zeroed between steps, 0.09 m (Verlet) to
- * 2e4 m (Euler); every second foreign partner left out of the buffer map, 3e-2 m.
+ * particle and clears what it read (cells.c, gp__buffers_map; integrate.c), so a partner left out
+ * of a buffer map, a buffer entry not cleared or a particle integrated by two threads or none
+ * moves it by far more than round-off. Measured when broken on purpose: foreign buffer entries
+ * not zeroed between steps, 0.09 m (Verlet) to 2e4 m (Euler); the buffers of threads 1-3 not
+ * cleared by the integration, 100 m; every second foreign partner left out of the buffer map,
+ * 3e-2 m.
  * Tolerance: 1e-10 m per particle after 1000 steps (the thread counts sum forces in different
  * orders).
  */
