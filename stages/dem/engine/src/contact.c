@@ -239,7 +239,7 @@ static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i
     size_t pf = i0 + lead;
     for (size_t k = sim->nb_start[i0], k1 = sim->nb_start[i1]; k < k1; k++) {
         const size_t i = ni[k], j = nj[k];
-        if (i + lead >= pf && pf < n) {
+        if (i + lead >= pf && pf + 8 <= n) {
             prefetch_partners(sim, th->buf, pf);
             pf += 8;
         }

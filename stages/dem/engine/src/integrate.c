@@ -12,7 +12,8 @@
 /* Contact force and torque of particles [lo, hi) into f, t, and their buffer entries cleared: the
  * sum of the thread buffers that hold each (bit t of bufmask), in thread order, as
  * gp__take_forces (adding 0.0 for a buffer that does not hold it changes no bit: the sum is never
- * -0.0), branch-free over the block. */
+ * -0.0), branch-free over the block; a buffer that holds none of the block's particles is not
+ * read at all (its lines are another thread's). */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #endif
@@ -22,8 +23,11 @@ reduce_block(struct gp_dem *sim, size_t lo, size_t hi)
     double *restrict f = sim->f + 3 * lo, *restrict tq = sim->t + 3 * lo;
     const uint64_t *restrict mask = sim->bufmask + lo;
     const size_t m = hi - lo;
+    uint64_t any = 0; /* the buffers that hold a particle of the block: only they are read */
+    for (size_t q = 0; q < m; q++) any |= mask[q];
     for (size_t q = 0; q < 3 * m; q++) f[q] = tq[q] = 0.0;
     for (int t = 0; t < sim->nthreads; t++) {
+        if (!(any >> t & 1)) continue;
         double *restrict b = sim->th[t].buf + 6 * lo;
         GP__SIMD
         for (size_t q = 0; q < m; q++) {
