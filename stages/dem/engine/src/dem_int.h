@@ -251,27 +251,15 @@ struct gp__integrator {
     void (*post_force)(struct gp_dem *sim, struct gp__thread *th); /* after forces */
 };
 extern const struct gp__integrator *const gp__integrators[2];
+/* Particles are integrated in blocks of GP__IBLOCK. gp__forces_sum: the contact force and torque
+ * of particles [lo, hi) (hi - lo <= GP__IBLOCK) into f, t, summed from the thread buffers that
+ * hold them in fixed thread order (so results are reproducible for a given thread count), and
+ * those buffer entries cleared: the buffers are zero whenever a pair pass starts, so it
+ * accumulates without zeroing first. Called for disjoint ranges by the threads of a team. */
+#define GP__IBLOCK 128
+void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi);
 
 /* ---- step.c ---- */
-/* Sum of the per-thread pair-force buffers that hold particle i, in fixed thread order, and clear
- * those entries: the buffers are zero outside the pair pass, so it accumulates without zeroing
- * first (inline: it runs once per particle and step). */
-static inline void gp__take_forces(struct gp_dem *sim, size_t i, double f[3], double tq[3])
-{
-    f[0] = f[1] = f[2] = tq[0] = tq[1] = tq[2] = 0.0;
-    const uint64_t mask = sim->bufmask[i];
-    for (int t = 0; t < sim->nthreads; t++) {
-        if (!(mask >> t & 1)) continue;
-        double *b = sim->th[t].buf + 6 * i;
-        f[0] += b[0];
-        f[1] += b[1];
-        f[2] += b[2];
-        tq[0] += b[3];
-        tq[1] += b[4];
-        tq[2] += b[5];
-        b[0] = b[1] = b[2] = b[3] = b[4] = b[5] = 0.0;
-    }
-}
 double gp__max_approach(const struct gp_dem *sim);
 
 /* ---- insert.c ---- */

@@ -7,18 +7,16 @@
  */
 #include "dem_int.h"
 
-#include <string.h>
-
-/* Contact force and torque of particles [lo, hi) into f, t, and their buffer entries cleared: the
- * sum of the thread buffers that hold each (bit t of bufmask), in thread order, as
- * gp__take_forces (adding 0.0 for a buffer that does not hold it changes no bit: the sum is never
- * -0.0), branch-free over the block; a buffer that holds none of the block's particles is not
- * read at all (its lines are another thread's). */
+/* Contact force and torque of particles [lo, hi) into f, t (gravity and walls excluded), and
+ * their buffer entries cleared, so that the buffers are zero when the next pair pass starts: the
+ * sum of the thread buffers that hold each particle (bit t of bufmask), in thread order (adding
+ * 0.0 for a buffer that does not hold it changes no bit: the sum is never -0.0), branch-free over
+ * the block; a buffer that holds none of the block's particles is not read at all (its lines are
+ * another thread's). */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #endif
-static void
-reduce_block(struct gp_dem *sim, size_t lo, size_t hi)
+void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi)
 {
     double *restrict f = sim->f + 3 * lo, *restrict tq = sim->t + 3 * lo;
     const uint64_t *restrict mask = sim->bufmask + lo;
@@ -63,11 +61,10 @@ static inline void keep_two_largest(double d, double *dmax, double *dmax2)
     }
 }
 
-/* Integration runs over blocks of GP__IBLOCK particles: a scalar pass sums the forces of the
- * block's mobile particles (buffers, walls), then a branch-free pass kicks and drifts the whole
- * block (the compiler vectorises it across particles), then the rare driven particles move along
- * their motion and the block's displacements are ranked. */
-#define GP__IBLOCK 128
+/* Integration runs over blocks of GP__IBLOCK particles: the forces of the block are summed from
+ * the buffers (gp__forces_sum) and its wall particles then test their walls; a branch-free pass
+ * kicks and drifts the whole block (the compiler vectorises it across particles); then the rare
+ * driven particles move along their motion and the block's displacements are ranked. */
 
 /* Kick and drift of particles [lo, hi): v += (F/m + g) kick, w += T/I kick, x += v dt for mobile
  * ones (the others are selected unchanged: the same bits as the scalar form); the squared
@@ -113,29 +110,18 @@ kick_block(struct gp_dem *sim, size_t lo, size_t hi, double kick, double *restri
     }
 }
 
-/* Force and torque (contact + walls, gravity excluded) of the mobile particles of [lo, hi) into
- * f, t (the others' entries are left as they are); the buffer entries of all are cleared. */
+/* Force and torque of the particles of [lo, hi) into f, t: contact, and walls for the mobile ones
+ * near a wall (listed first: a per-particle test would be a mispredicted branch), gravity
+ * excluded; the buffer entries are cleared. */
 static void forces_block(struct gp_dem *sim, size_t lo, size_t hi)
 {
-    int any_other = 0, nw = 0;
+    int nw = 0;
     uint32_t near[GP__IBLOCK];
     for (size_t i = lo; i < hi; i++) {
-        any_other |= sim->kind[i] != GP_DEM_MOBILE;
         near[nw] = (uint32_t)i;
         nw += sim->wnear[i]; /* only mobile particles are marked */
     }
-    if (any_other) { /* frozen or driven particles keep their stored f, t */
-        for (size_t i = lo; i < hi; i++) {
-            double fn[3], tn[3];
-            gp__take_forces(sim, i, fn, tn);
-            if (sim->kind[i] != GP_DEM_MOBILE) continue;
-            if (sim->wnear[i]) gp__walls_apply(sim, i, fn, tn);
-            memcpy(sim->f + 3 * i, fn, sizeof fn);
-            memcpy(sim->t + 3 * i, tn, sizeof tn);
-        }
-        return;
-    }
-    reduce_block(sim, lo, hi);
+    gp__forces_sum(sim, lo, hi);
     for (int q = 0; q < nw; q++)
         gp__walls_apply(sim, near[q], sim->f + 3 * (size_t)near[q], sim->t + 3 * (size_t)near[q]);
 }

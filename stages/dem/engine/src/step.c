@@ -11,7 +11,7 @@
 #include <string.h>
 
 /* Pair forces of th's rows into its buffer, which is zero here: the integration pass that read
- * the last step's forces cleared the entries it read (gp__take_forces), every entry the map
+ * the last step's forces cleared the entries it read (gp__forces_sum), every entry the map
  * (gp__buffers_map) lets the pair pass write. */
 static void pair_pass(struct gp_dem *sim, struct gp__thread *th)
 {
@@ -36,16 +36,10 @@ static void forces_only(struct gp_dem *sim)
         struct gp__thread *th = &sim->th[omp_get_thread_num()];
         pair_pass(sim, th);
 #pragma omp barrier
-        for (size_t i = th->part_lo; i < th->part_hi; i++) {
-            double f[3], tq[3];
-            gp__take_forces(sim, i, f, tq); /* and clear, for every kind */
-            if (sim->kind[i] != GP_DEM_MOBILE) continue;
-            /* wall forces are evaluated again in the next post pass: keep the history as is */
-            for (int k = 0; k < 3; k++) {
-                sim->f[3 * i + k] = f[k];
-                sim->t[3 * i + k] = tq[k];
-            }
-        }
+        /* contact forces only: wall forces are evaluated again in the next post pass (keep the
+         * wall history as is) */
+        for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK)
+            gp__forces_sum(sim, lo, lo + GP__IBLOCK < th->part_hi ? lo + GP__IBLOCK : th->part_hi);
     }
 }
 
