@@ -16,7 +16,8 @@
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #endif
-void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi)
+static void
+forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi)
 {
     double *restrict f = sim->f + 3 * lo, *restrict tq = sim->t + 3 * lo;
     const uint64_t *restrict mask = sim->bufmask + lo;
@@ -39,6 +40,12 @@ void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi)
                 for (int k = 0; k < 6; k++) b[6 * q + k] = 0.0;
         }
     }
+}
+
+/* Not cloned itself: an ifunc of an extern function would be exported from the stage library. */
+void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi)
+{
+    forces_sum_block(sim, lo, hi);
 }
 
 static inline double disp2(const struct gp_dem *sim, size_t i)
