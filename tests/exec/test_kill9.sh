@@ -1,6 +1,6 @@
-# kill -9 of the coordinator at 20 random moments: after each, the store is consistent and verify
-# passes; no succeeded task ever runs again; the final run completes every task and leaves tmp/
-# empty.
+# kill -9 of the coordinator at 20 random moments: after each, the store (once the first run has
+# created it) is consistent and verify passes; no succeeded task ever runs again; the final run
+# completes every task and leaves tmp/ empty.
 . "$GP_TEST_SRC/lib.sh"
 {
   echo "name: k"
@@ -24,8 +24,17 @@ for trial in $(seq 1 20); do
   sleep "$delay"
   kill -9 $pid 2>/dev/null
   wait $pid 2>/dev/null
-  check_store "trial $trial (killed after $delay s)"
+  # A kill before the first run created its store leaves no store at all (nothing to be
+  # inconsistent; a slow machine, e.g. under ASan, gets there later than 0.05 s); once one exists,
+  # every later kill must leave it consistent.
+  if [ -e .granpipe/store.db ]; then
+    check_store "trial $trial (killed after $delay s)"
+    had_store=1
+  elif [ "${had_store:-0}" = 1 ]; then
+    fail "trial $trial (killed after $delay s): the store disappeared"
+  fi
 done
+[ "${had_store:-0}" = 1 ] || fail "no kill came after the store was created: the delays are too short"
 ok "20 kills at random moments: store consistent, verify clean, no result recorded twice"
 "$GP" run p.yaml -j 2 >final.log 2>&1 || fail "final run failed: $(tail -5 final.log)"
 [ "$(q "SELECT count(*) FROM tasks WHERE status='succeeded'")" = 80 ] || fail "not every task succeeded"
