@@ -258,6 +258,11 @@ extern const struct gp__integrator *const gp__integrators[2];
  * accumulates without zeroing first. Called for disjoint ranges by the threads of a team. */
 #define GP__IBLOCK 128
 void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi);
+/* The end of the block that starts at lo in a range ending at hi. */
+static inline size_t gp__iblock_end(size_t lo, size_t hi)
+{
+    return hi - lo > GP__IBLOCK ? lo + GP__IBLOCK : hi;
+}
 
 /* ---- step.c ---- */
 double gp__max_approach(const struct gp_dem *sim);

@@ -141,7 +141,7 @@ static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double 
 {
     double dmax = 0, dmax2 = 0, d2[GP__IBLOCK];
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
-        const size_t hi = lo + GP__IBLOCK < th->part_hi ? lo + GP__IBLOCK : th->part_hi;
+        const size_t hi = gp__iblock_end(lo, th->part_hi);
         if (fresh) forces_block(sim, lo, hi);
         kick_block(sim, lo, hi, kick, d2);
         for (size_t i = lo; i < hi; i++) {
@@ -171,7 +171,7 @@ static void verlet_post(struct gp_dem *sim, struct gp__thread *th)
 {
     const double hdt = 0.5 * sim->p.dt, *g = sim->p.gravity;
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
-        const size_t hi = lo + GP__IBLOCK < th->part_hi ? lo + GP__IBLOCK : th->part_hi;
+        const size_t hi = gp__iblock_end(lo, th->part_hi);
         forces_block(sim, lo, hi);
         for (size_t i = lo; i < hi; i++) {
             if (sim->kind[i] != GP_DEM_MOBILE) continue;

@@ -8,7 +8,6 @@
 
 #include <math.h>
 #include <omp.h>
-#include <string.h>
 
 /* Pair forces of th's rows into its buffer, which is zero here: the integration pass that read
  * the last step's forces cleared the entries it read (gp__forces_sum), every entry the map
@@ -39,7 +38,7 @@ static void forces_only(struct gp_dem *sim)
         /* contact forces only: wall forces are evaluated again in the next post pass (keep the
          * wall history as is) */
         for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK)
-            gp__forces_sum(sim, lo, lo + GP__IBLOCK < th->part_hi ? lo + GP__IBLOCK : th->part_hi);
+            gp__forces_sum(sim, lo, gp__iblock_end(lo, th->part_hi));
     }
 }
 
