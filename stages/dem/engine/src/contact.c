@@ -111,11 +111,8 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
 
 /* The contact law of SCIENCE.md §4 over the batch; see tangential() for the same law, one pair at
  * a time. Compiled for several instruction sets; the loader picks the widest the CPU runs. */
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#endif
-static void
-batch_law(const struct gp__law *L, double dt, struct pair_batch *restrict b, int m)
+GP__CLONES static void batch_law(const struct gp__law *L, double dt, struct pair_batch *restrict b,
+                                 int m)
 {
     const double kn = L->kn, gn2 = 2.0 * L->gn, kt = L->kt, gt = L->gt, mu = L->mu;
     const double ik = kt > 0 ? -1.0 / kt : 0.0;

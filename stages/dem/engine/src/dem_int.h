@@ -185,6 +185,13 @@ struct gp_dem {
 #else                                /* warns when instrumentation, e.g. ASan, prevents it) */
 #define GP__SIMD
 #endif
+/* Kernels compiled for several instruction sets, the loader picking the widest the CPU runs
+ * (GCC on x86-64; only for static functions: an extern one would be an exported ifunc). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
+#define GP__CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define GP__CLONES
+#endif
 
 /* ---- sim.c ---- */
 int gp__error(struct gp_dem *sim, int status, const char *fmt, ...)

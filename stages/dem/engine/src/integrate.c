@@ -1,9 +1,9 @@
 /*
  * integrate.c: the time integrators as const vtables (symplectic Euler, velocity Verlet). Each
- * pass works on one thread's particle range: it sums the per-thread pair-force buffers in fixed
- * thread order, adds wall forces and gravity, updates velocities and positions, moves driven
- * particles along their prescribed motion, and records the largest displacement since the last
- * neighbour-list rebuild.
+ * pass works on one thread's particle range in blocks of GP__IBLOCK: it sums the per-thread
+ * pair-force buffers in fixed thread order and clears them, adds wall forces and gravity, updates
+ * velocities and positions, moves driven particles along their prescribed motion, and records the
+ * largest displacement since the last neighbour-list rebuild.
  */
 #include "dem_int.h"
 
@@ -13,11 +13,7 @@
  * 0.0 for a buffer that does not hold it changes no bit: the sum is never -0.0), branch-free over
  * the block; a buffer that holds none of the block's particles is not read at all (its lines are
  * another thread's). */
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#endif
-static void
-forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi)
+GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi)
 {
     double *restrict f = sim->f + 3 * lo, *restrict tq = sim->t + 3 * lo;
     const uint64_t *restrict mask = sim->bufmask + lo;
@@ -76,11 +72,8 @@ static inline void keep_two_largest(double d, double *dmax, double *dmax2)
 /* Kick and drift of particles [lo, hi): v += (F/m + g) kick, w += T/I kick, x += v dt for mobile
  * ones (the others are selected unchanged: the same bits as the scalar form); the squared
  * displacement since the last rebuild of each mobile one into d2 (0 for the others). */
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(GP_DEM_NO_CLONES)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#endif
-static void
-kick_block(struct gp_dem *sim, size_t lo, size_t hi, double kick, double *restrict d2)
+GP__CLONES static void kick_block(struct gp_dem *sim, size_t lo, size_t hi, double kick,
+                                  double *restrict d2)
 {
     const double dt = sim->p.dt, g0 = sim->p.gravity[0], g1 = sim->p.gravity[1],
                  g2 = sim->p.gravity[2];
