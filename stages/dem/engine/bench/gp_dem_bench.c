@@ -158,6 +158,22 @@ static int cmd_fill(int argc, char **argv)
     return 0;
 }
 
+/* " thread_pair_s=a,b,... thread_wait_s=... thread_integrate_s=...\n": the per-thread timers of
+ * the timed steps (the handle was read from the checkpoint just before them). */
+static void print_thread_times(const struct gp_dem *sim)
+{
+    struct gp_dem_thread_time tt[64];
+    int T = 0;
+    while (T < 64 && gp_dem_thread_time_get(sim, T, &tt[T]) == GP_DEM_OK) T++;
+    printf(" thread_pair_s=");
+    for (int t = 0; t < T; t++) printf("%s%.3f", t ? "," : "", tt[t].pair);
+    printf(" thread_wait_s=");
+    for (int t = 0; t < T; t++) printf("%s%.3f", t ? "," : "", tt[t].wait);
+    printf(" thread_integrate_s=");
+    for (int t = 0; t < T; t++) printf("%s%.3f", t ? "," : "", tt[t].integrate);
+    printf("\n");
+}
+
 static int cmd_run(int argc, char **argv)
 {
     const char *path = arg(argc, argv, "--packing", NULL);
@@ -276,11 +292,13 @@ static int cmd_run(int argc, char **argv)
                "contacts_per_particle=%.4f bed_angle_deg=%.2f spinup_bed_angle_deg=%.2f "
                "end_bed_angle_deg=%.2f engine_bytes_per_particle=%.0f peak_rss_kb=%ld "
                "rss_bytes_per_particle=%.0f rebuilds=%llu loop_s=%.3f cpu_s=%.3f rebuild_s=%.3f "
-               "list_entries_per_particle=%.2f\n",
+               "list_entries_per_particle=%.2f",
                pss, N, steps, T, smp.n ? smp.z_sum / smp.n : 0.0, smp.n ? smp.th_sum / smp.n : 0.0,
                spin_angle, bed_angle(s2), (double)st.bytes / (double)N, ru.ru_maxrss,
                1024.0 * (double)ru.ru_maxrss / (double)N, (unsigned long long)(st.rebuilds - rb0),
                tb - ta, cb - ca, st.wall_rebuild - rbt0, (double)st.neighbour_pairs / (double)N);
+        /* the result line goes on: where each thread's time went */
+        print_thread_times(s2);
         fflush(stdout);
         gp_dem_destroy(s2);
     }

@@ -311,6 +311,20 @@ struct gp_dem_stats {
 /* Compute the statistics of the current state (O(N + contacts); call it outside hot loops). */
 void gp_dem_stats_get(const struct gp_dem *sim, struct gp_dem_stats *st);
 
+/* Where one thread's time in the steps went, in wall-clock seconds since the handle was created,
+ * read from a checkpoint or given a new thread count (timers, not state): computing pair forces,
+ * waiting after them for the other threads, integrating (velocity Verlet: both half steps). The
+ * pair work is split between threads by estimated cost, so on equal cores the pair times agree
+ * to a few per cent; a slower core (e.g. a virtual CPU whose host core is busy) shows as a longer
+ * pair time on its thread and a longer wait on the others. */
+struct gp_dem_thread_time {
+    double pair, wait, integrate;
+};
+
+/* Thread t's times, 0 <= t < the number of threads the steps use (t = 0, 1, ... until
+ * GP_DEM_EINVAL lists them all). Returns GP_DEM_EINVAL for t out of range (*out unchanged). */
+int gp_dem_thread_time_get(const struct gp_dem *sim, int t, struct gp_dem_thread_time *out);
+
 /* ---------------------------------------------------------------------------------------------
  * Checkpoint and restart
  * ------------------------------------------------------------------------------------------- */

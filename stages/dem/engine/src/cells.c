@@ -409,60 +409,66 @@ static int list_offsets(struct gp_dem *sim, size_t live)
     return 0;
 }
 
-/* The rebuild runs in one parallel region: each thread wraps and keys, permutes, builds rows of,
- * marks walls of and partitions its own block of particles; the sort and the row offsets are
+/* The rebuild runs on one team (gp__team_run): each thread wraps and keys, permutes, builds rows
+ * of, marks walls of and partitions its own block of particles; the sort and the row offsets are
  * serial (single). Rows are independent of each other, so the list does not depend on the
  * thread count. */
+struct rebuild_ctx {
+    size_t n, live; /* particles before the rebuild, and those that stay */
+    int fail;       /* out of memory for the list */
+};
+
+static void rebuild_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
+{
+    struct rebuild_ctx *cx = arg;
+    const size_t nc = sim->grid.ncells;
+    size_t a, b;
+    gp__block(cx->n, &a, &b);
+    for (size_t i = a; i < b; i++) {
+        int c[3];
+        wrap(sim, i);
+        sim->key[i] = sim->kind[i] == GP__KIND_DEAD
+                          ? (uint32_t)nc
+                          : sim->grid.rank[gp__cell_linear(sim, sim->x + 3 * i, c)];
+    }
+#pragma omp barrier
+#pragma omp single
+    cx->live = sort_by_key(sim);
+    const size_t live = cx->live;
+    permute_all(sim, live);
+    gp__block(live, &a, &b);
+    for (size_t i = a; i < b; i++) {
+        sim->index_of[sim->id[i]] = (int32_t)i;
+        memcpy(sim->x0 + 3 * i, sim->x + 3 * i, 3 * sizeof(double));
+    }
+    /* every thread builds the rows of its block into its scratch, then places them at their
+     * offsets */
+    th->tmp_used = 0;
+    th->tmp_err = 0;
+    build_rows(sim, a, b, th);
+#pragma omp barrier
+#pragma omp single
+    {
+        sim->n = live;
+        cx->fail = list_offsets(sim, live);
+    }
+    if (cx->fail) return;
+    place_rows(sim, th, a, b);
+    gp__walls_mark(sim, sim->x);
+#pragma omp barrier
+    gp__partition(sim);
+}
+
 int gp__rebuild(struct gp_dem *sim)
 {
     int rc = gp__ensure_ids(sim, (size_t)sim->next_id + 1);
     if (!rc) rc = gp__ensure_particles(sim, sim->n + 1);
     if (rc) return rc;
     lists_swap(sim);
-    const size_t n = sim->n, nc = sim->grid.ncells;
-    size_t live = 0;
-    int fail = 0;
-#pragma omp parallel num_threads(sim->nthreads)
-    {
-        struct gp__thread *th = &sim->th[omp_get_thread_num()];
-        size_t a, b;
-        gp__block(n, &a, &b);
-        for (size_t i = a; i < b; i++) {
-            int c[3];
-            wrap(sim, i);
-            sim->key[i] = sim->kind[i] == GP__KIND_DEAD
-                              ? (uint32_t)nc
-                              : sim->grid.rank[gp__cell_linear(sim, sim->x + 3 * i, c)];
-        }
-#pragma omp barrier
-#pragma omp single
-        live = sort_by_key(sim);
-        permute_all(sim, live);
-        gp__block(live, &a, &b);
-        for (size_t i = a; i < b; i++) {
-            sim->index_of[sim->id[i]] = (int32_t)i;
-            memcpy(sim->x0 + 3 * i, sim->x + 3 * i, 3 * sizeof(double));
-        }
-        /* every thread builds the rows of its block into its scratch, then places them at
-         * their offsets */
-        th->tmp_used = 0;
-        th->tmp_err = 0;
-        build_rows(sim, a, b, th);
-#pragma omp barrier
-#pragma omp single
-        {
-            sim->n = live;
-            fail = list_offsets(sim, live);
-        }
-        if (!fail) {
-            place_rows(sim, th, a, b);
-            gp__walls_mark(sim, sim->x);
-#pragma omp barrier
-            gp__partition(sim);
-        }
-    }
-    if (fail) { /* an empty list, so that the next rebuild's old list is valid */
-        memset(sim->nb_start, 0, (live + 1) * sizeof *sim->nb_start);
+    struct rebuild_ctx cx = {sim->n, 0, 0};
+    gp__team_run(sim, rebuild_team, &cx);
+    if (cx.fail) { /* an empty list, so that the next rebuild's old list is valid */
+        memset(sim->nb_start, 0, (cx.live + 1) * sizeof *sim->nb_start);
         sim->need_rebuild = 1;
         return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the neighbour list");
     }

@@ -89,7 +89,8 @@ struct gp__thread {
     size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
     size_t part_lo, part_hi; /* particles it integrates */
     size_t lead; /* farthest partner (j - i) of its rows without a periodic shift (not state) */
-    double max_disp2, max_disp2b; /* largest and second-largest squared displacement */
+    double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
+    struct gp_dem_thread_time time; /* timers (not state) */
     uint32_t *tmp_j; /* neighbour-build scratch: partners and image codes of this thread's rows */
     uint8_t *tmp_img;
     size_t tmp_cap, tmp_used;
@@ -240,6 +241,13 @@ static inline void gp__block(size_t n, size_t *lo, size_t *hi)
     *lo = n * t / T;
     *hi = n * (t + 1) / T;
 }
+
+/* Run fn(sim, th, arg) on every thread of a team of sim->nthreads, th its own gp__thread; with
+ * one thread directly, outside any parallel region: a team of one still pays a region start and
+ * a futex call per barrier in libgomp (~1.2 us each on the benchmark VM), while barriers and
+ * singles outside a region cost nothing. */
+void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
+                  void *arg);
 
 /* ---- cells.c ---- */
 int gp__grid_setup(struct gp_dem *sim);

@@ -94,6 +94,17 @@ void gp__set_threads(struct gp_dem *sim, int nthreads)
     sim->nthreads = t;
 }
 
+void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
+                  void *arg)
+{
+    if (sim->nthreads == 1) {
+        fn(sim, &sim->th[0], arg);
+        return;
+    }
+#pragma omp parallel num_threads(sim->nthreads)
+    fn(sim, &sim->th[omp_get_thread_num()], arg);
+}
+
 struct gp_dem *gp_dem_create(const struct gp_dem_params *p, int *status)
 {
     struct gp_dem *sim = calloc(1, sizeof *sim);
@@ -227,6 +238,7 @@ int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
     sim->p.nthreads = nthreads;
     gp__set_threads(sim, nthreads);
     for (int k = 0; k < sim->nthreads; k++) {
+        sim->th[k].time = (struct gp_dem_thread_time){0, 0, 0};
         if (grow((void **)&sim->th[k].buf, 6 * sizeof(double), sim->cap ? sim->cap : 1))
             return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
         memset(sim->th[k].buf, 0, 6 * sizeof(double) * (sim->cap ? sim->cap : 1));

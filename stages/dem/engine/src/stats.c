@@ -1,6 +1,6 @@
 /*
  * stats.c: diagnostics of the current state (energies, momentum, centre of mass, contact counts,
- * memory). Read-only; O(N + neighbour pairs).
+ * memory; O(N + neighbour pairs)) and the per-thread timers. Read-only.
  */
 #include "dem_int.h"
 
@@ -67,4 +67,11 @@ void gp_dem_stats_get(const struct gp_dem *sim, struct gp_dem_stats *st)
     st->wall_step = sim->wall_step;
     st->wall_rebuild = sim->wall_rebuild;
     st->bytes = gp__bytes(sim);
+}
+
+int gp_dem_thread_time_get(const struct gp_dem *sim, int t, struct gp_dem_thread_time *out)
+{
+    if (t < 0 || t >= sim->nthreads) return GP_DEM_EINVAL;
+    *out = sim->th[t].time;
+    return GP_DEM_OK;
 }

@@ -27,19 +27,39 @@ int gp__rebuild_now(struct gp_dem *sim)
 }
 
 /* Forces of the current state without moving anything (start of a velocity-Verlet run). */
-static void forces_only(struct gp_dem *sim)
+static void forces_only_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
 {
-    const int T = sim->nthreads;
-#pragma omp parallel num_threads(T)
-    {
-        struct gp__thread *th = &sim->th[omp_get_thread_num()];
-        pair_pass(sim, th);
+    (void)arg;
+    pair_pass(sim, th);
 #pragma omp barrier
-        /* contact forces only: wall forces are evaluated again in the next post pass (keep the
-         * wall history as is) */
-        for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK)
-            gp__forces_sum(sim, lo, gp__iblock_end(lo, th->part_hi));
-    }
+    /* contact forces only: wall forces are evaluated again in the next post pass (keep the wall
+     * history as is) */
+    for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK)
+        gp__forces_sum(sim, lo, gp__iblock_end(lo, th->part_hi));
+}
+
+/* arg: the address of the integrator's vtable pointer */
+static void pre_force_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
+{
+    const struct gp__integrator *integ = *(const struct gp__integrator **)arg;
+    const double t0 = omp_get_wtime();
+    integ->pre_force(sim, th);
+    th->time.integrate += omp_get_wtime() - t0;
+}
+
+/* Pair forces, then (once every thread's are in) the integrator's post-force pass. */
+static void post_force_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
+{
+    const struct gp__integrator *integ = *(const struct gp__integrator **)arg;
+    const double t0 = omp_get_wtime();
+    pair_pass(sim, th);
+    const double t1 = omp_get_wtime();
+#pragma omp barrier
+    const double t2 = omp_get_wtime();
+    integ->post_force(sim, th);
+    th->time.pair += t1 - t0;
+    th->time.wait += t2 - t1;
+    th->time.integrate += omp_get_wtime() - t2;
 }
 
 static int step(struct gp_dem *sim);
@@ -75,26 +95,15 @@ static int step(struct gp_dem *sim)
     if (!sim->resolved && (rc = gp__resolve(sim))) return rc;
     if (sim->need_rebuild && (rc = gp__rebuild_now(sim))) return rc;
     if (!sim->primed) {
-        if (sim->p.integrator == GP_DEM_VELOCITY_VERLET) forces_only(sim);
+        if (sim->p.integrator == GP_DEM_VELOCITY_VERLET) gp__team_run(sim, forces_only_team, NULL);
         sim->primed = 1;
     }
     const struct gp__integrator *integ = gp__integrators[sim->p.integrator];
-    const int T = sim->nthreads;
-    if (integ->pre_force) {
-#pragma omp parallel num_threads(T)
-        integ->pre_force(sim, &sim->th[omp_get_thread_num()]);
-    }
+    if (integ->pre_force) gp__team_run(sim, pre_force_team, &integ);
     /* Rebuild when two particles may have closed the skin: the sum of the two largest
      * displacements since the last build exceeds it (exact, and less often than 2 max > skin). */
     if (gp__max_approach(sim) > sim->p.skin && (rc = gp__rebuild_now(sim))) return rc;
-
-#pragma omp parallel num_threads(T)
-    {
-        struct gp__thread *th = &sim->th[omp_get_thread_num()];
-        pair_pass(sim, th);
-#pragma omp barrier
-        integ->post_force(sim, th);
-    }
+    gp__team_run(sim, post_force_team, &integ);
 
     for (int k = 0; k < sim->nwalls; k++)
         gp__wall_ops[sim->walls[k].type]->move(&sim->walls[k], sim->p.dt);

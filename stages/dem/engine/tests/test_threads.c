@@ -94,4 +94,40 @@ GP_TEST(threads_match_verlet)
     compare_threads(gp_test_failed_, GP_DEM_VELOCITY_VERLET);
 }
 
-GP_TEST_MAIN(threads_match_euler, threads_match_verlet)
+/* Per-thread timers: every thread of the team computes pairs and integrates, a thread's times
+ * fit inside the time spent in steps, threads outside the team are refused, and a new thread
+ * count starts the timers afresh. */
+GP_TEST(thread_times)
+{
+    struct gp_dem_params p;
+    tilted_bed_params(&p, L);
+    p.nthreads = 3;
+    struct gp_dem *sim = gp_dem_create(&p, NULL);
+    int small = gp_dem_species_add(sim, D, 2500);
+    double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
+    gp_dem_plane_add(sim, pt, nz, 0.5, NULL);
+    struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0.004}, {L, L, 0.02}, 0, {0, 0}, 0};
+    struct gp_dem_mix mix = {1, {small}, {1.0}, 1};
+    GP_ASSERT_EQ_INT(gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL), GP_DEM_OK);
+    GP_ASSERT_EQ_INT(gp_dem_run(sim, 300, NULL, 0, NULL), GP_DEM_OK);
+    struct gp_dem_stats st;
+    gp_dem_stats_get(sim, &st);
+    struct gp_dem_thread_time tt;
+    for (int t = 0; t < 3; t++) {
+        GP_ASSERT_EQ_INT(gp_dem_thread_time_get(sim, t, &tt), GP_DEM_OK);
+        GP_ASSERT(tt.pair > 0 && tt.integrate > 0 && tt.wait >= 0);
+        GP_ASSERT(tt.pair + tt.wait + tt.integrate <= st.wall_step);
+    }
+    GP_ASSERT_EQ_INT(gp_dem_thread_time_get(sim, 3, &tt), GP_DEM_EINVAL);
+    GP_ASSERT_EQ_INT(gp_dem_thread_time_get(sim, -1, &tt), GP_DEM_EINVAL);
+    GP_ASSERT_EQ_INT(gp_dem_threads_set(sim, 1), GP_DEM_OK);
+    GP_ASSERT_EQ_INT(gp_dem_thread_time_get(sim, 0, &tt), GP_DEM_OK);
+    GP_ASSERT(tt.pair == 0 && tt.wait == 0 && tt.integrate == 0);
+    GP_ASSERT_EQ_INT(gp_dem_thread_time_get(sim, 1, &tt), GP_DEM_EINVAL);
+    GP_ASSERT_EQ_INT(gp_dem_run(sim, 10, NULL, 0, NULL), GP_DEM_OK); /* one thread: no team */
+    GP_ASSERT_EQ_INT(gp_dem_thread_time_get(sim, 0, &tt), GP_DEM_OK);
+    GP_ASSERT(tt.pair > 0 && tt.integrate > 0);
+    gp_dem_destroy(sim);
+}
+
+GP_TEST_MAIN(threads_match_euler, threads_match_verlet, thread_times)
