@@ -22,7 +22,7 @@ find_package(OpenMP REQUIRED COMPONENTS C)
 
 add_library(gp_dem STATIC
   src/sim.c src/contact.c src/walls.c src/cells.c src/integrate.c src/step.c
-  src/insert.c src/freeze.c src/checkpoint.c src/rng.c src/stats.c)
+  src/insert.c src/freeze.c src/checkpoint.c src/rng.c src/stats.c src/team.c)
 target_include_directories(gp_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 set_target_properties(gp_dem PROPERTIES POSITION_INDEPENDENT_CODE ON C_STANDARD 11)

@@ -158,13 +158,13 @@ static void permute_group(struct gp_dem *sim, void *const *a, const size_t *elem
         }
         off += elem[r] * live;
     }
-#pragma omp barrier
+    gp__team_barrier(sim);
     off = 0;
     for (int r = 0; r < m; r++) {
         memcpy((unsigned char *)a[r] + elem[r] * lo, s + off + elem[r] * lo, elem[r] * (hi - lo));
         off += elem[r] * live;
     }
-#pragma omp barrier
+    gp__team_barrier(sim);
 }
 
 /* Every per-particle array into the sorted order (called by all threads of the team). */
@@ -409,18 +409,26 @@ static int list_offsets(struct gp_dem *sim, size_t live)
     return 0;
 }
 
-/* The rebuild runs on one team (gp__team_run): each thread wraps and keys, permutes, builds rows
- * of, marks walls of and partitions its own block of particles; the sort and the row offsets are
- * serial (single). Rows are independent of each other, so the list does not depend on the
- * thread count. */
-struct rebuild_ctx {
-    size_t n, live; /* particles before the rebuild, and those that stay */
-    int fail;       /* out of memory for the list */
-};
-
-static void rebuild_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
+/* The rebuild: a serial start (room for the new list, the lists swapped), the team's part and a
+ * serial end. In the team's part each thread wraps and keys, permutes, builds rows of, marks
+ * walls of and partitions its own block of particles; the sort and the row offsets are serial
+ * (the team's lead thread). Rows are independent of each other, so the list does not depend on
+ * the thread count. */
+int gp__rebuild_begin(struct gp_dem *sim, struct gp__rebuild_ctx *cx)
 {
-    struct rebuild_ctx *cx = arg;
+    cx->t0 = omp_get_wtime();
+    cx->n = sim->n;
+    cx->live = 0;
+    cx->fail = 0;
+    int rc = gp__ensure_ids(sim, (size_t)sim->next_id + 1);
+    if (!rc) rc = gp__ensure_particles(sim, sim->n + 1);
+    if (rc) return rc;
+    lists_swap(sim);
+    return GP_DEM_OK;
+}
+
+void gp__rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct gp__rebuild_ctx *cx)
+{
     const size_t nc = sim->grid.ncells;
     size_t a, b;
     gp__block(cx->n, &a, &b);
@@ -431,9 +439,9 @@ static void rebuild_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
                           ? (uint32_t)nc
                           : sim->grid.rank[gp__cell_linear(sim, sim->x + 3 * i, c)];
     }
-#pragma omp barrier
-#pragma omp single
-    cx->live = sort_by_key(sim);
+    gp__team_barrier(sim);
+    if (gp__team_lead()) cx->live = sort_by_key(sim);
+    gp__team_barrier(sim);
     const size_t live = cx->live;
     permute_all(sim, live);
     gp__block(live, &a, &b);
@@ -446,35 +454,45 @@ static void rebuild_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
     th->tmp_used = 0;
     th->tmp_err = 0;
     build_rows(sim, a, b, th);
-#pragma omp barrier
-#pragma omp single
-    {
+    gp__team_barrier(sim);
+    if (gp__team_lead()) {
         sim->n = live;
         cx->fail = list_offsets(sim, live);
     }
+    gp__team_barrier(sim);
     if (cx->fail) return;
     place_rows(sim, th, a, b);
     gp__walls_mark(sim, sim->x);
-#pragma omp barrier
+    gp__team_barrier(sim);
     gp__partition(sim);
 }
 
-int gp__rebuild(struct gp_dem *sim)
+int gp__rebuild_end(struct gp_dem *sim, struct gp__rebuild_ctx *cx)
 {
-    int rc = gp__ensure_ids(sim, (size_t)sim->next_id + 1);
-    if (!rc) rc = gp__ensure_particles(sim, sim->n + 1);
-    if (rc) return rc;
-    lists_swap(sim);
-    struct rebuild_ctx cx = {sim->n, 0, 0};
-    gp__team_run(sim, rebuild_team, &cx);
-    if (cx.fail) { /* an empty list, so that the next rebuild's old list is valid */
-        memset(sim->nb_start, 0, (cx.live + 1) * sizeof *sim->nb_start);
+    sim->wall_rebuild += omp_get_wtime() - cx->t0;
+    if (cx->fail) { /* an empty list, so that the next rebuild's old list is valid */
+        memset(sim->nb_start, 0, (cx->live + 1) * sizeof *sim->nb_start);
         sim->need_rebuild = 1;
         return gp__error(sim, GP_DEM_ENOMEM, "cannot grow the neighbour list");
     }
     sim->rebuilds++;
     sim->need_rebuild = 0;
+    for (int t = 0; t < sim->nthreads; t++) sim->th[t].max_disp2 = sim->th[t].max_disp2b = 0;
     return GP_DEM_OK;
+}
+
+static void rebuild_team_fn(struct gp_dem *sim, struct gp__thread *th, void *arg)
+{
+    gp__rebuild_team(sim, th, arg);
+}
+
+int gp__rebuild(struct gp_dem *sim)
+{
+    struct gp__rebuild_ctx cx;
+    int rc = gp__rebuild_begin(sim, &cx);
+    if (rc) return rc;
+    gp__team_run(sim, rebuild_team_fn, &cx);
+    return gp__rebuild_end(sim, &cx);
 }
 
 void gp__list_rows(struct gp_dem *sim)
@@ -543,9 +561,8 @@ void gp__partition(struct gp_dem *sim)
         for (uint32_t k = st[i]; k < st[i + 1]; k++) h += sim->nb_img[k] >> 7;
         pw[i] = 2 * (st[i + 1] - st[i]) + 5 * h;
     }
-#pragma omp barrier
-#pragma omp single
-    {
+    gp__team_barrier(sim);
+    if (gp__team_lead()) {
         prefix_sums(pw, n);
         split(pw, n, T, cut);
         for (int t = 0; t < T; t++) {
@@ -553,17 +570,17 @@ void gp__partition(struct gp_dem *sim)
             sim->th[t].pair_hi = sim->th[t].buf_hi = cut[t + 1];
         }
     }
+    gp__team_barrier(sim);
     gp__buffers_map(sim);
-#pragma omp barrier
+    gp__team_barrier(sim);
     for (size_t i = a; i < b; i++) {
         const int held = __builtin_popcountll(sim->bufmask[i]);
         qw[i] = sim->kind[i] == GP_DEM_MOBILE
                     ? 2 + 3 * sim->wnear[i] + GP__FOREIGN_COST * (uint32_t)(held - 1)
                     : sim->kind[i] == GP_DEM_DRIVEN;
     }
-#pragma omp barrier
-#pragma omp single
-    {
+    gp__team_barrier(sim);
+    if (gp__team_lead()) {
         prefix_sums(qw, n);
         split(qw, n, T, cut);
         for (int t = 0; t < T; t++) {
@@ -571,6 +588,7 @@ void gp__partition(struct gp_dem *sim)
             sim->th[t].part_hi = cut[t + 1];
         }
     }
+    gp__team_barrier(sim);
 }
 
 /* Mark thread t's buffer as holding the partners of its rows beyond them (bit t), and note how
@@ -594,13 +612,13 @@ static void map_foreign(struct gp_dem *sim, int t)
  * of its rows beyond them (foreign). The integration reads and clears only the buffers that hold
  * a particle (a dense range up to the farthest partner would make each thread read and clear
  * lines another thread never wrote). Called by every thread of a team (thread t maps buffers t,
- * t + team size, ...; the team's end synchronises) or outside one. */
+ * t + team size, ...; the caller synchronises after it) or outside one. */
 void gp__buffers_map(struct gp_dem *sim)
 {
     const int me = omp_get_thread_num(), nt = omp_get_num_threads();
     for (int t = me; t < sim->nthreads; t += nt) /* every particle is the row of one thread */
         for (size_t i = sim->th[t].pair_lo; i < sim->th[t].pair_hi; i++)
             sim->bufmask[i] = (uint64_t)1 << t;
-#pragma omp barrier
+    gp__team_barrier(sim);
     for (int t = me; t < sim->nthreads; t += nt) map_foreign(sim, t);
 }

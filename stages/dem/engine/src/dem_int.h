@@ -12,6 +12,7 @@
 #include "gp_dem.h"
 
 #include <omp.h>
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -97,6 +98,14 @@ struct gp__thread {
     int tmp_err;
 };
 
+/* The team barrier's state (team.c), on cache lines no other data shares. */
+struct gp__barrier {
+    char before[64];
+    _Atomic unsigned arrived, gen;
+    int spins; /* pauses before a waiter yields (set when the team starts) */
+    char after[64];
+};
+
 struct gp_dem {
     struct gp_dem_params p;
     struct gp__law law;
@@ -178,6 +187,7 @@ struct gp_dem {
 
     int nthreads;
     struct gp__thread th[64];
+    struct gp__barrier bar;
 };
 
 /* Loops written for vectorisation across particles or pairs. */
@@ -242,17 +252,39 @@ static inline void gp__block(size_t n, size_t *lo, size_t *hi)
     *hi = n * (t + 1) / T;
 }
 
+/* ---- team.c ---- */
 /* Run fn(sim, th, arg) on every thread of a team of sim->nthreads, th its own gp__thread; with
- * one thread directly, outside any parallel region: a team of one still pays a region start and
- * a futex call per barrier in libgomp (~1.2 us each on the benchmark VM), while barriers and
- * singles outside a region cost nothing. */
+ * one thread directly, outside any parallel region (a team of one would still pay a region start
+ * and a futex call per OpenMP barrier in libgomp, ~1.2 us each on the benchmark VM). */
 void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
                   void *arg);
+/* Wait until every thread of the calling team has arrived; memory written before it by any of
+ * them is visible to all after it. Every thread of the team must make the same calls, in the same
+ * order. A no-op outside a parallel region (or in a team of one), so a function written for a
+ * team also runs as is on one thread. Not for nested teams. */
+void gp__team_barrier(struct gp_dem *sim);
+/* Nonzero on the thread that runs a team's serial sections (thread 0; the only one outside a
+ * team). */
+static inline int gp__team_lead(void)
+{
+    return omp_get_thread_num() == 0;
+}
 
 /* ---- cells.c ---- */
 int gp__grid_setup(struct gp_dem *sim);
+/* The neighbour-list rebuild (reordering, list, history transfer, partition): gp__rebuild on a
+ * team of its own, or in three parts inside a running team: begin and end on its lead thread
+ * (with barriers around them), gp__rebuild_team by every thread. begin fails (ENOMEM) before
+ * changing anything; end reports a list that did not fit (ENOMEM, a rebuild stays pending). */
+struct gp__rebuild_ctx {
+    double t0;      /* start (the rebuild timer) */
+    size_t n, live; /* particles before the rebuild, and those that stay */
+    int fail;       /* out of memory for the list */
+};
 int gp__rebuild(struct gp_dem *sim);
-int gp__rebuild_now(struct gp_dem *sim);
+int gp__rebuild_begin(struct gp_dem *sim, struct gp__rebuild_ctx *cx);
+void gp__rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct gp__rebuild_ctx *cx);
+int gp__rebuild_end(struct gp_dem *sim, struct gp__rebuild_ctx *cx);
 void gp__list_rows(struct gp_dem *sim);
 /* The thread partition and the buffer map; called by every thread of a team or outside one. */
 void gp__partition(struct gp_dem *sim);

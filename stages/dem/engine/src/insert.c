@@ -379,7 +379,7 @@ long gp_dem_remove_in(struct gp_dem *sim, const struct gp_dem_region *region)
         c++;
     }
     if (c && sim->resolved) {
-        if ((rc = gp__rebuild_now(sim))) return rc;
+        if ((rc = gp__rebuild(sim))) return rc;
     } else if (c) {
         /* not running yet: compact directly */
         size_t o = 0;

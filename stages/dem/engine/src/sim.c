@@ -94,17 +94,6 @@ void gp__set_threads(struct gp_dem *sim, int nthreads)
     sim->nthreads = t;
 }
 
-void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
-                  void *arg)
-{
-    if (sim->nthreads == 1) {
-        fn(sim, &sim->th[0], arg);
-        return;
-    }
-#pragma omp parallel num_threads(sim->nthreads)
-    fn(sim, &sim->th[omp_get_thread_num()], arg);
-}
-
 struct gp_dem *gp_dem_create(const struct gp_dem_params *p, int *status)
 {
     struct gp_dem *sim = calloc(1, sizeof *sim);

@@ -1,8 +1,9 @@
 /*
- * step.c: the time-step loop. One step = [structural rebuild if pending] -> integrator pre-force
- * pass -> displacement-triggered rebuild -> pair forces into per-thread buffers -> barrier ->
- * integrator post-force pass (buffers summed in fixed thread order, so results are bitwise
- * reproducible for a given thread count) -> wall motion, feeds, freezing.
+ * step.c: the time-step loop. One step = [rebuild if pending or displacement-triggered] ->
+ * integrator pre-force pass (-> displacement-triggered rebuild) -> pair forces into per-thread
+ * buffers -> barrier -> integrator post-force pass (buffers summed in fixed thread order, so
+ * results are bitwise reproducible for a given thread count) -> wall motion, feeds, freezing.
+ * The steps of a gp_dem_run between two callbacks run on one team of threads.
  */
 #include "dem_int.h"
 
@@ -17,52 +18,31 @@ static void pair_pass(struct gp_dem *sim, struct gp__thread *th)
     gp__linear_model.pair_rows(sim, th, th->pair_lo, th->pair_hi);
 }
 
-int gp__rebuild_now(struct gp_dem *sim)
-{
-    double t0 = omp_get_wtime();
-    int rc = gp__rebuild(sim);
-    sim->wall_rebuild += omp_get_wtime() - t0;
-    for (int t = 0; t < sim->nthreads; t++) sim->th[t].max_disp2 = sim->th[t].max_disp2b = 0;
-    return rc;
-}
-
 /* Forces of the current state without moving anything (start of a velocity-Verlet run). */
-static void forces_only_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
+static void forces_only(struct gp_dem *sim, struct gp__thread *th)
 {
-    (void)arg;
     pair_pass(sim, th);
-#pragma omp barrier
+    gp__team_barrier(sim);
     /* contact forces only: wall forces are evaluated again in the next post pass (keep the wall
      * history as is) */
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK)
         gp__forces_sum(sim, lo, gp__iblock_end(lo, th->part_hi));
 }
 
-/* arg: the address of the integrator's vtable pointer */
-static void pre_force_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
-{
-    const struct gp__integrator *integ = *(const struct gp__integrator **)arg;
-    const double t0 = omp_get_wtime();
-    integ->pre_force(sim, th);
-    th->time.integrate += omp_get_wtime() - t0;
-}
-
 /* Pair forces, then (once every thread's are in) the integrator's post-force pass. */
-static void post_force_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
+static void post_force(struct gp_dem *sim, struct gp__thread *th,
+                       const struct gp__integrator *integ)
 {
-    const struct gp__integrator *integ = *(const struct gp__integrator **)arg;
     const double t0 = omp_get_wtime();
     pair_pass(sim, th);
     const double t1 = omp_get_wtime();
-#pragma omp barrier
+    gp__team_barrier(sim);
     const double t2 = omp_get_wtime();
     integ->post_force(sim, th);
     th->time.pair += t1 - t0;
     th->time.wait += t2 - t1;
     th->time.integrate += omp_get_wtime() - t2;
 }
-
-static int step(struct gp_dem *sim);
 
 double gp__max_approach(const struct gp_dem *sim)
 {
@@ -81,30 +61,39 @@ double gp__max_approach(const struct gp_dem *sim)
     return sqrt(a) + sqrt(b);
 }
 
-int gp_dem_step(struct gp_dem *sim)
+/* Steps run on one team (gp__team_run): every thread goes through the same sequence of phases
+ * and barriers; the serial parts (decisions, the rebuild's start and end, the end of a step) run
+ * on the team's lead thread, and their outcome is read by all after the next barrier. */
+struct steps_ctx {
+    uint64_t k; /* steps to run */
+    int rc;     /* the first error (set by the lead thread) */
+    int rebuild;
+    struct gp__rebuild_ctx rb;
+};
+
+/* On the lead thread: start a rebuild if `now` (and no error is pending). */
+static void rebuild_decide(struct gp_dem *sim, struct steps_ctx *cx, int now)
 {
-    double t0 = omp_get_wtime();
-    int rc = step(sim);
-    sim->wall_step += omp_get_wtime() - t0;
-    return rc;
+    cx->rebuild = !cx->rc && now;
+    if (cx->rebuild) cx->rc = gp__rebuild_begin(sim, &cx->rb);
 }
 
-static int step(struct gp_dem *sim)
+/* After the barrier that follows rebuild_decide: the rest of the rebuild it started, by the whole
+ * team; returns the error to stop at (the same on every thread). */
+static int rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct steps_ctx *cx)
+{
+    if (cx->rc || !cx->rebuild) return cx->rc;
+    gp__rebuild_team(sim, th, &cx->rb);
+    gp__team_barrier(sim);
+    if (gp__team_lead()) cx->rc = gp__rebuild_end(sim, &cx->rb);
+    gp__team_barrier(sim);
+    return cx->rc;
+}
+
+/* The end of a step (lead thread): walls move, feeds insert, freezing rules apply. */
+static int step_end(struct gp_dem *sim)
 {
     int rc;
-    if (!sim->resolved && (rc = gp__resolve(sim))) return rc;
-    if (sim->need_rebuild && (rc = gp__rebuild_now(sim))) return rc;
-    if (!sim->primed) {
-        if (sim->p.integrator == GP_DEM_VELOCITY_VERLET) gp__team_run(sim, forces_only_team, NULL);
-        sim->primed = 1;
-    }
-    const struct gp__integrator *integ = gp__integrators[sim->p.integrator];
-    if (integ->pre_force) gp__team_run(sim, pre_force_team, &integ);
-    /* Rebuild when two particles may have closed the skin: the sum of the two largest
-     * displacements since the last build exceeds it (exact, and less often than 2 max > skin). */
-    if (gp__max_approach(sim) > sim->p.skin && (rc = gp__rebuild_now(sim))) return rc;
-    gp__team_run(sim, post_force_team, &integ);
-
     for (int k = 0; k < sim->nwalls; k++)
         gp__wall_ops[sim->walls[k].type]->move(&sim->walls[k], sim->p.dt);
     sim->step++;
@@ -116,15 +105,71 @@ static int step(struct gp_dem *sim)
     return GP_DEM_OK;
 }
 
+static void steps_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
+{
+    struct steps_ctx *cx = arg;
+    const struct gp__integrator *integ = gp__integrators[sim->p.integrator];
+    const int lead = gp__team_lead();
+    for (uint64_t s = 0; s < cx->k; s++) {
+        /* Rebuild when insertion, freezing or removal changed the particles, or when two
+         * particles may have closed the skin: the sum of the two largest displacements since the
+         * last build exceeds it (exact, and less often than 2 max > skin); an integrator that
+         * moves particles before the forces is checked after that pass instead. */
+        if (lead)
+            rebuild_decide(sim, cx,
+                           sim->need_rebuild ||
+                               (!integ->pre_force && gp__max_approach(sim) > sim->p.skin));
+        gp__team_barrier(sim);
+        if (rebuild_team(sim, th, cx)) return;
+        if (!sim->primed) { /* first step: velocity Verlet starts from the current forces */
+            if (sim->p.integrator == GP_DEM_VELOCITY_VERLET) forces_only(sim, th);
+            gp__team_barrier(sim);
+            if (lead) sim->primed = 1;
+            gp__team_barrier(sim);
+        }
+        if (integ->pre_force) {
+            const double t0 = omp_get_wtime();
+            integ->pre_force(sim, th);
+            th->time.integrate += omp_get_wtime() - t0;
+            gp__team_barrier(sim);
+            if (lead) rebuild_decide(sim, cx, gp__max_approach(sim) > sim->p.skin);
+            gp__team_barrier(sim);
+            if (rebuild_team(sim, th, cx)) return;
+        }
+        post_force(sim, th, integ);
+        gp__team_barrier(sim);
+        /* the others go on to the next step's first barrier, after which they read rc */
+        if (lead) cx->rc = step_end(sim);
+    }
+}
+
+/* k steps on one team. */
+static int steps_run(struct gp_dem *sim, uint64_t k)
+{
+    int rc;
+    if (!sim->resolved && (rc = gp__resolve(sim))) return rc;
+    struct steps_ctx cx = {k, GP_DEM_OK, 0, {0, 0, 0, 0}};
+    const double t0 = omp_get_wtime();
+    gp__team_run(sim, steps_team, &cx);
+    sim->wall_step += omp_get_wtime() - t0;
+    return cx.rc;
+}
+
+int gp_dem_step(struct gp_dem *sim)
+{
+    return steps_run(sim, 1);
+}
+
+/* The steps between two callbacks run on one team (no team start per step). */
 int gp_dem_run(struct gp_dem *sim, uint64_t nsteps, gp_dem_step_cb cb, uint64_t every, void *user)
 {
-    for (uint64_t s = 1; s <= nsteps; s++) {
-        int rc = gp_dem_step(sim);
+    const uint64_t chunk = cb && every ? every : nsteps;
+    for (uint64_t s = 0; s < nsteps;) {
+        const uint64_t k = nsteps - s < chunk ? nsteps - s : chunk;
+        int rc = steps_run(sim, k);
         if (rc) return rc;
-        if (cb && every && s % every == 0) {
-            rc = cb(sim, user);
-            if (rc) return rc;
-        }
+        s += k;
+        if (cb && every && s % every == 0 && (rc = cb(sim, user))) return rc;
     }
     return GP_DEM_OK;
 }
