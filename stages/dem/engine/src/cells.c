@@ -528,13 +528,43 @@ static void prefix_sums(uint32_t *w, size_t n)
     w[n] = acc;
 }
 
-/* Split the prefix-summed weights w[0..n] into T ranges of equal weight: range t is
- * [cut[t], cut[t + 1]). */
-static void split(const uint32_t *w, size_t n, int T, size_t *cut)
+/* Split the prefix-summed weights w[0..n] into T ranges, range t = [cut[t], cut[t + 1]) holding
+ * the fraction share[t] of the total (the shares sum to 1), or 1/T of it if share is NULL. */
+static void split(const uint32_t *w, size_t n, int T, const double *share, size_t *cut)
 {
+    double acc = 0;
     cut[0] = 0;
-    for (int t = 1; t < T; t++) cut[t] = lower_bound(w, cut[t - 1], n, (double)w[n] * t / T);
+    for (int t = 1; t < T; t++) {
+        acc += share ? share[t - 1] : 0;
+        cut[t] = lower_bound(w, cut[t - 1], n, share ? w[n] * acc : (double)w[n] * t / T);
+    }
     cut[T] = n;
+}
+
+/* The threads' shares of the integration: in proportion to the speed each measured on its share
+ * since the last partition (weight integrated per second, averaged with the earlier
+ * measurements), equal until every thread has one. On a VM two cores need not be equally fast
+ * (measured here: one 25 % slower for minutes). Which thread integrates a particle changes none
+ * of its bits, so the split may follow timing without results depending on it. */
+static void integ_shares(struct gp_dem *sim, double *share)
+{
+    const int T = sim->nthreads;
+    const double steps = (double)(sim->step - sim->part_step);
+    double sum = 0;
+    for (int t = 0; t < T; t++) {
+        struct gp__thread *th = &sim->th[t];
+        const double dt = th->time.integrate - th->integ_mark;
+        if (dt > 0 && steps > 0 && th->part_w > 0) {
+            const double v = (double)th->part_w * steps / dt;
+            th->speed = th->speed > 0 ? 0.5 * (th->speed + v) : v;
+        }
+        sum += th->speed;
+    }
+    for (int t = 0; t < T; t++) {
+        int measured = 1;
+        for (int u = 0; u < T; u++) measured &= sim->th[u].speed > 0;
+        share[t] = measured ? sim->th[t].speed / sum : 1.0 / T;
+    }
 }
 
 /* Split the work among threads by estimated cost (weights measured on the tumbler benchmark).
@@ -564,7 +594,7 @@ void gp__partition(struct gp_dem *sim)
     gp__team_barrier(sim);
     if (gp__team_lead()) {
         prefix_sums(pw, n);
-        split(pw, n, T, cut);
+        split(pw, n, T, NULL, cut);
         for (int t = 0; t < T; t++) {
             sim->th[t].pair_lo = sim->th[t].buf_lo = cut[t];
             sim->th[t].pair_hi = sim->th[t].buf_hi = cut[t + 1];
@@ -581,12 +611,18 @@ void gp__partition(struct gp_dem *sim)
     }
     gp__team_barrier(sim);
     if (gp__team_lead()) {
+        double share[64];
+        integ_shares(sim, share);
         prefix_sums(qw, n);
-        split(qw, n, T, cut);
+        split(qw, n, T, share, cut);
         for (int t = 0; t < T; t++) {
-            sim->th[t].part_lo = cut[t];
-            sim->th[t].part_hi = cut[t + 1];
+            struct gp__thread *th = &sim->th[t];
+            th->part_lo = cut[t];
+            th->part_hi = cut[t + 1];
+            th->part_w = qw[cut[t + 1]] - qw[cut[t]];
+            th->integ_mark = th->time.integrate;
         }
+        sim->part_step = sim->step;
     }
     gp__team_barrier(sim);
 }

@@ -92,6 +92,10 @@ struct gp__thread {
     size_t lead; /* farthest partner (j - i) of its rows without a periodic shift (not state) */
     double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
     struct gp_dem_thread_time time; /* timers (not state) */
+    /* integration speed (not state): the weight of its particle range, time.integrate when that
+     * range was set, and the measured speed (weight per second, 0 until measured) */
+    uint64_t part_w;
+    double integ_mark, speed;
     uint32_t *tmp_j; /* neighbour-build scratch: partners and image codes of this thread's rows */
     uint8_t *tmp_img;
     size_t tmp_cap, tmp_used;
@@ -130,6 +134,7 @@ struct gp_dem {
     uint64_t step;
     double time;
     uint64_t rebuilds;
+    uint64_t part_step;             /* step of the last partition (not state) */
     double wall_step, wall_rebuild; /* timers (not state) */
     int need_rebuild;
     int resolved; /* skin, grid, law are set */

@@ -228,6 +228,7 @@ int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
     gp__set_threads(sim, nthreads);
     for (int k = 0; k < sim->nthreads; k++) {
         sim->th[k].time = (struct gp_dem_thread_time){0, 0, 0};
+        sim->th[k].integ_mark = sim->th[k].speed = 0;
         if (grow((void **)&sim->th[k].buf, 6 * sizeof(double), sim->cap ? sim->cap : 1))
             return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
         memset(sim->th[k].buf, 0, 6 * sizeof(double) * (sim->cap ? sim->cap : 1));
