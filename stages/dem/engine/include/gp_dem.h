@@ -21,7 +21,8 @@
  *    list is rebuilt, so an INDEX is only valid until the next step. A particle's ID (uint32,
  *    assigned in insertion order, never reused) is stable; gp_dem_index_of maps ID -> index.
  *  - Thread-safety: a handle is not thread-safe; call it from one thread at a time. Distinct
- *    handles are independent. The engine itself runs OpenMP threads inside gp_dem_step.
+ *    handles are independent. The engine itself runs OpenMP threads inside gp_dem_step and
+ *    gp_dem_run.
  *  - Determinism: for a given parameter set, seed and thread count, results are bitwise identical
  *    run to run and across checkpoint/restart. Results differ (at round-off level, then
  *    chaotically) between different thread counts, because per-thread force buffers are summed.
@@ -282,7 +283,9 @@ int gp_dem_step(struct gp_dem *sim);
 typedef int (*gp_dem_step_cb)(struct gp_dem *sim, void *user);
 
 /* Advance nsteps steps, calling cb (may be NULL) after every `every`-th step. Returns GP_DEM_OK, a
- * negative status, or the callback's non-zero value (the run then stops). */
+ * negative status, or the callback's non-zero value (the run then stops). The steps between two
+ * callbacks run on one team of threads (faster than gp_dem_step in a loop, same results); cb
+ * runs on the calling thread, outside it. */
 int gp_dem_run(struct gp_dem *sim, uint64_t nsteps, gp_dem_step_cb cb, uint64_t every, void *user);
 
 double gp_dem_time(const struct gp_dem *sim);

@@ -575,8 +575,8 @@ static void integ_shares(struct gp_dem *sim, double *share)
  * its position and velocities cross between cores every step; 32 against 0: +2 % at 2 threads).
  * The rows are split first, the particles once the buffer map is known. The cumulative weights
  * use the row_count and key scratch arrays (free after the rebuild). Deterministic: depends only
- * on the list and the particle kinds. Called by every thread of a team (the rebuild's) or outside
- * one. */
+ * on the list and the particle kinds. Called by every thread of a team (the rebuild's, or
+ * gp__partition_run's). */
 #define GP__FOREIGN_COST 32
 void gp__partition(struct gp_dem *sim)
 {
@@ -627,6 +627,18 @@ void gp__partition(struct gp_dem *sim)
     gp__team_barrier(sim);
 }
 
+static void partition_fn(struct gp_dem *sim, struct gp__thread *th, void *arg)
+{
+    (void)th;
+    (void)arg;
+    gp__partition(sim);
+}
+
+void gp__partition_run(struct gp_dem *sim)
+{
+    gp__team_run(sim, partition_fn, NULL);
+}
+
 /* Mark thread t's buffer as holding the partners of its rows beyond them (bit t), and note how
  * far ahead of its row a partner lies (th->lead, for the pair pass's prefetch). */
 static void map_foreign(struct gp_dem *sim, int t)
@@ -648,7 +660,7 @@ static void map_foreign(struct gp_dem *sim, int t)
  * of its rows beyond them (foreign). The integration reads and clears only the buffers that hold
  * a particle (a dense range up to the farthest partner would make each thread read and clear
  * lines another thread never wrote). Called by every thread of a team (thread t maps buffers t,
- * t + team size, ...; the caller synchronises after it) or outside one. */
+ * t + team size, ...; the caller synchronises after it). */
 void gp__buffers_map(struct gp_dem *sim)
 {
     const int me = omp_get_thread_num(), nt = omp_get_num_threads();

@@ -144,6 +144,18 @@ int gp_dem_checkpoint_write(const struct gp_dem *sim, const char *path)
     return GP_DEM_OK;
 }
 
+/* What a read handle derives instead of storing, on a team of its threads: the wall marks, then
+ * (*mode) 1: the buffer map of the saved split, 2: a new split for another thread count. */
+static void derive_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
+{
+    const int mode = *(const int *)arg;
+    (void)th;
+    gp__walls_mark(sim, sim->x0);
+    gp__team_barrier(sim);
+    if (mode == 1) gp__buffers_map(sim);
+    if (mode == 2) gp__partition(sim);
+}
+
 struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *status)
 {
     int rc = GP_DEM_OK;
@@ -227,15 +239,15 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
     }
     gp__list_rows(sim);
     if (sim->resolved && (rc = gp__grid_setup(sim))) goto fail;
-    if (n) gp__walls_mark(sim, sim->x0);
-    if (sim->resolved && n && sim->nthreads != saved_threads) gp__partition(sim);
-    if (sim->nthreads == saved_threads) {
+    if (sim->nthreads == saved_threads)
         for (int t = 0; t < saved_threads; t++) {
             struct gp__thread *th = &sim->th[t];
             th->pair_lo = part[t][0], th->pair_hi = part[t][1], th->buf_lo = part[t][2];
             th->buf_hi = part[t][3], th->part_lo = part[t][4], th->part_hi = part[t][5];
         }
-        if (n) gp__buffers_map(sim);
+    if (n) {
+        int mode = sim->nthreads == saved_threads ? 1 : sim->resolved ? 2 : 0;
+        gp__team_run(sim, derive_team, &mode);
     }
     sim->th[0].max_disp2 = dmax[0];
     sim->th[0].max_disp2b = dmax[1];

@@ -259,8 +259,10 @@ static inline void gp__block(size_t n, size_t *lo, size_t *hi)
 
 /* ---- team.c ---- */
 /* Run fn(sim, th, arg) on every thread of a team of sim->nthreads, th its own gp__thread; with
- * one thread directly, outside any parallel region (a team of one would still pay a region start
- * and a futex call per OpenMP barrier in libgomp, ~1.2 us each on the benchmark VM). */
+ * one thread, called outside any parallel region, directly (a team of one would still pay a
+ * region start and a futex call per OpenMP barrier in libgomp, ~1.2 us each on the benchmark VM).
+ * Inside a caller's parallel region it opens a nested team (of one thread unless the caller
+ * enabled nesting). The functions below written for a team run only this way. */
 void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
                   void *arg);
 /* Wait until every thread of the calling team has arrived; memory written before it by any of
@@ -291,8 +293,10 @@ int gp__rebuild_begin(struct gp_dem *sim, struct gp__rebuild_ctx *cx);
 void gp__rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct gp__rebuild_ctx *cx);
 int gp__rebuild_end(struct gp_dem *sim, struct gp__rebuild_ctx *cx);
 void gp__list_rows(struct gp_dem *sim);
-/* The thread partition and the buffer map; called by every thread of a team or outside one. */
+/* The thread partition and the buffer map; called by every thread of a team (gp__team_run);
+ * gp__partition_run runs the partition on a team of its own. */
 void gp__partition(struct gp_dem *sim);
+void gp__partition_run(struct gp_dem *sim);
 void gp__buffers_map(struct gp_dem *sim);
 size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3]);
 

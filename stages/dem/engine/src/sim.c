@@ -233,7 +233,7 @@ int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
             return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
         memset(sim->th[k].buf, 0, 6 * sizeof(double) * (sim->cap ? sim->cap : 1));
     }
-    if (sim->resolved) gp__partition(sim);
+    if (sim->resolved) gp__partition_run(sim);
     return GP_DEM_OK;
 }
 

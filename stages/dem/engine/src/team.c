@@ -21,7 +21,7 @@
 void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
                   void *arg)
 {
-    if (sim->nthreads == 1) {
+    if (sim->nthreads == 1 && !omp_in_parallel()) {
         fn(sim, &sim->th[0], arg);
         return;
     }

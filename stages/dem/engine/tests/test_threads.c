@@ -11,13 +11,17 @@
  * cleared by the integration, 100 m; every second foreign partner left out of the buffer map,
  * 3e-2 m.
  * Tolerance: 1e-10 m per particle after 1000 steps (the thread counts sum forces in different
- * orders).
+ * orders). Two one-thread runs at once inside the caller's own parallel region must give the
+ * serial run's bits (handles are independent; a one-thread run there must not take the
+ * caller's team for its own). The per-thread timers are checked on a small bed.
  */
 #include "gp_dem.h"
 #include "gp_test.h"
 #include "tilted_bed.h"
 
+#include <omp.h>
 #include <stdlib.h>
+#include <string.h>
 #include <unistd.h>
 
 #define D 0.002
@@ -67,6 +71,21 @@ static void compare_threads(int *gp_test_failed_, int integrator)
     GP_ASSERT(x1 != NULL);
     GP_ASSERT(n1 > 1000);
     GP_ASSERT(rb1 >= 2); /* the bed creeps: the list is rebuilt during the comparison */
+    /* handles are independent: two one-thread runs at once, inside the caller's own parallel
+     * region, give the serial run's bits */
+    double *xp[2] = {NULL, NULL};
+    size_t np[2] = {0, 0};
+#pragma omp parallel num_threads(2)
+    {
+        const int me = omp_get_thread_num();
+        uint64_t rb = 0;
+        xp[me] = run_from(ck, 1, 1000, &np[me], &rb);
+    }
+    for (int k = 0; k < 2; k++) {
+        GP_ASSERT(xp[k] != NULL && np[k] == n1);
+        GP_ASSERT(memcmp(xp[k], x1, 3 * n1 * sizeof(double)) == 0);
+        free(xp[k]);
+    }
     for (int threads = 2; threads <= 4; threads++) {
         size_t n = 0;
         uint64_t rb = 0;
