@@ -551,6 +551,7 @@ static void integ_shares(struct gp_dem *sim, double *share)
     const int T = sim->nthreads;
     const double steps = (double)(sim->step - sim->part_step);
     double sum = 0;
+    int measured = 1;
     for (int t = 0; t < T; t++) {
         struct gp__thread *th = &sim->th[t];
         const double dt = th->time.integrate - th->integ_mark;
@@ -559,12 +560,9 @@ static void integ_shares(struct gp_dem *sim, double *share)
             th->speed = th->speed > 0 ? 0.5 * (th->speed + v) : v;
         }
         sum += th->speed;
+        measured &= th->speed > 0;
     }
-    for (int t = 0; t < T; t++) {
-        int measured = 1;
-        for (int u = 0; u < T; u++) measured &= sim->th[u].speed > 0;
-        share[t] = measured ? sim->th[t].speed / sum : 1.0 / T;
-    }
+    for (int t = 0; t < T; t++) share[t] = measured ? sim->th[t].speed / sum : 1.0 / T;
 }
 
 /* Split the work among threads by estimated cost (weights measured on the tumbler benchmark).
@@ -574,9 +572,10 @@ static void integ_shares(struct gp_dem *sim, double *share)
  * and GP__FOREIGN_COST more for each other thread's buffer that holds it (its buffer entries and
  * its position and velocities cross between cores every step; 32 against 0: +2 % at 2 threads).
  * The rows are split first, the particles once the buffer map is known. The cumulative weights
- * use the row_count and key scratch arrays (free after the rebuild). Deterministic: depends only
- * on the list and the particle kinds. Called by every thread of a team (the rebuild's, or
- * gp__partition_run's). */
+ * use the row_count and key scratch arrays (free after the rebuild). The row split decides the
+ * order in which forces are summed, so it depends only on the list and the particle kinds; the
+ * particle split also on the threads' measured speed (integ_shares), which changes no result.
+ * Called by every thread of a team (the rebuild's, or gp__partition_run's). */
 #define GP__FOREIGN_COST 32
 void gp__partition(struct gp_dem *sim)
 {
