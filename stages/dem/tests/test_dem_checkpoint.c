@@ -25,7 +25,7 @@ static const char *const heap_ov[] = {"W=0.05",
                                       "W_f=0.01",
                                       "T=0.0075",
                                       "q=2e-4",
-                                      "duration=2.4",
+                                      "duration=3.2",
                                       "freeze_depth=0.006",
                                       "freeze_t=0.05",
                                       "archive_depth=0.009",
@@ -58,13 +58,15 @@ static int killed_then_resumed(const char *stage, const char *const *ov, const c
     struct stat stt;
     int waited = 0;
     while (stat(state, &stt) != 0 && waited < 600) usleep(100000), waited++;
-    usleep(700000);
+    /* soon after the first checkpoint: the run must still be going (a faster engine once made
+     * the heap finish within the 0.7 s waited here before) */
+    usleep(200000);
     kill(pid, SIGKILL);
     int ws = 0;
     waitpid(pid, &ws, 0);
     ok &= WIFSIGNALED(ws);
     printf("%s: child %s after %.1f s\n", stage, WIFSIGNALED(ws) ? "killed" : "finished first",
-           waited * 0.1 + 0.7);
+           waited * 0.1 + 0.2);
     int rc = gp_mock_run(b, stage, ov);
     if (rc != GP_OK) printf("resumed run failed: %s\n", gp_mock_error(b));
     ok &= rc == GP_OK;
