@@ -3,7 +3,8 @@
  * blocks of `every` steps; after each block it tracks periodic images, calls the stage's hook,
  * appends a trajectory frame to the scratch frame log when one is due, reports progress
  * (fraction and simulated time), honours stop requests (checkpoint, then GP_ECANCELED) and
- * writes a checkpoint every ckpt_wall seconds of wall time (checkpointing.c).
+ * writes a checkpoint every ckpt_wall seconds of wall time (checkpointing.c); at the end it logs
+ * the engine's speed and, with several threads, where each thread's time went.
  */
 #include "dem_int.h"
 
@@ -133,6 +134,50 @@ static int loop_cb(struct gp_dem *sim, void *user)
     return 0;
 }
 
+/* The engine's timers at one moment: seconds in steps, and per thread (gp_dem_thread_time). */
+struct loop_timers {
+    double wall;
+    int nthreads;
+    struct gp_dem_thread_time th[64];
+};
+
+static void loop_timers_get(const struct dem_loop *L, struct loop_timers *tm)
+{
+    struct gp_dem_stats st;
+    gp_dem_stats_get(L->sim, &st);
+    tm->wall = st.wall_step;
+    tm->nthreads = 0;
+    while (tm->nthreads < 64 &&
+           gp_dem_thread_time_get(L->sim, tm->nthreads, &tm->th[tm->nthreads]) == GP_DEM_OK)
+        tm->nthreads++;
+}
+
+/* The engine's speed over the `steps` steps since `t0` and, with several threads, where each
+ * thread's time went: a thread that waits long for the others ran on a slower or shared core
+ * (the work is split between threads by estimated cost). */
+static void loop_report_speed(struct dem_loop *L, uint64_t steps, const struct loop_timers *t0)
+{
+    struct loop_timers t1;
+    loop_timers_get(L, &t1);
+    const double wall = t1.wall - t0->wall;
+    const int T = t1.nthreads;
+    if (steps == 0 || wall <= 0) return;
+    L->api->log(L->task, GP_LOG_INFO, "engine: %.3g particle-steps/s over %llu steps, %d thread%s",
+                (double)gp_dem_count(L->sim) * (double)steps / wall, (unsigned long long)steps, T,
+                T == 1 ? "" : "s");
+    if (T < 2 || t0->nthreads != T) return;
+    for (int t = 0; t < T; t++) {
+        const double pair = t1.th[t].pair - t0->th[t].pair, wait = t1.th[t].wait - t0->th[t].wait,
+                     integ = t1.th[t].integrate - t0->th[t].integrate, share = wait / wall;
+        L->api->log(
+            L->task, share > 0.1 ? GP_LOG_WARN : GP_LOG_INFO,
+            "engine thread %d: pair forces %.1f s, waiting for the others %.1f s (%.0f %%), "
+            "integrating %.1f s%s",
+            t, pair, wait, 100 * share, integ,
+            share > 0.1 ? ": its cores are unequal or shared; give the task cores of its own" : "");
+    }
+}
+
 int dem_loop_run(struct dem_loop *L)
 {
     mkdir(L->scratch, 0777);
@@ -157,12 +202,15 @@ int dem_loop_run(struct dem_loop *L)
     }
     L->status = GP_OK;
     if (step < L->nsteps_total) {
+        struct loop_timers t0;
+        loop_timers_get(L, &t0);
         int rc = gp_dem_run(L->sim, L->nsteps_total - step, loop_cb, L->every, L);
         if (L->status != GP_OK) return L->status;
         if (rc < 0)
             return L->api->error(L->task, GP_ENUMERIC, "engine failed at step %llu: %s",
                                  (unsigned long long)gp_dem_step_count(L->sim),
                                  gp_dem_errmsg(L->sim));
+        loop_report_speed(L, gp_dem_step_count(L->sim) - step, &t0);
     }
     if (fflush(L->log) != 0)
         return L->api->error(L->task, GP_EIO, "cannot flush the frame log '%s'", L->log_path);

@@ -26,6 +26,8 @@ struct gp_mock {
     char m_name[256][64];
     double m_value[256];
     char error[2048];
+    char log[16384]; /* every log line of the runs, as far as it fits */
+    size_t log_len;
     char paths[4][700];
     char scratch[600];
     uint64_t rng;
@@ -89,13 +91,16 @@ static void mk_free(struct gp_task *t, void *p)
 }
 static void mk_log(struct gp_task *t, int level, const char *fmt, ...)
 {
-    if (!getenv("GP_MOCK_VERBOSE") && level > GP_LOG_WARN) return;
+    struct gp_mock *m = M(t);
+    char line[1024];
     va_list ap;
     va_start(ap, fmt);
-    fprintf(stderr, "[stage log %d] ", level);
-    vfprintf(stderr, fmt, ap);
-    fputc('\n', stderr);
+    vsnprintf(line, sizeof line, fmt, ap);
     va_end(ap);
+    const int w = snprintf(m->log + m->log_len, sizeof m->log - m->log_len, "%s\n", line);
+    if (w > 0 && (size_t)w < sizeof m->log - m->log_len) m->log_len += (size_t)w;
+    if (!getenv("GP_MOCK_VERBOSE") && level > GP_LOG_WARN) return;
+    fprintf(stderr, "[stage log %d] %s\n", level, line);
 }
 static int mk_error(struct gp_task *t, int status, const char *fmt, ...)
 {
@@ -349,4 +354,9 @@ double gp_mock_metric(const struct gp_mock *m, const char *name)
 const char *gp_mock_error(const struct gp_mock *m)
 {
     return m->error;
+}
+
+const char *gp_mock_log(const struct gp_mock *m)
+{
+    return m->log;
 }

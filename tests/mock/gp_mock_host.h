@@ -36,6 +36,8 @@ int gp_mock_run(struct gp_mock *m, const char *lib, const char *const *overrides
 const char *gp_mock_output(const struct gp_mock *m, const char *port);
 double gp_mock_metric(const struct gp_mock *m, const char *name);
 const char *gp_mock_error(const struct gp_mock *m);
+/* Every line the stage logged in this mock's runs, newline-separated (the first 16 kB). */
+const char *gp_mock_log(const struct gp_mock *m);
 
 /* A file path inside the mock's directory (static buffer per call slot 0..3). */
 const char *gp_mock_path(const struct gp_mock *m, const char *name, int slot);

@@ -6,7 +6,7 @@
  * (particles with r < 0.85 r0 more than 0.55 r0 below the fitted surface line, last 5 frames:
  * their rotation rate sum(r x v)_y / sum(r^2) is Omega within 10%, and the mean |v - Omega x r|
  * is below 25% of the mean Omega r); the trajectory is H5MD with step/time, units and the
- * tumbler attributes.
+ * tumbler attributes; the task logs the engine's speed.
  */
 #include "dem_test_util.h"
 #include "gp_mock_host.h"
@@ -14,6 +14,7 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #define R0 0.025
 
@@ -32,6 +33,7 @@ GP_TEST(tumbler_small_drum)
            gp_mock_metric(m, "lost"), gp_mock_metric(m, "angle_deg"),
            gp_mock_metric(m, "angle_sd_deg"), gp_mock_metric(m, "surface_rms"),
            gp_mock_metric(m, "froude"), gp_mock_metric(m, "wall_s"));
+    GP_ASSERT(strstr(gp_mock_log(m), "particle-steps/s over ") != NULL); /* the speed report */
     GP_ASSERT(gp_mock_metric(m, "lost") == 0);
     GP_ASSERT(gp_mock_metric(m, "particles") > 500);
     double a = gp_mock_metric(m, "angle_deg");
