@@ -145,15 +145,17 @@ int gp_dem_checkpoint_write(const struct gp_dem *sim, const char *path)
 }
 
 /* What a read handle derives instead of storing, on a team of its threads: the wall marks, then
- * (*mode) 1: the buffer map of the saved split, 2: a new split for another thread count. */
+ * the buffer map of the saved split or a new split for another thread count. */
+enum derive { DERIVE_MARKS, DERIVE_MAP, DERIVE_SPLIT };
+
 static void derive_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
 {
-    const int mode = *(const int *)arg;
+    const enum derive what = *(const enum derive *)arg;
     (void)th;
     gp__walls_mark(sim, sim->x0);
     gp__team_barrier(sim);
-    if (mode == 1) gp__buffers_map(sim);
-    if (mode == 2) gp__partition(sim);
+    if (what == DERIVE_MAP) gp__buffers_map(sim);
+    if (what == DERIVE_SPLIT) gp__partition(sim);
 }
 
 struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *status)
@@ -246,8 +248,10 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
             th->buf_hi = part[t][3], th->part_lo = part[t][4], th->part_hi = part[t][5];
         }
     if (n) {
-        int mode = sim->nthreads == saved_threads ? 1 : sim->resolved ? 2 : 0;
-        gp__team_run(sim, derive_team, &mode);
+        enum derive what = sim->nthreads == saved_threads ? DERIVE_MAP
+                           : sim->resolved                ? DERIVE_SPLIT
+                                                          : DERIVE_MARKS;
+        gp__team_run(sim, derive_team, &what);
     }
     sim->th[0].max_disp2 = dmax[0];
     sim->th[0].max_disp2b = dmax[1];

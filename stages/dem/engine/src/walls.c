@@ -79,8 +79,8 @@ void gp__walls_apply(struct gp_dem *sim, size_t i, double f[3], double tq[3])
 
 /* Flag the mobile particles within skin of a wall (static geometry) or of any moving plane; clear
  * the wall history of the others (they cannot touch a wall before the next rebuild, because no
- * particle moves more than skin between rebuilds). Called by every thread of a team (each marks
- * its block) or outside one. */
+ * particle moves more than skin between rebuilds). Called by every thread of a team
+ * (gp__team_run; each marks its block). */
 void gp__walls_mark(struct gp_dem *sim, const double *pos)
 {
     const double skin = sim->p.skin;
