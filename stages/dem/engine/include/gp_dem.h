@@ -17,15 +17,18 @@
  *    valid until the next call that changes the particle set or order (gp_dem_step, gp_dem_run,
  *    any *_add, gp_dem_fill, gp_dem_destroy). Input arrays and structs are copied; the caller keeps
  *    them.
- *  - Particle order: particles are re-sorted along a space-filling curve whenever the neighbour
- *    list is rebuilt, so an INDEX is only valid until the next step. A particle's ID (uint32,
- *    assigned in insertion order, never reused) is stable; gp_dem_index_of maps ID -> index.
+ *  - Particle order: particles are re-sorted by cell whenever the neighbour list is rebuilt, so
+ *    an INDEX is only valid until the next step. A particle's ID (uint32, assigned in insertion
+ *    order, never reused) is stable; gp_dem_index_of maps ID -> index.
  *  - Thread-safety: a handle is not thread-safe; call it from one thread at a time. Distinct
  *    handles are independent. The engine itself runs OpenMP threads inside gp_dem_step and
  *    gp_dem_run.
- *  - Determinism: for a given parameter set, seed and thread count, results are bitwise identical
- *    run to run and across checkpoint/restart. Results differ (at round-off level, then
- *    chaotically) between different thread counts, because per-thread force buffers are summed.
+ *  - Determinism: for a given parameter set and seed, results are bitwise identical run to run,
+ *    across checkpoint/restart and for every thread count (1, 2, ... threads, changed mid-run or
+ *    not): pair forces and torques are summed in fixed point (integers add exactly, in any order),
+ *    with a resolution of 2^-56 of the force of the heaviest particle pressed a whole diameter
+ *    into another (about 1e-16 N for a 3 mm glass bead; finer than 1e-10 of any particle's
+ *    weight in the benchmarks).
  *  - Memory: all buffers are sized outside the time-step loop. gp_dem_step allocates nothing in
  *    steady state; a buffer grows (doubling) only on the rare rebuild that outgrows it, e.g. after
  *    a large insertion. Call gp_dem_reserve to pre-size for a known final particle count.
@@ -111,8 +114,8 @@ const char *gp_dem_errmsg(const struct gp_dem *sim);
 /* Pre-size particle storage for n particles in total (avoids growth during insertion). */
 int gp_dem_reserve(struct gp_dem *sim, size_t n);
 
-/* Change the thread count used by subsequent steps (0 = omp_get_max_threads()). Results of the
- * following steps then follow the determinism rule for the new count. */
+/* Change the thread count used by subsequent steps (0 = omp_get_max_threads()). Changes no
+ * result (see Determinism). */
 int gp_dem_threads_set(struct gp_dem *sim, int nthreads);
 
 /* Change gravity for the following steps (e.g. tilt a chute after settling). */
@@ -317,9 +320,10 @@ void gp_dem_stats_get(const struct gp_dem *sim, struct gp_dem_stats *st);
 /* Where one thread's time in the steps went, in wall-clock seconds since the handle was created,
  * read from a checkpoint or given a new thread count (timers, not state): computing pair forces,
  * waiting after them for the other threads, integrating (velocity Verlet: both half steps). The
- * pair work is split between threads by estimated cost, so on equal cores the pair times agree
- * to a few per cent; a slower core (e.g. a virtual CPU whose host core is busy) shows as a longer
- * pair time on its thread and a longer wait on the others. */
+ * work of both passes is split between threads by estimated cost, scaled at every rebuild by the
+ * speed each thread measured (a slower core, e.g. a virtual CPU whose host core is busy, gets
+ * less), so the pair times agree to a few per cent; the wait shows what is left (uneven steps,
+ * speeds changing faster than the list is rebuilt). */
 struct gp_dem_thread_time {
     double pair, wait, integrate;
 };
@@ -334,7 +338,7 @@ int gp_dem_thread_time_get(const struct gp_dem *sim, int t, struct gp_dem_thread
 
 /* Write the complete state (configuration, particles, contact history, RNG, counters) to `path`
  * (binary, same-build format). Continuing from it gives bitwise the same trajectory as not
- * stopping, for the same thread count. */
+ * stopping, with any thread count. */
 int gp_dem_checkpoint_write(const struct gp_dem *sim, const char *path);
 
 /* Create a handle from a checkpoint. nthreads < 0 keeps the checkpoint's thread count. Returns

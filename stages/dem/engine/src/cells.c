@@ -427,6 +427,28 @@ int gp__rebuild_begin(struct gp_dem *sim, struct gp__rebuild_ctx *cx)
     return GP_DEM_OK;
 }
 
+/* The calling thread's share [lo, hi) of n items, in thread order, in proportion to the pair
+ * speed each thread of the team measured (gp__partition; equal shares until every thread has
+ * one): the neighbour search is the same kind of work, and a slower core gets less of it. */
+static void speed_block(const struct gp_dem *sim, size_t n, size_t *lo, size_t *hi)
+{
+    const int me = omp_get_thread_num(), T = omp_get_num_threads();
+    double sum = 0, before = 0;
+    int measured = T == sim->nthreads;
+    for (int t = 0; t < T && measured; t++) {
+        const double v = sim->th[t].pair_m.speed;
+        measured = v > 0;
+        if (t < me) before += v; /* the same sums, in the same order, on every thread */
+        sum += v;
+    }
+    if (!measured) {
+        gp__block(n, lo, hi);
+        return;
+    }
+    *lo = me == 0 ? 0 : (size_t)((double)n * (before / sum));
+    *hi = me == T - 1 ? n : (size_t)((double)n * ((before + sim->th[me].pair_m.speed) / sum));
+}
+
 void gp__rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct gp__rebuild_ctx *cx)
 {
     const size_t nc = sim->grid.ncells;
@@ -444,7 +466,7 @@ void gp__rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct gp__rebu
     gp__team_barrier(sim);
     const size_t live = cx->live;
     permute_all(sim, live);
-    gp__block(live, &a, &b);
+    speed_block(sim, live, &a, &b);
     for (size_t i = a; i < b; i++) {
         sim->index_of[sim->id[i]] = (int32_t)i;
         memcpy(sim->x0 + 3 * i, sim->x + 3 * i, 3 * sizeof(double));
@@ -541,41 +563,67 @@ static void split(const uint32_t *w, size_t n, int T, const double *share, size_
     cut[T] = n;
 }
 
-/* The threads' shares of the integration: in proportion to the speed each measured on its share
- * since the last partition (weight integrated per second, averaged with the earlier
- * measurements), equal until every thread has one. On a VM two cores need not be equally fast
- * (measured here: one 25 % slower for minutes). Which thread integrates a particle changes none
- * of its bits, so the split may follow timing without results depending on it. */
-static void integ_shares(struct gp_dem *sim, double *share)
+/* The threads' shares of a pass (the pair pass or the integration): in proportion to the speed
+ * each measured on its share since the last partition (weight per second of time in the pass,
+ * averaged with the earlier measurements), equal until every thread has one. On a VM two cores
+ * need not be equally fast (measured here: one 25-33 % slower for minutes). Forces are summed
+ * exactly (fixed point), so which thread computes a pair or integrates a particle changes no
+ * bit, and the split may follow timing without results depending on it. */
+static struct gp__meter *meter(struct gp__thread *th, int integ)
+{
+    return integ ? &th->integ_m : &th->pair_m;
+}
+
+/* The thread's time in the pass so far. */
+static double busy(const struct gp__thread *th, int integ)
+{
+    return integ ? th->time.integrate : th->time.pair;
+}
+
+static void shares(struct gp_dem *sim, int integ, double *share)
 {
     const int T = sim->nthreads;
     const double steps = (double)(sim->step - sim->part_step);
     double sum = 0;
     int measured = 1;
     for (int t = 0; t < T; t++) {
-        struct gp__thread *th = &sim->th[t];
-        const double dt = th->time.integrate - th->integ_mark;
-        if (dt > 0 && steps > 0 && th->part_w > 0) {
-            const double v = (double)th->part_w * steps / dt;
-            th->speed = th->speed > 0 ? 0.5 * (th->speed + v) : v;
+        struct gp__meter *m = meter(&sim->th[t], integ);
+        const double dt = busy(&sim->th[t], integ) - m->mark;
+        if (dt > 0 && steps > 0 && m->w > 0) {
+            const double v = (double)m->w * steps / dt;
+            m->speed = m->speed > 0 ? 0.5 * (m->speed + v) : v;
         }
-        sum += th->speed;
-        measured &= th->speed > 0;
+        sum += m->speed;
+        measured &= m->speed > 0;
     }
-    for (int t = 0; t < T; t++) share[t] = measured ? sim->th[t].speed / sum : 1.0 / T;
+    for (int t = 0; t < T; t++)
+        share[t] = measured ? meter(&sim->th[t], integ)->speed / sum : 1.0 / T;
 }
 
-/* Split the work among threads by estimated cost (weights measured on the tumbler benchmark).
+/* Split the prefix-summed weights w[0..n] of a pass by the threads' measured speeds, and start
+ * their meters on the new shares. */
+static void split_by_speed(struct gp_dem *sim, const uint32_t *w, size_t n, int integ, size_t *cut)
+{
+    double share[64];
+    shares(sim, integ, share);
+    split(w, n, sim->nthreads, share, cut);
+    for (int t = 0; t < sim->nthreads; t++) {
+        struct gp__meter *m = meter(&sim->th[t], integ);
+        m->w = w[cut[t + 1]] - w[cut[t]];
+        m->mark = busy(&sim->th[t], integ);
+    }
+}
+
+/* Split the work among threads by estimated cost (weights measured on the tumbler benchmark),
+ * scaled by each thread's measured speed (split_by_speed).
  * Pair rows: 2 per entry + 5 per entry with a stored history (a touching pair costs about 2.5
  * separation tests; rows cost nothing of their own, the pair pass runs over the entries flat).
  * Particles (integration pass): 2 per mobile particle + 3 if it tests walls, 1 per driven one,
  * and GP__FOREIGN_COST more for each other thread's buffer that holds it (its buffer entries and
  * its position and velocities cross between cores every step; 32 against 0: +2 % at 2 threads).
  * The rows are split first, the particles once the buffer map is known. The cumulative weights
- * use the row_count and key scratch arrays (free after the rebuild). The row split decides the
- * order in which forces are summed, so it depends only on the list and the particle kinds; the
- * particle split also on the threads' measured speed (integ_shares), which changes no result.
- * Called by every thread of a team (the rebuild's, or gp__partition_run's). */
+ * use the row_count and key scratch arrays (free after the rebuild). Called by every thread of a
+ * team (the rebuild's, or gp__partition_run's). */
 #define GP__FOREIGN_COST 32
 void gp__partition(struct gp_dem *sim)
 {
@@ -593,7 +641,7 @@ void gp__partition(struct gp_dem *sim)
     gp__team_barrier(sim);
     if (gp__team_lead()) {
         prefix_sums(pw, n);
-        split(pw, n, T, NULL, cut);
+        split_by_speed(sim, pw, n, 0, cut);
         for (int t = 0; t < T; t++) {
             sim->th[t].pair_lo = sim->th[t].buf_lo = cut[t];
             sim->th[t].pair_hi = sim->th[t].buf_hi = cut[t + 1];
@@ -610,16 +658,11 @@ void gp__partition(struct gp_dem *sim)
     }
     gp__team_barrier(sim);
     if (gp__team_lead()) {
-        double share[64];
-        integ_shares(sim, share);
         prefix_sums(qw, n);
-        split(qw, n, T, share, cut);
+        split_by_speed(sim, qw, n, 1, cut);
         for (int t = 0; t < T; t++) {
-            struct gp__thread *th = &sim->th[t];
-            th->part_lo = cut[t];
-            th->part_hi = cut[t + 1];
-            th->part_w = qw[cut[t + 1]] - qw[cut[t]];
-            th->integ_mark = th->time.integrate;
+            sim->th[t].part_lo = cut[t];
+            sim->th[t].part_hi = cut[t + 1];
         }
         sim->part_step = sim->step;
     }

@@ -2,7 +2,7 @@
  * checkpoint.c: checkpoint write and read. The file holds everything the next step depends on
  * (configuration structs as bytes, counters, RNG, particle arrays in their current order, wall
  * and pair contact history, the neighbour list and the largest displacement since its build), so
- * a restarted run continues bitwise identically for the same thread count. The format is tied to
+ * a restarted run continues bitwise identically, with any thread count. The format is tied to
  * the build: a header records a magic, a version and the sizes of the configuration structs, and
  * a trailing checksum guards against truncation and corruption.
  */
@@ -130,7 +130,8 @@ int gp_dem_checkpoint_write(const struct gp_dem *sim, const char *path)
     ck_put(&c, &nb, sizeof nb);
     ck_put(&c, dmax, sizeof dmax);
     if (n) CK_ARRAYS(ck_put, &c, sim, n, nb);
-    /* the thread partition of the last rebuild (reused on restart with the same thread count) */
+    /* the thread partition of the last rebuild (the first split of a restart with the same thread
+     * count; no result depends on the split) */
     for (int t = 0; t < sim->nthreads; t++) {
         const struct gp__thread *th = &sim->th[t];
         uint64_t r[6] = {th->pair_lo, th->pair_hi, th->buf_lo,
@@ -241,6 +242,7 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
     }
     gp__list_rows(sim);
     if (sim->resolved && (rc = gp__grid_setup(sim))) goto fail;
+    if (sim->resolved) gp__fix_setup(sim);
     if (sim->nthreads == saved_threads)
         for (int t = 0; t < saved_threads; t++) {
             struct gp__thread *th = &sim->th[t];

@@ -27,6 +27,24 @@ static void linear_setup(struct gp__law *law, const struct gp_dem_params *p)
     law->clip = p->clip_normal;
 }
 
+void gp__fix_setup(struct gp_dem *sim)
+{
+    double mmax = 0, dmax = 0;
+    for (int s = 0; s < sim->nspecies; s++) {
+        const double d = sim->sp_diam[s], m = sim->sp_rho[s] * M_PI / 6.0 * d * d * d;
+        if (m > mmax) mmax = m;
+        if (d > dmax) dmax = d;
+    }
+    const double fref = mmax * sim->law.kn * dmax, tref = 0.5 * dmax * fref;
+    int ef, et;
+    frexp(fref > 0 ? fref : 1.0, &ef); /* fref = m 2^ef, m in [0.5, 1): fref 2^(56-ef) < 2^56 */
+    frexp(tref > 0 ? tref : 1.0, &et);
+    sim->fix.f = ldexp(1.0, 56 - ef);
+    sim->fix.inv_f = ldexp(1.0, ef - 56);
+    sim->fix.t = ldexp(1.0, 56 - et);
+    sim->fix.inv_t = ldexp(1.0, et - 56);
+}
+
 /* Tangential force: update the spring h (projected onto the tangent plane, advanced by vt dt),
  * return the capped force in ft. fn is the normal force magnitude, meff the effective mass and
  * inv_meff = 1/meff (= 1/m_a + 1/m_b, so no division is needed when sliding). */
@@ -71,8 +89,9 @@ static inline void rolling(const struct gp__law *L, double fn, double reff, cons
  *      non-zero history so that separated pairs are reset without reading it);
  *   2. gather of the pair's relative velocity, surface velocity, 1/m_eff and spring;
  *   3. the contact law over the batch (structure of arrays, no gathers, no branches);
- *   4. scatter of the spring and of the forces and torques into the thread's buffer (partners of
- *      a batch may repeat, so this is a plain scalar loop, in pair order: deterministic).
+ *   4. scatter of the spring and of the forces and torques, in fixed point (the law rounds them),
+ *      into the thread's buffer (partners of a batch may repeat, so this is a plain scalar loop;
+ *      integer sums are exact, so neither its order nor the thread split changes a bit).
  * No fused multiply-adds (-ffp-contract=off), so every vector width gives the same bits. */
 #define GP__BATCH 64
 
@@ -81,12 +100,15 @@ struct pair_batch {        /* structure of arrays over the touching pairs of a b
     uint32_t i[GP__BATCH], j[GP__BATCH]; /* its row and partner */
     double d0[GP__BATCH], d1[GP__BATCH], d2[GP__BATCH], r2[GP__BATCH], rs[GP__BATCH];
     double im[GP__BATCH];                                  /* 1/m_i + 1/m_j */
+    double ri[GP__BATCH], rj[GP__BATCH];                   /* radii */
     double vr0[GP__BATCH], vr1[GP__BATCH], vr2[GP__BATCH]; /* v_i - v_j */
     double c0[GP__BATCH], c1[GP__BATCH], c2[GP__BATCH];    /* r_i w_i + r_j w_j */
     double h0[GP__BATCH], h1[GP__BATCH], h2[GP__BATCH];    /* spring, in and out */
-    double F0[GP__BATCH], F1[GP__BATCH], F2[GP__BATCH];    /* force on i */
-    double Q0[GP__BATCH], Q1[GP__BATCH], Q2[GP__BATCH];    /* F_t x n */
     double fn[GP__BATCH];                                  /* normal force magnitude */
+    /* in fixed point (gp__fix): force on i (on j: its negative), torques on i and on j */
+    int64_t F0[GP__BATCH], F1[GP__BATCH], F2[GP__BATCH];
+    int64_t Ti0[GP__BATCH], Ti1[GP__BATCH], Ti2[GP__BATCH];
+    int64_t Tj0[GP__BATCH], Tj1[GP__BATCH], Tj2[GP__BATCH];
 };
 
 static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
@@ -96,6 +118,8 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
     for (int q = 0; q < m; q++) {
         const size_t k = b->k[q], i = b->i[q], j = b->j[q];
         const double ri = rad[i], rj = rad[j];
+        b->ri[q] = ri;
+        b->rj[q] = rj;
         b->im[q] = invm[i] + invm[j];
         b->vr0[q] = v[3 * i] - v[3 * j];
         b->vr1[q] = v[3 * i + 1] - v[3 * j + 1];
@@ -111,9 +135,10 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
 
 /* The contact law of SCIENCE.md §4 over the batch; see tangential() for the same law, one pair at
  * a time. Compiled for several instruction sets; the loader picks the widest the CPU runs. */
-GP__CLONES static void batch_law(const struct gp__law *L, double dt, struct pair_batch *restrict b,
-                                 int m)
+GP__CLONES static void batch_law(const struct gp__law *L, const struct gp__fix *fx, double dt,
+                                 struct pair_batch *restrict b, int m)
 {
+    const double sf = fx->f, st = fx->t;
     const double kn = L->kn, gn2 = 2.0 * L->gn, kt = L->kt, gt = L->gt, mu = L->mu;
     const double ik = kt > 0 ? -1.0 / kt : 0.0;
     const int clip = L->clip;
@@ -152,63 +177,71 @@ GP__CLONES static void batch_law(const struct gp__law *L, double dt, struct pair
         b->h1[q] = slide ? (ft1 * im + gt * vt1) * ik : h1;
         b->h2[q] = slide ? (ft2 * im + gt * vt2) * ik : h2;
         b->fn[q] = fn;
-        b->F0[q] = fn * n0 + ft0;
-        b->F1[q] = fn * n1 + ft1;
-        b->F2[q] = fn * n2 + ft2;
-        b->Q0[q] = ft1 * n2 - ft2 * n1;
-        b->Q1[q] = ft2 * n0 - ft0 * n2;
-        b->Q2[q] = ft0 * n1 - ft1 * n0;
+        b->F0[q] = gp__fix((fn * n0 + ft0) * sf);
+        b->F1[q] = gp__fix((fn * n1 + ft1) * sf);
+        b->F2[q] = gp__fix((fn * n2 + ft2) * sf);
+        /* torques r (F_t x n) */
+        const double Q0 = ft1 * n2 - ft2 * n1, Q1 = ft2 * n0 - ft0 * n2, Q2 = ft0 * n1 - ft1 * n0;
+        const double ri = b->ri[q] * st, rj = b->rj[q] * st;
+        b->Ti0[q] = gp__fix(ri * Q0);
+        b->Ti1[q] = gp__fix(ri * Q1);
+        b->Ti2[q] = gp__fix(ri * Q2);
+        b->Tj0[q] = gp__fix(rj * Q0);
+        b->Tj1[q] = gp__fix(rj * Q1);
+        b->Tj2[q] = gp__fix(rj * Q2);
     }
 }
 
-static void batch_scatter(struct gp_dem *sim, const struct pair_batch *b, int m, double *buf,
+/* Sums wrap modulo 2^64 (unsigned), so only a particle's total must fit in 63 bits. */
+static void batch_scatter(struct gp_dem *sim, const struct pair_batch *b, int m, uint64_t *buf,
                           int roll)
 {
-    const double *restrict rad = sim->rad, *restrict w = sim->w;
+    const double *restrict w = sim->w;
     double *restrict hist = sim->nb_hist;
     uint8_t *restrict img = sim->nb_img;
     for (int q = 0; q < m; q++) {
         const size_t k = b->k[q], i = b->i[q], j = b->j[q];
-        const double ri = rad[i], rj = rad[j];
         hist[3 * k] = b->h0[q];
         hist[3 * k + 1] = b->h1[q];
         hist[3 * k + 2] = b->h2[q];
         img[k] |= 0x80;
-        double *bi = buf + 6 * i, *bj = buf + 6 * j;
-        bi[0] += b->F0[q];
-        bi[1] += b->F1[q];
-        bi[2] += b->F2[q];
-        bi[3] += ri * b->Q0[q];
-        bi[4] += ri * b->Q1[q];
-        bi[5] += ri * b->Q2[q];
-        bj[0] -= b->F0[q];
-        bj[1] -= b->F1[q];
-        bj[2] -= b->F2[q];
-        bj[3] += rj * b->Q0[q];
-        bj[4] += rj * b->Q1[q];
-        bj[5] += rj * b->Q2[q];
+        uint64_t *bi = buf + 6 * i, *bj = buf + 6 * j;
+        bi[0] += (uint64_t)b->F0[q];
+        bi[1] += (uint64_t)b->F1[q];
+        bi[2] += (uint64_t)b->F2[q];
+        bi[3] += (uint64_t)b->Ti0[q];
+        bi[4] += (uint64_t)b->Ti1[q];
+        bi[5] += (uint64_t)b->Ti2[q];
+        bj[0] -= (uint64_t)b->F0[q];
+        bj[1] -= (uint64_t)b->F1[q];
+        bj[2] -= (uint64_t)b->F2[q];
+        bj[3] += (uint64_t)b->Tj0[q];
+        bj[4] += (uint64_t)b->Tj1[q];
+        bj[5] += (uint64_t)b->Tj2[q];
         if (roll) {
+            const double ri = b->ri[q], rj = b->rj[q];
             const double wrel[3] = {w[3 * i] - w[3 * j], w[3 * i + 1] - w[3 * j + 1],
                                     w[3 * i + 2] - w[3 * j + 2]};
             double tr[3];
             rolling(&sim->law, b->fn[q], ri * rj / (ri + rj), wrel, tr);
             for (int c = 0; c < 3; c++) {
-                bi[3 + c] += tr[c];
-                bj[3 + c] -= tr[c];
+                const uint64_t u = (uint64_t)gp__fix(tr[c] * sim->fix.t);
+                bi[3 + c] += u;
+                bj[3 + c] -= u;
             }
         }
     }
 }
 
-static void batch_flush(struct gp_dem *sim, struct pair_batch *b, int m, double *buf)
+static void batch_flush(struct gp_dem *sim, struct pair_batch *b, int m, uint64_t *buf)
 {
     batch_gather(sim, b, m);
-    batch_law(&sim->law, sim->p.dt, b, m);
+    batch_law(&sim->law, &sim->fix, sim->p.dt, b, m);
     batch_scatter(sim, b, m, buf, sim->law.mu_roll > 0);
 }
 
 /* Prefetch the lines of particles [p, p + 8) of the arrays the pair pass reads and writes. */
-static inline void prefetch_partners(const struct gp_dem *sim, const double *buf, size_t p)
+static inline void prefetch_partners(const struct gp_dem *sim, const uint64_t *buf, size_t p)
 {
     for (int o = 0; o < 192; o += 64) {
         __builtin_prefetch((const char *)(sim->x + 3 * p) + o);

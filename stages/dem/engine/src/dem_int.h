@@ -83,19 +83,52 @@ struct gp__grid {
     uint32_t *start; /* [ncells + 1] first sorted particle of each ranked cell */
 };
 
-/* Per-thread scratch: force/torque buffer (6 doubles per particle) and the touched range. */
+/* Contact forces and torques are summed in fixed point: each pair's contribution is rounded to
+ * an integer number of units (gp__fix), and integers add exactly, in any order. So a particle's
+ * total does not depend on which thread computed which pair, or in what order: results are
+ * bitwise the same for every thread count and split, and the split may follow measured speed.
+ * The unit is a power of two chosen from the species and the law (gp__fix_setup): a contribution
+ * of F_ref = m_max k_n d_max (the heaviest particle pressed a whole diameter into another, far
+ * beyond any physical overlap) is 2^56 units, so the resolution is F_ref 2^-56 (1e-16 N for the
+ * tumbler benchmark, 1e-11 of its lightest particle's weight); a contribution is clamped at
+ * 16 F_ref. The sums wrap modulo 2^64 (unsigned: no overflow), so only a particle's total must
+ * fit in 63 bits: below 8 x 16 F_ref. */
+struct gp__fix {
+    double f, t;         /* units per newton, per newton metre (powers of two) */
+    double inv_f, inv_t; /* their inverses (exact) */
+};
+#define GP__FIX_MAX 1152921504606846976.0 /* 2^60: the largest contribution, in units */
+
+/* A contribution y (already in units) as an integer: clamped to +-GP__FIX_MAX (a NaN to the
+ * upper bound: min and max instructions), truncated toward zero (one conversion instruction),
+ * so that gp__fix(-y) == -gp__fix(y) and a pair's two forces cancel exactly. Vectorises. */
+static inline int64_t gp__fix(double y)
+{
+    y = y < GP__FIX_MAX ? y : GP__FIX_MAX;
+    y = y > -GP__FIX_MAX ? y : -GP__FIX_MAX;
+    return (int64_t)y;
+}
+
+/* How fast a thread works through its share of a pass (not state): the share's weight, the
+ * thread's time in the pass when the share was set, and the measured speed (weight per second,
+ * averaged over the partitions; 0 until measured). */
+struct gp__meter {
+    uint64_t w;
+    double mark, speed;
+};
+
+/* Per-thread scratch: force/torque buffer (6 fixed-point sums per particle) and the touched
+ * range. */
 struct gp__thread {
-    double *buf;             /* [6 * cap] f(3), torque(3) */
+    uint64_t *buf;           /* [6 * cap] f(3), torque(3) in units of gp__fix (mod 2^64) */
     size_t pair_lo, pair_hi; /* rows of the neighbour list this thread computes */
     size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
     size_t part_lo, part_hi; /* particles it integrates */
     size_t lead; /* farthest partner (j - i) of its rows without a periodic shift (not state) */
     double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
     struct gp_dem_thread_time time; /* timers (not state) */
-    /* integration speed (not state): the weight of its particle range, time.integrate when that
-     * range was set, and the measured speed (weight per second, 0 until measured) */
-    uint64_t part_w;
-    double integ_mark, speed;
+    /* measured speeds of its pair rows and of its particle range (not state) */
+    struct gp__meter pair_m, integ_m;
     uint32_t *tmp_j; /* neighbour-build scratch: partners and image codes of this thread's rows */
     uint8_t *tmp_img;
     size_t tmp_cap, tmp_used;
@@ -113,6 +146,7 @@ struct gp__barrier {
 struct gp_dem {
     struct gp_dem_params p;
     struct gp__law law;
+    struct gp__fix fix; /* force units (derived from species and law: not in checkpoints) */
     char errmsg[256];
 
     /* species */
@@ -232,6 +266,8 @@ struct gp__contact_model {
                  const double vwall[3], double mu, double f[3], double tq[3]);
 };
 extern const struct gp__contact_model gp__linear_model;
+/* The fixed-point units of forces and torques from the species and the law (struct gp__fix). */
+void gp__fix_setup(struct gp_dem *sim);
 
 /* ---- walls.c: wall geometry vtable ---- */
 struct gp__wall_type_ops {
@@ -308,9 +344,9 @@ struct gp__integrator {
 };
 extern const struct gp__integrator *const gp__integrators[2];
 /* Particles are integrated in blocks of GP__IBLOCK. gp__forces_sum: the contact force and torque
- * of particles [lo, hi) (hi - lo <= GP__IBLOCK) into f, t, summed from the thread buffers that
- * hold them in fixed thread order (so results are reproducible for a given thread count), and
- * those buffer entries cleared: the buffers are zero whenever a pair pass starts, so it
+ * of particles [lo, hi) (hi - lo <= GP__IBLOCK) into f, t, summed in fixed point from the thread
+ * buffers that hold them (exact: the same bits for any thread count), and those buffer entries
+ * cleared: the buffers are zero whenever a pair pass starts, so it
  * accumulates without zeroing first. Called for disjoint ranges by the threads of a team. */
 #define GP__IBLOCK 128
 void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi);

@@ -1,40 +1,60 @@
 /*
  * integrate.c: the time integrators as const vtables (symplectic Euler, velocity Verlet). Each
  * pass works on one thread's particle range in blocks of GP__IBLOCK: it sums the per-thread
- * pair-force buffers in fixed thread order and clears them, adds wall forces and gravity, updates
- * velocities and positions, moves driven particles along their prescribed motion, and records the
- * largest displacement since the last neighbour-list rebuild.
+ * pair-force buffers (fixed point: exact in any order) and clears them, adds wall forces and
+ * gravity, updates velocities and positions, moves driven particles along their prescribed motion,
+ * and records the largest displacement since the last neighbour-list rebuild.
  */
 #include "dem_int.h"
 
+#include <string.h>
+
 /* Contact force and torque of particles [lo, hi) into f, t (gravity and walls excluded), and
  * their buffer entries cleared, so that the buffers are zero when the next pair pass starts: the
- * sum of the thread buffers that hold each particle (bit t of bufmask), in thread order (adding
- * 0.0 for a buffer that does not hold it changes no bit: the sum is never -0.0), branch-free over
- * the block; a buffer that holds none of the block's particles is not read at all (its lines are
- * another thread's). */
+ * fixed-point sum of the thread buffers that hold each particle (bit t of bufmask; exact, so the
+ * order is free), converted to newtons once. Every particle is held by the buffer of the thread
+ * whose rows it is in; a block held by one buffer alone (always with one thread) converts it
+ * directly; otherwise the holding buffers are summed branch-free, and a buffer that holds none of
+ * the block's particles is not read at all (its lines are another thread's). */
 GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi)
 {
     double *restrict f = sim->f + 3 * lo, *restrict tq = sim->t + 3 * lo;
     const uint64_t *restrict mask = sim->bufmask + lo;
+    const double uf = sim->fix.inv_f, ut = sim->fix.inv_t;
     const size_t m = hi - lo;
     uint64_t any = 0; /* the buffers that hold a particle of the block: only they are read */
     for (size_t q = 0; q < m; q++) any |= mask[q];
-    for (size_t q = 0; q < 3 * m; q++) f[q] = tq[q] = 0.0;
+    if (!(any & (any - 1))) { /* one buffer holds the whole block */
+        uint64_t *restrict b = sim->th[__builtin_ctzll(any)].buf + 6 * lo;
+        GP__SIMD
+        for (size_t q = 0; q < m; q++)
+            for (int k = 0; k < 3; k++) {
+                f[3 * q + k] = (double)(int64_t)b[6 * q + k] * uf;
+                tq[3 * q + k] = (double)(int64_t)b[6 * q + 3 + k] * ut;
+            }
+        memset(b, 0, 6 * m * sizeof *b);
+        return;
+    }
+    uint64_t sf[3 * GP__IBLOCK], st[3 * GP__IBLOCK];
+    for (size_t q = 0; q < 3 * m; q++) sf[q] = st[q] = 0;
     for (int t = 0; t < sim->nthreads; t++) {
         if (!(any >> t & 1)) continue;
-        double *restrict b = sim->th[t].buf + 6 * lo;
+        uint64_t *restrict b = sim->th[t].buf + 6 * lo;
         GP__SIMD
         for (size_t q = 0; q < m; q++) {
-            const int held = (int)(mask[q] >> t & 1);
+            const uint64_t held = 0 - (mask[q] >> t & 1); /* all ones if held */
             for (int k = 0; k < 3; k++) {
-                f[3 * q + k] += held ? b[6 * q + k] : 0.0;
-                tq[3 * q + k] += held ? b[6 * q + 3 + k] : 0.0;
+                sf[3 * q + k] += b[6 * q + k] & held;
+                st[3 * q + k] += b[6 * q + 3 + k] & held;
             }
             /* clear only the entries this buffer holds: others may be another thread's lines */
-            if (held)
-                for (int k = 0; k < 6; k++) b[6 * q + k] = 0.0;
+            for (int k = 0; k < 6; k++) b[6 * q + k] &= ~held;
         }
+    }
+    GP__SIMD
+    for (size_t q = 0; q < 3 * m; q++) {
+        f[q] = (double)(int64_t)sf[q] * uf;
+        tq[q] = (double)(int64_t)st[q] * ut;
     }
 }
 

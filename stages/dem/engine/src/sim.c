@@ -189,14 +189,14 @@ int gp__ensure_particles(struct gp_dem *sim, size_t n)
     if (!rc) rc = grow((void **)&sim->key, sizeof(uint32_t), cap + 1);
     if (!rc) rc = grow(&sim->scratch, 3 * sizeof(double), cap);
     for (int k = 0; k < sim->nthreads && !rc; k++)
-        rc = grow((void **)&sim->th[k].buf, 6 * sizeof(double), cap);
+        rc = grow((void **)&sim->th[k].buf, 6 * sizeof *sim->th[k].buf, cap);
     if (rc) return gp__error(sim, rc, "cannot grow particle storage to %zu", cap);
     if (sim->cap == 0) sim->nb_start[0] = 0;
     /* zero the wall history and the force buffers (zero outside the pair pass) of the new slots */
     for (int k = 0; k < sim->nwalls; k++)
         memset(sim->whist[k] + 3 * sim->cap, 0, 3 * sizeof(double) * (cap - sim->cap));
     for (int k = 0; k < sim->nthreads; k++)
-        memset(sim->th[k].buf + 6 * sim->cap, 0, 6 * sizeof(double) * (cap - sim->cap));
+        memset(sim->th[k].buf + 6 * sim->cap, 0, 6 * sizeof *sim->th[k].buf * (cap - sim->cap));
     sim->cap = cap;
     return GP_DEM_OK;
 }
@@ -228,10 +228,10 @@ int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
     gp__set_threads(sim, nthreads);
     for (int k = 0; k < sim->nthreads; k++) {
         sim->th[k].time = (struct gp_dem_thread_time){0, 0, 0};
-        sim->th[k].integ_mark = sim->th[k].speed = 0;
-        if (grow((void **)&sim->th[k].buf, 6 * sizeof(double), sim->cap ? sim->cap : 1))
+        sim->th[k].pair_m = sim->th[k].integ_m = (struct gp__meter){0, 0, 0};
+        if (grow((void **)&sim->th[k].buf, 6 * sizeof *sim->th[k].buf, sim->cap ? sim->cap : 1))
             return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
-        memset(sim->th[k].buf, 0, 6 * sizeof(double) * (sim->cap ? sim->cap : 1));
+        memset(sim->th[k].buf, 0, 6 * sizeof *sim->th[k].buf * (sim->cap ? sim->cap : 1));
     }
     if (sim->resolved) gp__partition_run(sim);
     return GP_DEM_OK;
@@ -266,7 +266,9 @@ int gp_dem_species_add(struct gp_dem *sim, double diameter, double density)
     }
     sim->sp_diam[sim->nspecies] = diameter;
     sim->sp_rho[sim->nspecies] = density;
-    return sim->nspecies++;
+    sim->nspecies++;
+    if (sim->resolved) gp__fix_setup(sim); /* between steps: the buffers are zero */
+    return sim->nspecies - 1;
 }
 
 int gp_dem_species_count(const struct gp_dem *sim)
@@ -443,6 +445,7 @@ int gp__resolve(struct gp_dem *sim)
         if (sim->sp_diam[s] > dmax) dmax = sim->sp_diam[s];
     if (sim->p.skin <= 0) sim->p.skin = 0.25 * dmax;
     gp__linear_model.setup(&sim->law, &sim->p);
+    gp__fix_setup(sim);
     int rc = gp__grid_setup(sim);
     if (rc) return rc;
     sim->resolved = 1;

@@ -1,8 +1,8 @@
 /*
  * step.c: the time-step loop. One step = [rebuild if pending or displacement-triggered] ->
  * integrator pre-force pass (-> displacement-triggered rebuild) -> pair forces into per-thread
- * buffers -> barrier -> integrator post-force pass (buffers summed in fixed thread order, so
- * results are bitwise reproducible for a given thread count) -> wall motion, feeds, freezing.
+ * buffers -> barrier -> integrator post-force pass (buffers summed in fixed point, exactly, so
+ * results are bitwise the same for any thread count) -> wall motion, feeds, freezing.
  * The steps of a gp_dem_run between two callbacks run on one team of threads.
  */
 #include "dem_int.h"

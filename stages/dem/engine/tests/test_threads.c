@@ -1,19 +1,21 @@
 /*
- * test_threads.c: the thread split changes nothing but round-off. A settled bidisperse bed
- * (periodic x, y, a floor, a frozen particle among the mobile ones) is tilted by 20 degrees so
- * that it creeps (contacts open and close, the list is rebuilt) and run from one checkpoint with
- * 1, 2, 3 and 4 threads, with both integrators. Each thread sums its rows' pair forces into its
- * own buffer, partners beyond its rows included, and the integration sums the buffers that hold a
- * particle and clears what it read (cells.c, gp__buffers_map; integrate.c), so a partner left out
- * of a buffer map, a buffer entry not cleared or a particle integrated by two threads or none
- * moves it by far more than round-off. Measured when broken on purpose: foreign buffer entries
- * not zeroed between steps, 0.09 m (Verlet) to 2e4 m (Euler); the buffers of threads 1-3 not
- * cleared by the integration, 100 m; every second foreign partner left out of the buffer map,
- * 3e-2 m.
- * Tolerance: 1e-10 m per particle after 1000 steps (the thread counts sum forces in different
- * orders). Two one-thread runs at once inside the caller's own parallel region must give the
- * serial run's bits (handles are independent; a one-thread run there must not take the
- * caller's team for its own). The per-thread timers are checked on a small bed.
+ * test_threads.c: the thread split changes no bit. A settled bidisperse bed (periodic x, y, a
+ * floor, a frozen particle among the mobile ones) is tilted by 20 degrees so that it creeps
+ * (contacts open and close, the list is rebuilt) and run from one checkpoint with 1, 2, 3 and 4
+ * threads, and with 2 threads switched to 3 halfway, with both integrators: the positions must
+ * be bitwise those of one thread. Each thread sums its rows' pair forces into its own buffer in
+ * fixed point, partners beyond its rows included, and the integration sums the buffers that hold
+ * a particle (exact, in any order) and clears what it read (cells.c, gp__buffers_map;
+ * integrate.c). The splits follow the threads' measured speed, so they differ from run to run;
+ * only exact summation makes the bits independent of them. A partner left out of a buffer map, a
+ * buffer entry not cleared or a particle integrated by two threads or none moves it by far more
+ * (measured when broken on purpose, with the earlier floating-point buffers: foreign buffer
+ * entries not zeroed between steps, 0.09 m (Verlet) to 2e4 m (Euler); the buffers of threads 1-3
+ * not cleared by the integration, 100 m; every second foreign partner left out of the buffer
+ * map, 3e-2 m), and summing in floating point differed by round-off (1e-14 m). Two one-thread runs
+ * at once inside the caller's own parallel region must give the serial run's bits (handles are
+ * independent; a one-thread run there must not take the caller's team for its own). The
+ * per-thread timers are checked on a small bed.
  */
 #include "gp_dem.h"
 #include "gp_test.h"
@@ -27,8 +29,10 @@
 #define D 0.002
 #define L (16 * D)
 
-/* Positions by particle ID after `steps` steps from checkpoint ck with `threads` threads. */
-static double *run_from(const char *ck, int threads, int steps, size_t *n, uint64_t *rebuilds)
+/* Positions by particle ID after `steps` steps from checkpoint ck with `threads` threads (from
+ * the middle on with `then` threads). */
+static double *run_from(const char *ck, int threads, int then, int steps, size_t *n,
+                        uint64_t *rebuilds)
 {
     struct gp_dem *sim = gp_dem_checkpoint_read(ck, threads, NULL);
     if (!sim) return NULL;
@@ -36,7 +40,9 @@ static double *run_from(const char *ck, int threads, int steps, size_t *n, uint6
     struct gp_dem_stats st;
     gp_dem_stats_get(sim, &st);
     const uint64_t rb0 = st.rebuilds;
-    gp_dem_run(sim, (uint64_t)steps, NULL, 0, NULL);
+    gp_dem_run(sim, (uint64_t)steps / 2, NULL, 0, NULL);
+    gp_dem_threads_set(sim, then);
+    gp_dem_run(sim, (uint64_t)(steps - steps / 2), NULL, 0, NULL);
     double *out = tilted_bed_positions(sim, n);
     gp_dem_stats_get(sim, &st);
     *rebuilds = st.rebuilds - rb0;
@@ -67,7 +73,7 @@ static void compare_threads(int *gp_test_failed_, int integrator)
 
     size_t n1 = 0;
     uint64_t rb1 = 0;
-    double *x1 = run_from(ck, 1, 1000, &n1, &rb1);
+    double *x1 = run_from(ck, 1, 1, 1000, &n1, &rb1);
     GP_ASSERT(x1 != NULL);
     GP_ASSERT(n1 > 1000);
     GP_ASSERT(rb1 >= 2); /* the bed creeps: the list is rebuilt during the comparison */
@@ -79,24 +85,25 @@ static void compare_threads(int *gp_test_failed_, int integrator)
     {
         const int me = omp_get_thread_num();
         uint64_t rb = 0;
-        xp[me] = run_from(ck, 1, 1000, &np[me], &rb);
+        xp[me] = run_from(ck, 1, 1, 1000, &np[me], &rb);
     }
     for (int k = 0; k < 2; k++) {
         GP_ASSERT(xp[k] != NULL && np[k] == n1);
         GP_ASSERT(memcmp(xp[k], x1, 3 * n1 * sizeof(double)) == 0);
         free(xp[k]);
     }
-    for (int threads = 2; threads <= 4; threads++) {
+    const int runs[4][2] = {{2, 2}, {3, 3}, {4, 4}, {2, 3}}; /* threads, then */
+    for (int r = 0; r < 4; r++) {
         size_t n = 0;
         uint64_t rb = 0;
-        double *x = run_from(ck, threads, 1000, &n, &rb);
+        double *x = run_from(ck, runs[r][0], runs[r][1], 1000, &n, &rb);
         GP_ASSERT(x != NULL);
         GP_ASSERT_EQ_INT((int)n, (int)n1);
         const double worst = tilted_bed_diff(x, x1, n, L, -1);
-        printf("integrator %d, %d threads: largest position difference to 1 thread %.3g m "
-               "(%llu rebuilds)\n",
-               integrator, threads, worst, (unsigned long long)rb);
-        GP_ASSERT(worst < 1e-10);
+        printf("integrator %d, %d then %d threads: largest position difference to 1 thread "
+               "%.3g m (%llu rebuilds)\n",
+               integrator, runs[r][0], runs[r][1], worst, (unsigned long long)rb);
+        GP_ASSERT(memcmp(x, x1, 3 * n * sizeof(double)) == 0);
         free(x);
     }
     free(x1);
