@@ -9,8 +9,13 @@ foreach(t tumbler heap checkpoint segregation)
   if(t STREQUAL "segregation" OR t STREQUAL "heap")
     list(APPEND labels dem-slow)
   endif()
+  set(procs 1)
+  if(t STREQUAL "checkpoint") # runs the stages on 2 threads: reserves 2 of ctest's -j slots
+    set(procs 2)
+  endif()
   gp_add_test(test_stage_dem_${t} test_dem_${t}.c dem_test_util.c
-              LIBS gp_mock_host ${HDF5_C_LIBRARIES} LABELS ${labels} TIMEOUT 400)
+              LIBS gp_mock_host ${HDF5_C_LIBRARIES} LABELS ${labels} TIMEOUT 400
+              PROCESSORS ${procs})
   target_include_directories(test_stage_dem_${t} PRIVATE ${HDF5_INCLUDE_DIRS})
   target_compile_definitions(test_stage_dem_${t} PRIVATE ${HDF5_DEFINITIONS})
   add_dependencies(test_stage_dem_${t} gpstage_dem)

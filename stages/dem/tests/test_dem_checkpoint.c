@@ -1,9 +1,11 @@
 /*
- * test_dem_checkpoint.c: kill -9 and resume. A tiny tumbler (r0 = 2 cm, 0.35 revolutions)
- * runs once without interruption; a second copy checkpoints every 1.2 s of wall time into its
- * scratch directory, is killed with SIGKILL once a checkpoint exists, and is run again: it must
- * resume from the checkpoint (metric resumed_step > 0) and write a trajectory identical byte
- * for byte to the uninterrupted one. Then the same for a tiny heap (frozen particles, feeds,
+ * test_dem_checkpoint.c: kill -9 and resume, and the thread count. A tiny tumbler (r0 = 2 cm,
+ * 0.35 revolutions) runs once without interruption on 2 threads; a second copy, on 1 thread,
+ * checkpoints every 1.2 s of wall time into its scratch directory, is killed with SIGKILL once a
+ * checkpoint exists, and is run again on 2 threads: it must resume from the checkpoint (metric
+ * resumed_step > 0) and write a trajectory identical byte for byte to the uninterrupted one (the
+ * engine's results do not depend on the thread count, which is not in the key, so the stages
+ * claim GP_STAGE_DETERMINISTIC). Then the same for a tiny heap (frozen particles, feeds,
  * free-surface history and the archive of the deep deposit in the checkpoint).
  */
 #include "dem_test_util.h"
@@ -43,6 +45,7 @@ static int killed_then_resumed(const char *stage, const char *const *ov, const c
     gp_mock_input(a, "species", spa, NULL, 0);
     gp_mock_input(b, "species", spb, NULL, 0);
     int ok = 1;
+    setenv("GP_MOCK_THREADS", "2", 1); /* api->threads() of the mock host */
     if (gp_mock_run(a, stage, ov) != GP_OK) {
         printf("uninterrupted run failed: %s\n", gp_mock_error(a));
         return 0;
@@ -50,6 +53,7 @@ static int killed_then_resumed(const char *stage, const char *const *ov, const c
     char state[800];
     snprintf(state, sizeof state, "%s/scratch/state", gp_mock_dir(b));
     fflush(stdout);
+    setenv("GP_MOCK_THREADS", "1", 1); /* the run to kill: as slow as the kill's timing expects */
     pid_t pid = fork();
     if (pid == 0) {
         gp_mock_run(b, stage, ov);
@@ -67,6 +71,7 @@ static int killed_then_resumed(const char *stage, const char *const *ov, const c
     ok &= WIFSIGNALED(ws);
     printf("%s: child %s after %.1f s\n", stage, WIFSIGNALED(ws) ? "killed" : "finished first",
            waited * 0.1 + 0.2);
+    setenv("GP_MOCK_THREADS", "2", 1); /* resumed on another thread count */
     int rc = gp_mock_run(b, stage, ov);
     if (rc != GP_OK) printf("resumed run failed: %s\n", gp_mock_error(b));
     ok &= rc == GP_OK;
