@@ -35,14 +35,11 @@ void gp__fix_setup(struct gp_dem *sim)
         if (m > mmax) mmax = m;
         if (d > dmax) dmax = d;
     }
-    const double fref = mmax * sim->law.kn * dmax, tref = 0.5 * dmax * fref;
-    int ef, et;
-    frexp(fref > 0 ? fref : 1.0, &ef); /* fref = m 2^ef, m in [0.5, 1): fref 2^(56-ef) < 2^56 */
-    frexp(tref > 0 ? tref : 1.0, &et);
-    sim->fix.f = ldexp(1.0, 56 - ef);
-    sim->fix.inv_f = ldexp(1.0, ef - 56);
-    sim->fix.t = ldexp(1.0, 56 - et);
-    sim->fix.inv_t = ldexp(1.0, et - 56);
+    const double fref = mmax * sim->law.kn * dmax;
+    int e;
+    frexp(fref > 0 ? fref : 1.0, &e); /* fref = m 2^e, m in [0.5, 1): fref 2^(56-e) < 2^56 */
+    sim->fix.f = ldexp(1.0, 56 - e);
+    sim->fix.inv_f = ldexp(1.0, e - 56);
 }
 
 /* Tangential force: update the spring h (projected onto the tangent plane, advanced by vt dt),
@@ -89,8 +86,9 @@ static inline void rolling(const struct gp__law *L, double fn, double reff, cons
  *      non-zero history so that separated pairs are reset without reading it);
  *   2. gather of the pair's relative velocity, surface velocity, 1/m_eff and spring;
  *   3. the contact law over the batch (structure of arrays, no gathers, no branches);
- *   4. scatter of the spring and of the forces and torques, in fixed point (the law rounds them),
- *      into the thread's buffer (partners of a batch may repeat, so this is a plain scalar loop;
+ *   4. scatter of the spring, the force and F_t x n (a contact's torque over the particle's
+ *      radius, the same for both particles), in fixed point (the law rounds them), into the
+ *      thread's buffer (partners of a batch may repeat, so this is a plain scalar loop;
  *      integer sums are exact, so neither its order nor the thread split changes a bit).
  * No fused multiply-adds (-ffp-contract=off), so every vector width gives the same bits. */
 #define GP__BATCH 64
@@ -100,15 +98,13 @@ struct pair_batch {        /* structure of arrays over the touching pairs of a b
     uint32_t i[GP__BATCH], j[GP__BATCH]; /* its row and partner */
     double d0[GP__BATCH], d1[GP__BATCH], d2[GP__BATCH], r2[GP__BATCH], rs[GP__BATCH];
     double im[GP__BATCH];                                  /* 1/m_i + 1/m_j */
-    double ri[GP__BATCH], rj[GP__BATCH];                   /* radii */
     double vr0[GP__BATCH], vr1[GP__BATCH], vr2[GP__BATCH]; /* v_i - v_j */
     double c0[GP__BATCH], c1[GP__BATCH], c2[GP__BATCH];    /* r_i w_i + r_j w_j */
     double h0[GP__BATCH], h1[GP__BATCH], h2[GP__BATCH];    /* spring, in and out */
     double fn[GP__BATCH];                                  /* normal force magnitude */
-    /* in fixed point (gp__fix): force on i (on j: its negative), torques on i and on j */
+    /* in fixed point (gp__fix): force on i (on j: its negative), F_t x n (torque / radius) */
     int64_t F0[GP__BATCH], F1[GP__BATCH], F2[GP__BATCH];
-    int64_t Ti0[GP__BATCH], Ti1[GP__BATCH], Ti2[GP__BATCH];
-    int64_t Tj0[GP__BATCH], Tj1[GP__BATCH], Tj2[GP__BATCH];
+    int64_t Q0[GP__BATCH], Q1[GP__BATCH], Q2[GP__BATCH];
 };
 
 static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
@@ -118,8 +114,6 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
     for (int q = 0; q < m; q++) {
         const size_t k = b->k[q], i = b->i[q], j = b->j[q];
         const double ri = rad[i], rj = rad[j];
-        b->ri[q] = ri;
-        b->rj[q] = rj;
         b->im[q] = invm[i] + invm[j];
         b->vr0[q] = v[3 * i] - v[3 * j];
         b->vr1[q] = v[3 * i + 1] - v[3 * j + 1];
@@ -138,7 +132,7 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
 GP__CLONES static void batch_law(const struct gp__law *L, const struct gp__fix *fx, double dt,
                                  struct pair_batch *restrict b, int m)
 {
-    const double sf = fx->f, st = fx->t;
+    const double sf = fx->f;
     const double kn = L->kn, gn2 = 2.0 * L->gn, kt = L->kt, gt = L->gt, mu = L->mu;
     const double ik = kt > 0 ? -1.0 / kt : 0.0;
     const int clip = L->clip;
@@ -180,15 +174,9 @@ GP__CLONES static void batch_law(const struct gp__law *L, const struct gp__fix *
         b->F0[q] = gp__fix((fn * n0 + ft0) * sf);
         b->F1[q] = gp__fix((fn * n1 + ft1) * sf);
         b->F2[q] = gp__fix((fn * n2 + ft2) * sf);
-        /* torques r (F_t x n) */
-        const double Q0 = ft1 * n2 - ft2 * n1, Q1 = ft2 * n0 - ft0 * n2, Q2 = ft0 * n1 - ft1 * n0;
-        const double ri = b->ri[q] * st, rj = b->rj[q] * st;
-        b->Ti0[q] = gp__fix(ri * Q0);
-        b->Ti1[q] = gp__fix(ri * Q1);
-        b->Ti2[q] = gp__fix(ri * Q2);
-        b->Tj0[q] = gp__fix(rj * Q0);
-        b->Tj1[q] = gp__fix(rj * Q1);
-        b->Tj2[q] = gp__fix(rj * Q2);
+        b->Q0[q] = gp__fix((ft1 * n2 - ft2 * n1) * sf);
+        b->Q1[q] = gp__fix((ft2 * n0 - ft0 * n2) * sf);
+        b->Q2[q] = gp__fix((ft0 * n1 - ft1 * n0) * sf);
     }
 }
 
@@ -196,7 +184,7 @@ GP__CLONES static void batch_law(const struct gp__law *L, const struct gp__fix *
 static void batch_scatter(struct gp_dem *sim, const struct pair_batch *b, int m, uint64_t *buf,
                           int roll)
 {
-    const double *restrict w = sim->w;
+    const double *restrict w = sim->w, *restrict rad = sim->rad;
     double *restrict hist = sim->nb_hist;
     uint8_t *restrict img = sim->nb_img;
     for (int q = 0; q < m; q++) {
@@ -209,25 +197,24 @@ static void batch_scatter(struct gp_dem *sim, const struct pair_batch *b, int m,
         bi[0] += (uint64_t)b->F0[q];
         bi[1] += (uint64_t)b->F1[q];
         bi[2] += (uint64_t)b->F2[q];
-        bi[3] += (uint64_t)b->Ti0[q];
-        bi[4] += (uint64_t)b->Ti1[q];
-        bi[5] += (uint64_t)b->Ti2[q];
+        bi[3] += (uint64_t)b->Q0[q];
+        bi[4] += (uint64_t)b->Q1[q];
+        bi[5] += (uint64_t)b->Q2[q];
         bj[0] -= (uint64_t)b->F0[q];
         bj[1] -= (uint64_t)b->F1[q];
         bj[2] -= (uint64_t)b->F2[q];
-        bj[3] += (uint64_t)b->Tj0[q];
-        bj[4] += (uint64_t)b->Tj1[q];
-        bj[5] += (uint64_t)b->Tj2[q];
-        if (roll) {
-            const double ri = b->ri[q], rj = b->rj[q];
+        bj[3] += (uint64_t)b->Q0[q];
+        bj[4] += (uint64_t)b->Q1[q];
+        bj[5] += (uint64_t)b->Q2[q];
+        if (roll) { /* torque +tr on i, -tr on j, as torque over radius */
+            const double ri = rad[i], rj = rad[j];
             const double wrel[3] = {w[3 * i] - w[3 * j], w[3 * i + 1] - w[3 * j + 1],
                                     w[3 * i + 2] - w[3 * j + 2]};
             double tr[3];
             rolling(&sim->law, b->fn[q], ri * rj / (ri + rj), wrel, tr);
             for (int c = 0; c < 3; c++) {
-                const uint64_t u = (uint64_t)gp__fix(tr[c] * sim->fix.t);
-                bi[3 + c] += u;
-                bj[3 + c] -= u;
+                bi[3 + c] += (uint64_t)gp__fix(tr[c] / ri * sim->fix.f);
+                bj[3 + c] -= (uint64_t)gp__fix(tr[c] / rj * sim->fix.f);
             }
         }
     }

@@ -87,15 +87,15 @@ struct gp__grid {
  * an integer number of units (gp__fix), and integers add exactly, in any order. So a particle's
  * total does not depend on which thread computed which pair, or in what order: results are
  * bitwise the same for every thread count and split, and the split may follow measured speed.
- * The unit is a power of two chosen from the species and the law (gp__fix_setup): a contribution
- * of F_ref = m_max k_n d_max (the heaviest particle pressed a whole diameter into another, far
- * beyond any physical overlap) is 2^56 units, so the resolution is F_ref 2^-56 (1e-16 N for the
- * tumbler benchmark, 1e-11 of its lightest particle's weight); a contribution is clamped at
- * 16 F_ref. The sums wrap modulo 2^64 (unsigned: no overflow), so only a particle's total must
- * fit in 63 bits: below 8 x 16 F_ref. */
+ * A contact's torque on particle i is r_i (F_t x n), so a buffer sums F_t x n (a force) and the
+ * integration multiplies by r_i: forces and torques share one unit, a power of two chosen from
+ * the species and the law (gp__fix_setup): a contribution of F_ref = m_max k_n d_max (the
+ * heaviest particle pressed a whole diameter into another, far beyond any physical overlap) is
+ * 2^56 units, so the resolution is F_ref 2^-56 (1e-16 N for the tumbler benchmark, 1e-11 of its
+ * lightest particle's weight); a contribution is clamped at 16 F_ref. The sums wrap modulo 2^64
+ * (unsigned: no overflow), so only a particle's total must fit in 63 bits: below 8 x 16 F_ref. */
 struct gp__fix {
-    double f, t;         /* units per newton, per newton metre (powers of two) */
-    double inv_f, inv_t; /* their inverses (exact) */
+    double f, inv_f; /* units per newton (a power of two), and its inverse (exact) */
 };
 #define GP__FIX_MAX 1152921504606846976.0 /* 2^60: the largest contribution, in units */
 
@@ -120,7 +120,7 @@ struct gp__meter {
 /* Per-thread scratch: force/torque buffer (6 fixed-point sums per particle) and the touched
  * range. */
 struct gp__thread {
-    uint64_t *buf;           /* [6 * cap] f(3), torque(3) in units of gp__fix (mod 2^64) */
+    uint64_t *buf; /* [6 * cap] f(3), torque / radius (3) in units of gp__fix (mod 2^64) */
     size_t pair_lo, pair_hi; /* rows of the neighbour list this thread computes */
     size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
     size_t part_lo, part_hi; /* particles it integrates */

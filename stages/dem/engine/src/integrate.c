@@ -12,15 +12,16 @@
 /* Contact force and torque of particles [lo, hi) into f, t (gravity and walls excluded), and
  * their buffer entries cleared, so that the buffers are zero when the next pair pass starts: the
  * fixed-point sum of the thread buffers that hold each particle (bit t of bufmask; exact, so the
- * order is free), converted to newtons once. Every particle is held by the buffer of the thread
- * whose rows it is in; a block held by one buffer alone (always with one thread) converts it
- * directly; otherwise the holding buffers are summed branch-free, and a buffer that holds none of
- * the block's particles is not read at all (its lines are another thread's). */
+ * order is free), converted to newtons once (the torque: the sum of F_t x n times the radius).
+ * Every particle is held by the buffer of the thread whose rows it is in; a block held by one
+ * buffer alone (always with one thread) converts it directly; otherwise the holding buffers are
+ * summed branch-free, and a buffer that holds none of the block's particles is not read at all (its
+ * lines are another thread's). */
 GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi)
 {
     double *restrict f = sim->f + 3 * lo, *restrict tq = sim->t + 3 * lo;
     const uint64_t *restrict mask = sim->bufmask + lo;
-    const double uf = sim->fix.inv_f, ut = sim->fix.inv_t;
+    const double uf = sim->fix.inv_f, *restrict r = sim->rad + lo;
     const size_t m = hi - lo;
     uint64_t any = 0; /* the buffers that hold a particle of the block: only they are read */
     for (size_t q = 0; q < m; q++) any |= mask[q];
@@ -30,7 +31,7 @@ GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi
         for (size_t q = 0; q < m; q++)
             for (int k = 0; k < 3; k++) {
                 f[3 * q + k] = (double)(int64_t)b[6 * q + k] * uf;
-                tq[3 * q + k] = (double)(int64_t)b[6 * q + 3 + k] * ut;
+                tq[3 * q + k] = (double)(int64_t)b[6 * q + 3 + k] * uf * r[q];
             }
         memset(b, 0, 6 * m * sizeof *b);
         return;
@@ -52,10 +53,11 @@ GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi
         }
     }
     GP__SIMD
-    for (size_t q = 0; q < 3 * m; q++) {
-        f[q] = (double)(int64_t)sf[q] * uf;
-        tq[q] = (double)(int64_t)st[q] * ut;
-    }
+    for (size_t q = 0; q < m; q++)
+        for (int k = 0; k < 3; k++) {
+            f[3 * q + k] = (double)(int64_t)sf[3 * q + k] * uf;
+            tq[3 * q + k] = (double)(int64_t)st[3 * q + k] * uf * r[q];
+        }
 }
 
 /* Not cloned itself: an ifunc of an extern function would be exported from the stage library. */
