@@ -8,7 +8,10 @@
  * unit is ~1e-16 N here. Tolerance: 1e-12 of the largest force (measured: 9e-16 N, 1.2e-14 of
  * it). The forces of all particles sum to exactly zero (each pair's two contributions are the
  * same integer with opposite signs; summed in floating point they would not), and the two thread
- * counts give the same bits.
+ * counts give the same bits. Torques: rolling friction between two pressed spheres spinning
+ * opposite ways (no slip at the contact, so the rolling torque is the only one) must be
+ * -mu_r |F_n| r_eff along the relative spin on one and its opposite on the other, read from the
+ * spins' change over one step. Tolerance: 1e-9 relative (the read-back loses ~1e-14).
  */
 #include "gp_dem.h"
 #include "gp_test.h"
@@ -102,4 +105,40 @@ GP_TEST(summed_forces_are_the_pair_law)
     }
 }
 
-GP_TEST_MAIN(summed_forces_are_the_pair_law)
+GP_TEST(rolling_friction_torque)
+{
+    struct gp_dem_params p;
+    gp_dem_params_default(&p);
+    p.gravity[2] = 0;
+    p.nthreads = 1;
+    p.mu_roll = 0.1;
+    for (int k = 0; k < 3; k++) p.box_lo[k] = -0.05, p.box_hi[k] = 0.05;
+    struct gp_dem *sim = gp_dem_create(&p, NULL);
+    const double d = 0.002, r = 0.5 * d, rho = 2500, delta = 1e-5, spin = 10;
+    const int s = gp_dem_species_add(sim, d, rho);
+    const double xa[3] = {0, 0, 0}, xb[3] = {d - delta, 0, 0};
+    const double wa[3] = {0, 0, spin}, wb[3] = {0, 0, -spin};
+    uint32_t ia, ib;
+    gp_dem_particle_add(sim, s, xa, NULL, &ia);
+    gp_dem_particle_add(sim, s, xb, NULL, &ib);
+    gp_dem_particle_state_set(sim, ia, NULL, NULL, wa);
+    gp_dem_particle_state_set(sim, ib, NULL, NULL, wb);
+    GP_ASSERT_EQ_INT(gp_dem_step(sim), GP_DEM_OK);
+    const double m = rho * M_PI / 6 * d * d * d, I = 0.4 * m * r * r, meff = 0.5 * m;
+    const double lne = log(p.e),
+                 kn = (M_PI / p.t_c) * (M_PI / p.t_c) + (lne / p.t_c) * (lne / p.t_c);
+    const double tr = p.mu_roll * meff * kn * delta * 0.5 * r; /* |torque|, r_eff = r / 2 */
+    const double *w = gp_dem_omegas(sim);
+    const long a = gp_dem_index_of(sim, ia), b = gp_dem_index_of(sim, ib);
+    const double ta = (w[3 * a + 2] - spin) * I / p.dt, tb = (w[3 * b + 2] + spin) * I / p.dt;
+    printf("rolling torques %.6g and %.6g N m, expected -/+ %.6g\n", ta, tb, tr);
+    GP_ASSERT_REL(ta, -tr, 1e-9);
+    GP_ASSERT_REL(tb, tr, 1e-9);
+    for (int k = 0; k < 2; k++) { /* no torque about the other axes */
+        GP_ASSERT(fabs(w[3 * a + k]) * I / p.dt < 1e-12 * tr);
+        GP_ASSERT(fabs(w[3 * b + k]) * I / p.dt < 1e-12 * tr);
+    }
+    gp_dem_destroy(sim);
+}
+
+GP_TEST_MAIN(summed_forces_are_the_pair_law, rolling_friction_torque)
