@@ -167,11 +167,14 @@ static void permute_group(struct gp_dem *sim, void *const *a, const size_t *elem
     gp__team_barrier(sim);
 }
 
-/* Every per-particle array into the sorted order (called by all threads of the team). */
+/* Every per-particle array into the sorted order (called by all threads of the team); the stored
+ * forces only for velocity Verlet, which kicks with them (symplectic Euler stores them on a run's
+ * last step, after any rebuild of that step, for gp_dem_forces alone). */
 static void permute_all(struct gp_dem *sim, size_t live)
 {
     double *v3[] = {sim->x, sim->v, sim->w, sim->f, sim->t};
-    for (size_t k = 0; k < sizeof v3 / sizeof v3[0]; k++)
+    const size_t n3 = sim->p.integrator == GP_DEM_VELOCITY_VERLET ? 5 : 3;
+    for (size_t k = 0; k < n3; k++)
         permute_group(sim, (void *const[]){v3[k]}, (const size_t[]){24}, 1, live);
     for (int k = 0; k < sim->nwalls; k++)
         permute_group(sim, (void *const[]){sim->whist[k]}, (const size_t[]){24}, 1, live);

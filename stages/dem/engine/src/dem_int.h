@@ -339,8 +339,9 @@ size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3]);
 /* ---- integrate.c: integrator vtable ---- */
 struct gp__integrator {
     const char *name;
-    void (*pre_force)(struct gp_dem *sim, struct gp__thread *th);  /* before forces */
-    void (*post_force)(struct gp_dem *sim, struct gp__thread *th); /* after forces */
+    void (*pre_force)(struct gp_dem *sim, struct gp__thread *th); /* before forces */
+    /* after forces; `store`: keep this step's forces in f, t (the last step of a run) */
+    void (*post_force)(struct gp_dem *sim, struct gp__thread *th, int store);
 };
 extern const struct gp__integrator *const gp__integrators[2];
 /* Particles are integrated in blocks of GP__IBLOCK. gp__forces_sum: the contact force and torque

@@ -17,9 +17,9 @@
  * buffer alone (always with one thread) converts it directly; otherwise the holding buffers are
  * summed branch-free, and a buffer that holds none of the block's particles is not read at all (its
  * lines are another thread's). */
-GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi)
+GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi,
+                                        double *restrict f, double *restrict tq)
 {
-    double *restrict f = sim->f + 3 * lo, *restrict tq = sim->t + 3 * lo;
     const uint64_t *restrict mask = sim->bufmask + lo;
     const double uf = sim->fix.inv_f, *restrict r = sim->rad + lo;
     const size_t m = hi - lo;
@@ -63,7 +63,7 @@ GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi
 /* Not cloned itself: an ifunc of an extern function would be exported from the stage library. */
 void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi)
 {
-    forces_sum_block(sim, lo, hi);
+    forces_sum_block(sim, lo, hi, sim->f + 3 * lo, sim->t + 3 * lo);
 }
 
 static inline double disp2(const struct gp_dem *sim, size_t i)
@@ -91,16 +91,18 @@ static inline void keep_two_largest(double d, double *dmax, double *dmax2)
  * kicks and drifts the whole block (the compiler vectorises it across particles); then the rare
  * driven particles move along their motion and the block's displacements are ranked. */
 
-/* Kick and drift of particles [lo, hi): v += (F/m + g) kick, w += T/I kick, x += v dt for mobile
- * ones (the others are selected unchanged: the same bits as the scalar form); the squared
- * displacement since the last rebuild of each mobile one into d2 (0 for the others). */
+/* Kick and drift of particles [lo, hi) by the block's forces fb, torques tb (3 per particle,
+ * from lo): v += (F/m + g) kick, w += T/I kick, x += v dt for mobile ones (the others are
+ * selected unchanged: the same bits as the scalar form); the squared displacement since the last
+ * rebuild of each mobile one into d2 (0 for the others). */
 GP__CLONES static void kick_block(struct gp_dem *sim, size_t lo, size_t hi, double kick,
+                                  const double *restrict fb, const double *restrict tb,
                                   double *restrict d2)
 {
     const double dt = sim->p.dt, g0 = sim->p.gravity[0], g1 = sim->p.gravity[1],
                  g2 = sim->p.gravity[2];
     const uint8_t *restrict kind = sim->kind;
-    const double *restrict f = sim->f, *restrict tq = sim->t, *restrict x0 = sim->x0,
+    const double *restrict f = fb - 3 * lo, *restrict tq = tb - 3 * lo, *restrict x0 = sim->x0,
                            *restrict invm = sim->invm, *restrict invI = sim->invI;
     double *restrict v = sim->v, *restrict w = sim->w, *restrict x = sim->x;
     const size_t m = hi - lo;
@@ -132,10 +134,10 @@ GP__CLONES static void kick_block(struct gp_dem *sim, size_t lo, size_t hi, doub
     }
 }
 
-/* Force and torque of the particles of [lo, hi) into f, t: contact, and walls for the mobile ones
- * near a wall (listed first: a per-particle test would be a mispredicted branch), gravity
- * excluded; the buffer entries are cleared. */
-static void forces_block(struct gp_dem *sim, size_t lo, size_t hi)
+/* Force and torque of the particles of [lo, hi) into fb, tb (3 per particle, from lo): contact,
+ * and walls for the mobile ones near a wall (listed first: a per-particle test would be a
+ * mispredicted branch), gravity excluded; the buffer entries are cleared. */
+static void forces_block(struct gp_dem *sim, size_t lo, size_t hi, double *fb, double *tb)
 {
     int nw = 0;
     uint32_t near[GP__IBLOCK];
@@ -143,22 +145,29 @@ static void forces_block(struct gp_dem *sim, size_t lo, size_t hi)
         near[nw] = (uint32_t)i;
         nw += sim->wnear[i]; /* only mobile particles are marked */
     }
-    gp__forces_sum(sim, lo, hi);
-    for (int q = 0; q < nw; q++)
-        gp__walls_apply(sim, near[q], sim->f + 3 * (size_t)near[q], sim->t + 3 * (size_t)near[q]);
+    forces_sum_block(sim, lo, hi, fb, tb);
+    for (int q = 0; q < nw; q++) {
+        const size_t o = 3 * (near[q] - lo);
+        gp__walls_apply(sim, near[q], fb + o, tb + o);
+    }
 }
 
 /* Kick and drift over th's particle range (forces computed now when fresh, else the stored ones
  * of the last step), the prescribed motion for driven particles, then the two largest
- * displacements since the rebuild. Symplectic Euler: fresh forces, kick = dt; velocity Verlet's
- * first half: stored, kick = dt/2. */
-static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double kick, int fresh)
+ * displacements since the rebuild. Symplectic Euler: fresh forces, kick = dt, kept in f, t only
+ * when `store` (the last step of a run: gp_dem_forces; the scheme itself never reads them back,
+ * and at 1e5 particles the 48 B a particle written every step cost memory traffic); velocity
+ * Verlet's first half: stored, kick = dt/2. */
+static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double kick, int fresh,
+                              int store)
 {
-    double dmax = 0, dmax2 = 0, d2[GP__IBLOCK];
+    double dmax = 0, dmax2 = 0, d2[GP__IBLOCK], fs[3 * GP__IBLOCK], ts[3 * GP__IBLOCK];
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
         const size_t hi = gp__iblock_end(lo, th->part_hi);
-        if (fresh) forces_block(sim, lo, hi);
-        kick_block(sim, lo, hi, kick, d2);
+        double *fb = sim->f + 3 * lo, *tb = sim->t + 3 * lo;
+        if (fresh && !store) fb = fs, tb = ts;
+        if (fresh) forces_block(sim, lo, hi, fb, tb);
+        kick_block(sim, lo, hi, kick, fb, tb, d2);
         for (size_t i = lo; i < hi; i++) {
             if (sim->kind[i] == GP_DEM_DRIVEN) {
                 gp__motion_move(&sim->motions[sim->motion[i]], sim->p.dt, sim->x + 3 * i,
@@ -172,22 +181,24 @@ static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double 
     th->max_disp2b = dmax2;
 }
 
-static void euler_post(struct gp_dem *sim, struct gp__thread *th)
+static void euler_post(struct gp_dem *sim, struct gp__thread *th, int store)
 {
-    kick_drift(sim, th, sim->p.dt, 1);
+    kick_drift(sim, th, sim->p.dt, 1, store);
 }
 
 static void verlet_pre(struct gp_dem *sim, struct gp__thread *th)
 {
-    kick_drift(sim, th, 0.5 * sim->p.dt, 0);
+    kick_drift(sim, th, 0.5 * sim->p.dt, 0, 1);
 }
 
-static void verlet_post(struct gp_dem *sim, struct gp__thread *th)
+/* The forces are always stored: the next step's first half kicks with them. */
+static void verlet_post(struct gp_dem *sim, struct gp__thread *th, int store)
 {
+    (void)store;
     const double hdt = 0.5 * sim->p.dt, *g = sim->p.gravity;
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
         const size_t hi = gp__iblock_end(lo, th->part_hi);
-        forces_block(sim, lo, hi);
+        forces_block(sim, lo, hi, sim->f + 3 * lo, sim->t + 3 * lo);
         for (size_t i = lo; i < hi; i++) {
             if (sim->kind[i] != GP_DEM_MOBILE) continue;
             const double im = sim->invm[i], iI = sim->invI[i], *f = sim->f + 3 * i,

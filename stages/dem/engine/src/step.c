@@ -31,14 +31,14 @@ static void forces_only(struct gp_dem *sim, struct gp__thread *th)
 
 /* Pair forces, then (once every thread's are in) the integrator's post-force pass. */
 static void post_force(struct gp_dem *sim, struct gp__thread *th,
-                       const struct gp__integrator *integ)
+                       const struct gp__integrator *integ, int store)
 {
     const double t0 = omp_get_wtime();
     pair_pass(sim, th);
     const double t1 = omp_get_wtime();
     gp__team_barrier(sim);
     const double t2 = omp_get_wtime();
-    integ->post_force(sim, th);
+    integ->post_force(sim, th, store);
     th->time.pair += t1 - t0;
     th->time.wait += t2 - t1;
     th->time.integrate += omp_get_wtime() - t2;
@@ -136,7 +136,7 @@ static void steps_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
             gp__team_barrier(sim);
             if (rebuild_team(sim, th, cx)) return;
         }
-        post_force(sim, th, integ);
+        post_force(sim, th, integ, s + 1 == cx->k); /* gp_dem_forces: the run's last step */
         gp__team_barrier(sim);
         /* the others go on to the next step's first barrier, after which they read rc */
         if (lead) cx->rc = step_end(sim);
