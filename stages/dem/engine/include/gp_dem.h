@@ -169,7 +169,8 @@ long gp_dem_index_of(const struct gp_dem *sim, uint32_t id);
 const double *gp_dem_positions(const struct gp_dem *sim);
 const double *gp_dem_velocities(const struct gp_dem *sim);
 const double *gp_dem_omegas(const struct gp_dem *sim);
-const double *gp_dem_forces(const struct gp_dem *sim); /* contact+wall force, no gravity */
+/* Contact + wall force (no gravity) of the last step of the last gp_dem_step / gp_dem_run. */
+const double *gp_dem_forces(const struct gp_dem *sim);
 const double *gp_dem_radii(const struct gp_dem *sim);
 const uint8_t *gp_dem_species_ids(const struct gp_dem *sim);
 const uint8_t *gp_dem_kinds(const struct gp_dem *sim); /* enum gp_dem_kind */
