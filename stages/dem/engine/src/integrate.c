@@ -102,7 +102,7 @@ GP__CLONES static void kick_block(struct gp_dem *sim, size_t lo, size_t hi, doub
     const double dt = sim->p.dt, g0 = sim->p.gravity[0], g1 = sim->p.gravity[1],
                  g2 = sim->p.gravity[2];
     const uint8_t *restrict kind = sim->kind;
-    const double *restrict f = fb - 3 * lo, *restrict tq = tb - 3 * lo, *restrict x0 = sim->x0,
+    const double *restrict f = fb, *restrict tq = tb, *restrict x0 = sim->x0,
                            *restrict invm = sim->invm, *restrict invI = sim->invI;
     double *restrict v = sim->v, *restrict w = sim->w, *restrict x = sim->x;
     const size_t m = hi - lo;
@@ -111,12 +111,12 @@ GP__CLONES static void kick_block(struct gp_dem *sim, size_t lo, size_t hi, doub
         const size_t i = lo + q;
         const int mob = kind[i] == GP_DEM_MOBILE;
         const double im = invm[i], iI = invI[i];
-        const double v0 = v[3 * i] + (f[3 * i] * im + g0) * kick;
-        const double v1 = v[3 * i + 1] + (f[3 * i + 1] * im + g1) * kick;
-        const double v2 = v[3 * i + 2] + (f[3 * i + 2] * im + g2) * kick;
-        const double w0 = w[3 * i] + tq[3 * i] * iI * kick;
-        const double w1 = w[3 * i + 1] + tq[3 * i + 1] * iI * kick;
-        const double w2 = w[3 * i + 2] + tq[3 * i + 2] * iI * kick;
+        const double v0 = v[3 * i] + (f[3 * q] * im + g0) * kick;
+        const double v1 = v[3 * i + 1] + (f[3 * q + 1] * im + g1) * kick;
+        const double v2 = v[3 * i + 2] + (f[3 * q + 2] * im + g2) * kick;
+        const double w0 = w[3 * i] + tq[3 * q] * iI * kick;
+        const double w1 = w[3 * i + 1] + tq[3 * q + 1] * iI * kick;
+        const double w2 = w[3 * i + 2] + tq[3 * q + 2] * iI * kick;
         const double x0n = x[3 * i] + v0 * dt, x1n = x[3 * i + 1] + v1 * dt,
                      x2n = x[3 * i + 2] + v2 * dt;
         v[3 * i] = mob ? v0 : v[3 * i];
