@@ -153,8 +153,9 @@ static void loop_timers_get(const struct dem_loop *L, struct loop_timers *tm)
 }
 
 /* The engine's speed over the `steps` steps since `t0` and, with several threads, where each
- * thread's time went: a thread that waits long for the others ran on a slower or shared core
- * (the work is split between threads by estimated cost). */
+ * thread's time went: the work is split by estimated cost scaled by each thread's measured speed
+ * at every list rebuild, so a thread that still waits long for the others ran on a core whose
+ * speed changed faster than that (shared with other work, or a VM's busy host). */
 static void loop_report_speed(struct dem_loop *L, uint64_t steps, const struct loop_timers *t0)
 {
     struct loop_timers t1;
