@@ -91,9 +91,10 @@ struct gp__grid {
  * integration multiplies by r_i: forces and torques share one unit, a power of two chosen from
  * the species and the law (gp__fix_setup): a contribution of F_ref = m_max k_n d_max (the
  * heaviest particle pressed a whole diameter into another, far beyond any physical overlap) is
- * 2^56 units, so the resolution is F_ref 2^-56 (1e-16 N for the tumbler benchmark, 1e-11 of its
- * lightest particle's weight); a contribution is clamped at 16 F_ref. The sums wrap modulo 2^64
- * (unsigned: no overflow), so only a particle's total must fit in 63 bits: below 8 x 16 F_ref. */
+ * 2^55 to 2^56 units, so the resolution is about F_ref 2^-56 (1e-16 N for the tumbler benchmark,
+ * 1e-11 of its lightest particle's weight); a contribution is clamped at 2^60 units (16-32
+ * F_ref). The sums wrap modulo 2^64 (unsigned: no overflow), so only a particle's total must fit
+ * in 63 bits: eight contributions at the clamp. */
 struct gp__fix {
     double f, inv_f; /* units per newton (a power of two), and its inverse (exact) */
 };
