@@ -433,23 +433,20 @@ int gp__rebuild_begin(struct gp_dem *sim, struct gp__rebuild_ctx *cx)
 /* The calling thread's share [lo, hi) of n items, in thread order, in proportion to the pair
  * speed each thread of the team measured (gp__partition; equal shares until every thread has
  * one): the neighbour search is the same kind of work, and a slower core gets less of it. */
+static void speed_shares(const struct gp_dem *sim, int integ, double *share);
+
 static void speed_block(const struct gp_dem *sim, size_t n, size_t *lo, size_t *hi)
 {
     const int me = omp_get_thread_num(), T = omp_get_num_threads();
-    double sum = 0, before = 0;
-    int measured = T == sim->nthreads;
-    for (int t = 0; t < T && measured; t++) {
-        const double v = sim->th[t].pair_m.speed;
-        measured = v > 0;
-        if (t < me) before += v; /* the same sums, in the same order, on every thread */
-        sum += v;
-    }
-    if (!measured) {
+    if (T != sim->nthreads) {
         gp__block(n, lo, hi);
         return;
     }
-    *lo = me == 0 ? 0 : (size_t)((double)n * (before / sum));
-    *hi = me == T - 1 ? n : (size_t)((double)n * ((before + sim->th[me].pair_m.speed) / sum));
+    double share[64], before = 0; /* the same sums, in the same order, on every thread */
+    speed_shares(sim, 0, share);
+    for (int t = 0; t < me; t++) before += share[t];
+    *lo = me == 0 ? 0 : (size_t)((double)n * before);
+    *hi = me == T - 1 ? n : (size_t)((double)n * (before + share[me]));
 }
 
 void gp__rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct gp__rebuild_ctx *cx)
@@ -566,12 +563,14 @@ static void split(const uint32_t *w, size_t n, int T, const double *share, size_
     cut[T] = n;
 }
 
-/* The threads' shares of a pass (the pair pass or the integration): in proportion to the speed
- * each measured on its share since the last partition (weight per second of time in the pass,
- * averaged with the earlier measurements), equal until every thread has one. On a VM two cores
- * need not be equally fast (measured here: one 25-33 % slower for minutes). Forces are summed
- * exactly (fixed point), so which thread computes a pair or integrates a particle changes no
- * bit, and the split may follow timing without results depending on it. */
+/* The threads' shares of a pass (the pair pass or the integration) follow the speed each
+ * measured on its share since the last partition (weight per second of time in the pass,
+ * averaged with the earlier measurements): on a VM two cores need not be equally fast (measured
+ * here: one 22-40 % slower for minutes). Forces are summed exactly (fixed point), so which
+ * thread computes a pair or integrates a particle changes no bit, and the split may follow
+ * timing without results depending on it. */
+
+/* The thread's meter of the pass. */
 static struct gp__meter *meter(struct gp__thread *th, int integ)
 {
     return integ ? &th->integ_m : &th->pair_m;
@@ -583,24 +582,34 @@ static double busy(const struct gp__thread *th, int integ)
     return integ ? th->time.integrate : th->time.pair;
 }
 
-static void shares(struct gp_dem *sim, int integ, double *share)
+/* Each thread's speed over the shares it had since the last partition, into its meter. */
+static void meters_update(struct gp_dem *sim, int integ)
 {
-    const int T = sim->nthreads;
     const double steps = (double)(sim->step - sim->part_step);
-    double sum = 0;
-    int measured = 1;
-    for (int t = 0; t < T; t++) {
+    for (int t = 0; t < sim->nthreads; t++) {
         struct gp__meter *m = meter(&sim->th[t], integ);
         const double dt = busy(&sim->th[t], integ) - m->mark;
         if (dt > 0 && steps > 0 && m->w > 0) {
             const double v = (double)m->w * steps / dt;
             m->speed = m->speed > 0 ? 0.5 * (m->speed + v) : v;
         }
-        sum += m->speed;
-        measured &= m->speed > 0;
+    }
+}
+
+/* The threads' shares of a pass from their measured speeds (equal until every thread has one). */
+static void speed_shares(const struct gp_dem *sim, int integ, double *share)
+{
+    const int T = sim->nthreads;
+    double sum = 0;
+    int measured = 1;
+    for (int t = 0; t < T; t++) {
+        const double v = integ ? sim->th[t].integ_m.speed : sim->th[t].pair_m.speed;
+        sum += v;
+        measured &= v > 0;
     }
     for (int t = 0; t < T; t++)
-        share[t] = measured ? meter(&sim->th[t], integ)->speed / sum : 1.0 / T;
+        share[t] = !measured ? 1.0 / T
+                             : (integ ? sim->th[t].integ_m.speed : sim->th[t].pair_m.speed) / sum;
 }
 
 /* Split the prefix-summed weights w[0..n] of a pass by the threads' measured speeds, and start
@@ -608,7 +617,8 @@ static void shares(struct gp_dem *sim, int integ, double *share)
 static void split_by_speed(struct gp_dem *sim, const uint32_t *w, size_t n, int integ, size_t *cut)
 {
     double share[64];
-    shares(sim, integ, share);
+    meters_update(sim, integ);
+    speed_shares(sim, integ, share);
     split(w, n, sim->nthreads, share, cut);
     for (int t = 0; t < sim->nthreads; t++) {
         struct gp__meter *m = meter(&sim->th[t], integ);
