@@ -551,14 +551,14 @@ static void prefix_sums(uint32_t *w, size_t n)
 }
 
 /* Split the prefix-summed weights w[0..n] into T ranges, range t = [cut[t], cut[t + 1]) holding
- * the fraction share[t] of the total (the shares sum to 1), or 1/T of it if share is NULL. */
+ * the fraction share[t] of the total (the shares sum to 1). */
 static void split(const uint32_t *w, size_t n, int T, const double *share, size_t *cut)
 {
     double acc = 0;
     cut[0] = 0;
     for (int t = 1; t < T; t++) {
-        acc += share ? share[t - 1] : 0;
-        cut[t] = lower_bound(w, cut[t - 1], n, share ? w[n] * acc : (double)w[n] * t / T);
+        acc += share[t - 1];
+        cut[t] = lower_bound(w, cut[t - 1], n, w[n] * acc);
     }
     cut[T] = n;
 }
@@ -603,13 +603,11 @@ static void speed_shares(const struct gp_dem *sim, int integ, double *share)
     double sum = 0;
     int measured = 1;
     for (int t = 0; t < T; t++) {
-        const double v = integ ? sim->th[t].integ_m.speed : sim->th[t].pair_m.speed;
-        sum += v;
-        measured &= v > 0;
+        share[t] = integ ? sim->th[t].integ_m.speed : sim->th[t].pair_m.speed;
+        sum += share[t];
+        measured &= share[t] > 0;
     }
-    for (int t = 0; t < T; t++)
-        share[t] = !measured ? 1.0 / T
-                             : (integ ? sim->th[t].integ_m.speed : sim->th[t].pair_m.speed) / sum;
+    for (int t = 0; t < T; t++) share[t] = measured ? share[t] / sum : 1.0 / T;
 }
 
 /* Split the prefix-summed weights w[0..n] of a pass by the threads' measured speeds, and start
