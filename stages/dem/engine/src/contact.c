@@ -251,8 +251,12 @@ static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i
     /* Partners lie up to th->lead particles ahead of their row; their data is first touched there,
      * far ahead of what the hardware prefetches on the rows' own stream (at 1e5 particles it has
      * left the cache since the last step), so it is prefetched th->lead ahead, 8 particles at a
-     * time: whole lines of the arrays the pair pass reads. */
+     * time: whole lines of the arrays the pair pass reads. In systems too large for the cache
+     * (th->prefetch_each) a partner's lines are gone again when its pair is computed: there the
+     * lines of each entry's partner are also prefetched as the entry is tested, a batch before
+     * the gather and the scatter use them. */
     const size_t lead = th->lead, n = sim->n;
+    const int each = th->prefetch_each;
     size_t pf = i0 + lead;
     for (size_t k = sim->nb_start[i0], k1 = sim->nb_start[i1]; k < k1; k++) {
         const size_t i = ni[k], j = nj[k];
@@ -276,6 +280,12 @@ static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i
             img[k] = code & 0x7f;
         }
         __builtin_prefetch(sim->nb_hist + 3 * (k + 32)); /* read by the gather a batch later */
+        if (each) { /* the partner's lines the gather reads and the scatter writes, a batch later */
+            __builtin_prefetch(sim->v + 3 * j);
+            __builtin_prefetch(sim->w + 3 * j);
+            __builtin_prefetch(th->buf + 6 * j, 1);
+            __builtin_prefetch(th->buf + 6 * j + 5, 1);
+        }
         b.k[m] = (uint32_t)k;
         b.i[m] = (uint32_t)i;
         b.j[m] = (uint32_t)j;
