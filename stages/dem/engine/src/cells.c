@@ -695,7 +695,7 @@ void gp__partition_run(struct gp_dem *sim)
 /* Systems of at least this many particles have the pair pass prefetch every entry's partner
  * (th->prefetch_each): measured on the tumbler drum (one vCPU, the state ~380 B a particle, the
  * L3 32 MB and shared with other VMs): 3158 particles -4.6 %, 25,264 -2 to -3 %, 50,528 within
- * noise, 101,056 +7 to +14 % (two threads +2 to +5 %). Results do not depend on it. */
+ * noise, 101,056 +7 to +17 % (two threads +2 to +5 %). Results do not depend on it. */
 #define GP__PREFETCH_EACH_N 50000
 
 /* Mark thread t's buffer as holding the partners of its rows beyond them (bit t), and note how
