@@ -692,21 +692,13 @@ void gp__partition_run(struct gp_dem *sim)
     gp__team_run(sim, partition_fn, NULL);
 }
 
-/* Systems of at least this many particles have the pair pass prefetch every entry's partner
- * (th->prefetch_each): measured on the tumbler drum (one vCPU, the state ~380 B a particle, the
- * L3 32 MB and shared with other VMs): 3158 particles -4.6 %, 25,264 -2 to -3 %, 50,528 within
- * noise, 101,056 +7 to +17 % (two threads +2 to +5 %). Results do not depend on it. */
-#define GP__PREFETCH_EACH_N 50000
-
 /* Mark thread t's buffer as holding the partners of its rows beyond them (bit t), and note how
- * far ahead of its row a partner lies (th->lead) and whether to prefetch every partner
- * (th->prefetch_each), for the pair pass's prefetches. */
+ * far ahead of its row a partner lies (th->lead, for the pair pass's prefetch). */
 static void map_foreign(struct gp_dem *sim, int t)
 {
     struct gp__thread *th = &sim->th[t];
     const uint64_t bit = (uint64_t)1 << t;
     th->lead = 0;
-    th->prefetch_each = sim->n >= GP__PREFETCH_EACH_N;
     for (uint32_t k = sim->nb_start[th->pair_lo]; k < sim->nb_start[th->pair_hi]; k++) {
         const uint32_t j = sim->nb_j[k];
         if ((sim->nb_img[k] & 0x7f) == GP__NOSHIFT && j - sim->nb_i[k] > th->lead)

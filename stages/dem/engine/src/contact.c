@@ -240,6 +240,12 @@ static inline void prefetch_partners(const struct gp_dem *sim, const uint64_t *b
     __builtin_prefetch(sim->invm + p);
 }
 
+/* Systems of at least this many particles have the pair pass prefetch every entry's partner:
+ * measured on the tumbler drum (one vCPU, the state ~380 B a particle, the L3 32 MB and shared
+ * with other VMs): 3158 particles -4.6 %, 25,264 -2 to -3 %, 50,528 within noise, 101,056 +7 to
+ * +17 % (two threads +2 to +5 %). Results do not depend on it. */
+#define GP__PREFETCH_EACH_N 50000
+
 static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i0, size_t i1)
 {
     const double *restrict x = sim->x, *restrict rad = sim->rad;
@@ -252,11 +258,11 @@ static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i
      * far ahead of what the hardware prefetches on the rows' own stream (at 1e5 particles it has
      * left the cache since the last step), so it is prefetched th->lead ahead, 8 particles at a
      * time: whole lines of the arrays the pair pass reads. In systems too large for the cache
-     * (th->prefetch_each) a partner's lines are gone again when its pair is computed: there the
+     * (GP__PREFETCH_EACH_N) a partner's lines are gone again when its pair is computed: there the
      * lines of each entry's partner are also prefetched as the entry is tested, a batch before
      * the gather and the scatter use them. */
     const size_t lead = th->lead, n = sim->n;
-    const int each = th->prefetch_each;
+    const int each = n >= GP__PREFETCH_EACH_N;
     size_t pf = i0 + lead;
     for (size_t k = sim->nb_start[i0], k1 = sim->nb_start[i1]; k < k1; k++) {
         const size_t i = ni[k], j = nj[k];

@@ -126,7 +126,6 @@ struct gp__thread {
     size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
     size_t part_lo, part_hi; /* particles it integrates */
     size_t lead; /* farthest partner (j - i) of its rows without a periodic shift (not state) */
-    int prefetch_each; /* the pair pass prefetches every entry's partner (not state: the size) */
     double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
     struct gp_dem_thread_time time; /* timers (not state) */
     /* measured speeds of its pair rows and of its particle range (not state) */
