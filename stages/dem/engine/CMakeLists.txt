@@ -41,9 +41,9 @@ set_target_properties(gp_dem_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT
 
 if(BUILD_TESTING)
   # The tests that run 2 OpenMP threads (the rest run 1) reserve 2 of ctest's -j slots.
-  set(two_threaded gas packing checkpoint insertion threads forces)
+  set(two_threaded gas packing checkpoint insertion threads forces waves)
   foreach(t collision rolling gas periodic packing pile checkpoint segregation walls insertion
-            history threads forces)
+            history threads forces waves)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${t}.c)
       set(procs 1)
       if(t IN_LIST two_threaded)

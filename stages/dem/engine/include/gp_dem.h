@@ -310,6 +310,13 @@ struct gp_dem_stats {
     size_t wall_contacts;        /* particle-wall contacts with overlap > 0 */
     size_t neighbour_pairs;      /* entries in the neighbour list */
     uint64_t rebuilds;           /* neighbour-list rebuilds so far */
+    uint64_t skin_overruns;      /* steps computed with a list the skin test would have rebuilt
+                                    first (a particle sped up by more than the margin within a
+                                    wave of steps; since the handle was created or read): 0 in
+                                    a sound run, see docs/dem-engine.md */
+    uint64_t wave_steps;         /* steps run in waves of more than one step (the rebuild test
+                                    skipped before them; on one thread, as a wavefront): since
+                                    the handle was created or read */
     size_t bytes;                /* bytes allocated by the engine (all buffers) */
     double wall_step;            /* wall-clock seconds spent in gp_dem_step so far */
     double wall_rebuild;         /* ... of which in neighbour-list rebuilds */

@@ -1,7 +1,8 @@
 /*
  * cells.c: the cell grid and the neighbour-list rebuild. Cells are ranked in lexicographic
- * order, the axis with the most cells outermost and the one with the fewest innermost, so that
- * the cells around any cell lie within two slabs of the outer axis (measured against a Morton
+ * order, the axis with the most cells outermost and the one with the fewest innermost (a
+ * periodic outer axis folded, see fold()), so that the cells around any cell lie within two
+ * slabs of the outer axis (four when folded) (measured against a Morton
  * curve: equal at 3e3 particles, +4 % at 1.3e4, +18 % at 1e5 on one thread, and a split between
  * threads is a plane: +17 % at two threads); at every rebuild particles are wrapped into the
  * periodic box, sorted by cell rank (counting sort, stable) so that neighbours are close in
@@ -19,6 +20,16 @@
 #include <omp.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* Rank of slab c of n along the outer axis: in order, or folded when the axis is periodic
+ * (0, n-1, 1, n-2, ... at ranks 0, 1, 2, 3, ...), so that the slabs across the periodic boundary
+ * are neighbours in memory as well and no row's partner lies at the far end of the list (the
+ * step's waves need every partner within a bounded distance of its row, step.c). */
+static inline size_t fold(size_t c, size_t n, int periodic)
+{
+    if (!periodic) return c;
+    return c < (n + 1) / 2 ? 2 * c : 2 * (n - 1 - c) + 1;
+}
 
 int gp__grid_setup(struct gp_dem *sim)
 {
@@ -75,8 +86,11 @@ int gp__grid_setup(struct gp_dem *sim)
             for (int cx = 0; cx < g->n[0]; cx++) {
                 const size_t c[3] = {(size_t)cx, (size_t)cy, (size_t)cz};
                 const size_t lin = c[0] + (size_t)g->n[0] * (c[1] + (size_t)g->n[1] * c[2]);
-                rank[lin] = (uint32_t)(c[ax[0]] + (size_t)g->n[ax[0]] *
-                                                      (c[ax[1]] + (size_t)g->n[ax[1]] * c[ax[2]]));
+                rank[lin] =
+                    (uint32_t)(c[ax[0]] +
+                               (size_t)g->n[ax[0]] *
+                                   (c[ax[1]] + (size_t)g->n[ax[1]] * fold(c[ax[2]], g->n[ax[2]],
+                                                                          sim->p.periodic[ax[2]])));
             }
     free(g->rank);
     free(g->start);
@@ -693,14 +707,17 @@ void gp__partition_run(struct gp_dem *sim)
 }
 
 /* Mark thread t's buffer as holding the partners of its rows beyond them (bit t), and note how
- * far ahead of its row a partner lies (th->lead, for the pair pass's prefetch). */
+ * far ahead of its row a partner lies: th->lead without a periodic shift (for the pair pass's
+ * prefetch), th->reach with any (for the step's waves). */
 static void map_foreign(struct gp_dem *sim, int t)
 {
     struct gp__thread *th = &sim->th[t];
     const uint64_t bit = (uint64_t)1 << t;
     th->lead = 0;
+    th->reach = 0;
     for (uint32_t k = sim->nb_start[th->pair_lo]; k < sim->nb_start[th->pair_hi]; k++) {
         const uint32_t j = sim->nb_j[k];
+        if (j - sim->nb_i[k] > th->reach) th->reach = j - sim->nb_i[k];
         if ((sim->nb_img[k] & 0x7f) == GP__NOSHIFT && j - sim->nb_i[k] > th->lead)
             th->lead = j - sim->nb_i[k];
         /* only thread t sets bit t: a relaxed load sees its own marks */

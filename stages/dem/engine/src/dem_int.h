@@ -125,7 +125,8 @@ struct gp__thread {
     size_t pair_lo, pair_hi; /* rows of the neighbour list this thread computes */
     size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
     size_t part_lo, part_hi; /* particles it integrates */
-    size_t lead; /* farthest partner (j - i) of its rows without a periodic shift (not state) */
+    size_t lead;  /* farthest partner (j - i) of its rows without a periodic shift (not state) */
+    size_t reach; /* farthest partner (j - i) of its rows, any shift (not state) */
     double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
     struct gp_dem_thread_time time; /* timers (not state) */
     /* measured speeds of its pair rows and of its particle range (not state) */
@@ -169,6 +170,8 @@ struct gp_dem {
     uint64_t step;
     double time;
     uint64_t rebuilds;
+    uint64_t skin_overruns;         /* steps run with the skin closed (step.c, waves; not state) */
+    uint64_t wave_steps;            /* steps run in waves of more than one (not state) */
     uint64_t part_step;             /* step of the last partition (not state) */
     double wall_step, wall_rebuild; /* timers (not state) */
     int need_rebuild;
