@@ -126,6 +126,7 @@ struct gp__thread {
     size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
     size_t part_lo, part_hi; /* particles it integrates */
     size_t lead;  /* farthest partner (j - i) of its rows without a periodic shift (not state) */
+    int warm;     /* its pair rows' data is in the cache (a wave's later steps; not state) */
     size_t reach; /* farthest partner (j - i) of its rows, any shift (not state) */
     double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
     struct gp_dem_thread_time time; /* timers (not state) */

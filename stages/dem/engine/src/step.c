@@ -201,6 +201,7 @@ static void wave_run(struct gp_dem *sim, struct gp__thread *th, uint64_t d, int 
             if (a == n) continue;
             if (k && done[k - 1] < n && done[k - 1] < b + th->reach) break;
             const double t0 = omp_get_wtime();
+            th->warm = k > 0;
             gp__linear_model.pair_rows(sim, th, a, b);
             const double t1 = omp_get_wtime();
             memcpy(sim->walls, walls[k], nw * sizeof walls[0][0]);
@@ -215,6 +216,7 @@ static void wave_run(struct gp_dem *sim, struct gp__thread *th, uint64_t d, int 
         }
     th->part_lo = 0;
     th->part_hi = n;
+    th->warm = 0;
     th->max_disp2 = ap[d - 1].a;
     th->max_disp2b = ap[d - 1].b;
     memcpy(sim->walls, walls[d], nw * sizeof walls[0][0]);
