@@ -28,7 +28,10 @@
  *    not): pair forces and torques are summed in fixed point (integers add exactly, in any order),
  *    with a resolution of 2^-56 of the force of the heaviest particle pressed a whole diameter
  *    into another (about 1e-16 N for a 3 mm glass bead; finer than 1e-10 of any particle's
- *    weight in the benchmarks).
+ *    weight in the benchmarks). One thread runs waves of steps (the rebuild test once per wave,
+ *    its steps as a wavefront): the rebuilds come at the same steps as with the test before
+ *    every step, and the bits are the same, unless gp_dem_stats.skin_overruns says a wave
+ *    overran the skin (never seen so far).
  *  - Memory: all buffers are sized outside the time-step loop. gp_dem_step allocates nothing in
  *    steady state; a buffer grows (doubling) only on the rare rebuild that outgrows it, e.g. after
  *    a large insertion. Call gp_dem_reserve to pre-size for a known final particle count.

@@ -2,11 +2,10 @@
  * cells.c: the cell grid and the neighbour-list rebuild. Cells are ranked in lexicographic
  * order, the axis with the most cells outermost and the one with the fewest innermost (a
  * periodic outer axis folded, see fold()), so that the cells around any cell lie within two
- * slabs of the outer axis (four when folded) (measured against a Morton
- * curve: equal at 3e3 particles, +4 % at 1.3e4, +18 % at 1e5 on one thread, and a split between
- * threads is a plane: +17 % at two threads); at every rebuild particles are wrapped into the
- * periodic box, sorted by cell rank (counting sort, stable) so that neighbours are close in
- * memory, and a half neighbour list
+ * slabs of the outer axis, four when folded (against a Morton curve: equal at 3e3 particles,
+ * +4 % at 1.3e4, +18 % at 1e5 on one thread, and a split between threads is a plane: +17 % at
+ * two threads); at every rebuild particles are wrapped into the periodic box, sorted by cell
+ * rank (counting sort, stable) so that neighbours are close in memory, and a half neighbour list
  * (partners j > i within r_i + r_j + skin) is built from the 27 surrounding cells, searched as
  * runs of consecutive particles (9 runs of 3 cells along the innermost axis, once per cell: rebuild
  * -15 to -24 % against a search cell by cell, and rows come out with partners ascending).
@@ -86,11 +85,9 @@ int gp__grid_setup(struct gp_dem *sim)
             for (int cx = 0; cx < g->n[0]; cx++) {
                 const size_t c[3] = {(size_t)cx, (size_t)cy, (size_t)cz};
                 const size_t lin = c[0] + (size_t)g->n[0] * (c[1] + (size_t)g->n[1] * c[2]);
-                rank[lin] =
-                    (uint32_t)(c[ax[0]] +
-                               (size_t)g->n[ax[0]] *
-                                   (c[ax[1]] + (size_t)g->n[ax[1]] * fold(c[ax[2]], g->n[ax[2]],
-                                                                          sim->p.periodic[ax[2]])));
+                const size_t outer = fold(c[ax[2]], g->n[ax[2]], sim->p.periodic[ax[2]]);
+                rank[lin] = (uint32_t)(c[ax[0]] + (size_t)g->n[ax[0]] *
+                                                      (c[ax[1]] + (size_t)g->n[ax[1]] * outer));
             }
     free(g->rank);
     free(g->start);
