@@ -116,15 +116,8 @@ int gp_dem_checkpoint_write(const struct gp_dem *sim, const char *path)
     uint64_t n = sim->n, nb = sim->n ? sim->nb_start[sim->n] : 0;
     double dmax[2] = {0, 0}; /* the two largest squared displacements since the last build */
     for (int t = 0; t < sim->nthreads; t++) {
-        const double cand[2] = {sim->th[t].max_disp2, sim->th[t].max_disp2b};
-        for (int q = 0; q < 2; q++) {
-            if (cand[q] > dmax[0]) {
-                dmax[1] = dmax[0];
-                dmax[0] = cand[q];
-            } else if (cand[q] > dmax[1]) {
-                dmax[1] = cand[q];
-            }
-        }
+        gp__keep_two_largest(sim->th[t].max_disp2, &dmax[0], &dmax[1]);
+        gp__keep_two_largest(sim->th[t].max_disp2b, &dmax[0], &dmax[1]);
     }
     ck_put(&c, &n, sizeof n);
     ck_put(&c, &nb, sizeof nb);

@@ -349,6 +349,19 @@ struct gp__integrator {
     void (*post_force)(struct gp_dem *sim, struct gp__thread *th, int store);
 };
 extern const struct gp__integrator *const gp__integrators[2];
+/* Keep in *a >= *b the two largest of the values offered (squared displacements since the last
+ * rebuild: their sum against the skin triggers the next one). */
+static inline void gp__keep_two_largest(double d, double *a, double *b)
+{
+    if (d <= *b) return;
+    if (d > *a) {
+        *b = *a;
+        *a = d;
+    } else {
+        *b = d;
+    }
+}
+
 /* Particles are integrated in blocks of GP__IBLOCK. gp__forces_sum: the contact force and torque
  * of particles [lo, hi) (hi - lo <= GP__IBLOCK) into f, t, summed in fixed point from the thread
  * buffers that hold them (exact: the same bits for any thread count), and those buffer entries

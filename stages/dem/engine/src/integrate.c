@@ -73,19 +73,6 @@ static inline double disp2(const struct gp_dem *sim, size_t i)
     return a * a + b * b + c * c;
 }
 
-/* The two largest squared displacements since the last rebuild (their sum against the skin
- * triggers the next one). */
-static inline void keep_two_largest(double d, double *dmax, double *dmax2)
-{
-    if (d <= *dmax2) return;
-    if (d > *dmax) {
-        *dmax2 = *dmax;
-        *dmax = d;
-    } else {
-        *dmax2 = d;
-    }
-}
-
 /* Integration runs over blocks of GP__IBLOCK particles: the forces of the block are summed from
  * the buffers (gp__forces_sum) and its wall particles then test their walls; a branch-free pass
  * kicks and drifts the whole block (the compiler vectorises it across particles); then the rare
@@ -174,7 +161,7 @@ static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double 
                                 sim->v + 3 * i, sim->w + 3 * i);
                 d2[i - lo] = disp2(sim, i);
             }
-            keep_two_largest(d2[i - lo], &dmax, &dmax2);
+            gp__keep_two_largest(d2[i - lo], &dmax, &dmax2);
         }
     }
     th->max_disp2 = dmax;

@@ -54,12 +54,7 @@ struct approach {
 
 static void approach_add(struct approach *ap, double d)
 {
-    if (d > ap->a) {
-        ap->b = ap->a;
-        ap->a = d;
-    } else if (d > ap->b) {
-        ap->b = d;
-    }
+    gp__keep_two_largest(d, &ap->a, &ap->b);
 }
 
 /* How far two particles may have closed on each other: the sum of the two displacements. */
