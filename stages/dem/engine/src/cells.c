@@ -1,14 +1,15 @@
 /*
  * cells.c: the cell grid and the neighbour-list rebuild. Cells are ranked in lexicographic
- * order, the axis with the most cells outermost and the one with the fewest innermost (a
- * periodic outer axis folded, see fold()), so that the cells around any cell lie within two
- * slabs of the outer axis, four when folded (against a Morton curve: equal at 3e3 particles,
- * +4 % at 1.3e4, +18 % at 1e5 on one thread, and a split between threads is a plane: +17 % at
- * two threads); at every rebuild particles are wrapped into the periodic box, sorted by cell
- * rank (counting sort, stable) so that neighbours are close in memory, and a half neighbour list
- * (partners j > i within r_i + r_j + skin) is built from the 27 surrounding cells, searched as
- * runs of consecutive particles (9 runs of 3 cells along the innermost axis, once per cell: rebuild
- * -15 to -24 % against a search cell by cell, and rows come out with partners ascending).
+ * order, the outer axis the one whose slabs hold the fewest particles (order_choose) and of the
+ * other two the one with fewer cells inner (a periodic outer axis folded, see fold()), so that
+ * the cells around any cell lie within two slabs of the outer axis, four when folded (against a
+ * Morton curve: equal at 3e3 particles, +4 % at 1.3e4, +18 % at 1e5 on one thread, and a split
+ * between threads is a plane: +17 % at two threads); at every rebuild particles are wrapped
+ * into the periodic box, sorted by cell rank (counting sort, stable) so that neighbours are close
+ * in memory, and a half neighbour list (partners j > i within r_i + r_j + skin) is built from the
+ * 27 surrounding cells, searched as runs of consecutive particles (9 runs of 3 cells along the
+ * innermost axis, once per cell: rebuild -15 to -24 % against a search cell by cell, and rows
+ * come out with partners ascending).
  * Tangential contact history survives the reordering: the old list is kept, and each new entry
  * finds its pair there through the sort's permutation. Also computes the per-thread work partition
  * used by the step.
@@ -28,6 +29,64 @@ static inline size_t fold(size_t c, size_t n, int periodic)
 {
     if (!periodic) return c;
     return c < (n + 1) / 2 ? 2 * c : 2 * (n - 1 - c) + 1;
+}
+
+/* The cell order with `outer` as the outer axis and the other two nested by cell count (fewer
+ * cells inner, ties: the lower axis): g->ax and the rank of every cell. */
+void gp__order_set(struct gp_dem *sim, int outer, int pin)
+{
+    struct gp__grid *g = &sim->grid;
+    g->pinned = pin;
+    int a = (outer + 1) % 3, b = (outer + 2) % 3;
+    if (g->n[a] > g->n[b] || (g->n[a] == g->n[b] && a > b)) {
+        const int t = a;
+        a = b;
+        b = t;
+    }
+    const int ax[3] = {a, b, outer};
+    for (int q = 0; q < 3; q++) g->ax[q] = ax[q];
+    for (int cz = 0; cz < g->n[2]; cz++)
+        for (int cy = 0; cy < g->n[1]; cy++)
+            for (int cx = 0; cx < g->n[0]; cx++) {
+                const size_t c[3] = {(size_t)cx, (size_t)cy, (size_t)cz};
+                const size_t lin = c[0] + (size_t)g->n[0] * (c[1] + (size_t)g->n[1] * c[2]);
+                const size_t o = fold(c[ax[2]], g->n[ax[2]], sim->p.periodic[ax[2]]);
+                g->rank[lin] = (uint32_t)(c[ax[0]] + (size_t)g->n[ax[0]] *
+                                                         (c[ax[1]] + (size_t)g->n[ax[1]] * o));
+            }
+}
+
+/* The outer axis of the cell order, chosen at every rebuild from how many particles each slab
+ * (a layer of cells across an axis) holds, summed over the team's threads: the axis whose
+ * fullest slab holds the fewest, a periodic one counted twice (folded, a slab's neighbours lie
+ * up to two slabs away in the order, and a cut between threads is two planes). A row's partners
+ * lie within two slabs of it, so this keeps them close in memory (the waves of steps trail by
+ * that reach), and a split between threads is a plane across that axis, so it cuts the fewest
+ * particles' contacts: their forces and positions cross between cores every step (the 3158
+ * drum, gravity across the slabs of one of its two equal axes: 130 particles at the split
+ * instead of 170, +2.4 % at two threads). The current axis stays unless another's count is 10 %
+ * lower (so equal ones do not alternate). The order changes no result (forces are summed
+ * exactly and each pair's force is the same seen from either particle; test_threads), so it is
+ * not state: a restarted run may start in another order. Lead thread, serial. */
+static void order_choose(struct gp_dem *sim)
+{
+    struct gp__grid *g = &sim->grid;
+    if (g->pinned) return;
+    const size_t S = g->slab_stride, T = (size_t)omp_get_num_threads(); /* the counting team */
+    uint64_t score[3] = {0, 0, 0};
+    for (int k = 0, off = 0; k < 3; off += g->n[k], k++) {
+        for (int c = 0; c < g->n[k]; c++) {
+            uint64_t m = 0;
+            for (size_t t = 0; t < T; t++) m += g->slabs[t * S + (size_t)(off + c)];
+            score[k] = m > score[k] ? m : score[k];
+        }
+        score[k] <<= sim->p.periodic[k] ? 1 : 0;
+    }
+    const int cur = g->ax[2];
+    int best = cur;
+    for (int k = 0; k < 3; k++)
+        if (10 * score[k] < 9 * score[best]) best = k;
+    if (best != cur) gp__order_set(sim, best, 0);
 }
 
 int gp__grid_setup(struct gp_dem *sim)
@@ -70,30 +129,18 @@ int gp__grid_setup(struct gp_dem *sim)
         free(start);
         return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate a grid of %zu cells", nc);
     }
-    /* axes nested by increasing cell count (ties: lower axis inner): ax[0] varies fastest */
-    int ax[3] = {0, 1, 2};
-    for (int pass = 0; pass < 2; pass++)
-        for (int q = 0; q < 2; q++)
-            if (g->n[ax[q]] > g->n[ax[q + 1]]) {
-                const int t = ax[q];
-                ax[q] = ax[q + 1];
-                ax[q + 1] = t;
-            }
-    for (int q = 0; q < 3; q++) g->ax[q] = ax[q];
-    for (int cz = 0; cz < g->n[2]; cz++)
-        for (int cy = 0; cy < g->n[1]; cy++)
-            for (int cx = 0; cx < g->n[0]; cx++) {
-                const size_t c[3] = {(size_t)cx, (size_t)cy, (size_t)cz};
-                const size_t lin = c[0] + (size_t)g->n[0] * (c[1] + (size_t)g->n[1] * c[2]);
-                const size_t outer = fold(c[ax[2]], g->n[ax[2]], sim->p.periodic[ax[2]]);
-                rank[lin] = (uint32_t)(c[ax[0]] + (size_t)g->n[ax[0]] *
-                                                      (c[ax[1]] + (size_t)g->n[ax[1]] * outer));
-            }
     free(g->rank);
     free(g->start);
     g->rank = rank;
     g->start = start;
     g->ncells = nc;
+    /* until the first rebuild counts the slabs: the axis with the most cells outermost (ties:
+     * the higher axis) */
+    int outer = 2;
+    for (int k = 1; k >= 0; k--)
+        if (g->n[k] > g->n[outer]) outer = k;
+    gp__order_set(sim, outer, 0);
+    g->slab_stride = ((size_t)g->n[0] + (size_t)g->n[1] + (size_t)g->n[2] + 15) & ~(size_t)15;
     memset(start, 0, (nc + 2) * sizeof *start);
     for (int c = 0; c < 27; c++) {
         int s[3] = {c % 3 - 1, (c / 3) % 3 - 1, c / 9 - 1};
@@ -378,14 +425,19 @@ static inline void wrap(struct gp_dem *sim, size_t i)
     }
 }
 
-/* Stable counting sort of the particles by key (cell rank; dead particles have key ncells and go
- * last) into perm; grid.start gets each ranked cell's first particle. Returns the live count. */
+/* Stable counting sort of the particles by key (the linear cell index, turned into the cell's
+ * rank here; dead particles have key ncells and go last) into perm; grid.start gets each ranked
+ * cell's first particle. Returns the live count. */
 static size_t sort_by_key(struct gp_dem *sim)
 {
     const size_t n = sim->n, nc = sim->grid.ncells;
+    const uint32_t *rank = sim->grid.rank;
     uint32_t *start = sim->grid.start, *key = sim->key;
     memset(start, 0, (nc + 2) * sizeof *start);
-    for (size_t i = 0; i < n; i++) start[key[i] + 1]++;
+    for (size_t i = 0; i < n; i++) {
+        key[i] = key[i] == nc ? (uint32_t)nc : rank[key[i]];
+        start[key[i] + 1]++;
+    }
     for (size_t r = 0; r <= nc; r++) start[r + 1] += start[r];
     for (size_t i = 0; i < n; i++) sim->perm[start[key[i]]++] = (uint32_t)i;
     for (size_t r = nc + 1; r > 0; r--) start[r] = start[r - 1];
@@ -436,6 +488,11 @@ int gp__rebuild_begin(struct gp_dem *sim, struct gp__rebuild_ctx *cx)
     cx->fail = 0;
     int rc = gp__ensure_ids(sim, (size_t)sim->next_id + 1);
     if (!rc) rc = gp__ensure_particles(sim, sim->n + 1);
+    const size_t slabs = (size_t)sim->nthreads * sim->grid.slab_stride;
+    if (!rc && slabs > sim->grid.slabs_cap) {
+        rc = ensure(sim, (void **)&sim->grid.slabs, sizeof *sim->grid.slabs, slabs);
+        if (!rc) sim->grid.slabs_cap = slabs;
+    }
     if (rc) return rc;
     lists_swap(sim);
     return GP_DEM_OK;
@@ -462,18 +519,26 @@ static void speed_block(const struct gp_dem *sim, size_t n, size_t *lo, size_t *
 
 void gp__rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct gp__rebuild_ctx *cx)
 {
-    const size_t nc = sim->grid.ncells;
+    const struct gp__grid *g = &sim->grid;
     size_t a, b;
     gp__block(cx->n, &a, &b);
+    /* keys (linear cell indices) and the thread's count of particles per slab of each axis */
+    uint32_t *slabs = g->slabs + (size_t)omp_get_thread_num() * g->slab_stride;
+    uint32_t *per_axis[3] = {slabs, slabs + g->n[0], slabs + g->n[0] + g->n[1]};
+    memset(slabs, 0, g->slab_stride * sizeof *slabs);
     for (size_t i = a; i < b; i++) {
         int c[3];
         wrap(sim, i);
-        sim->key[i] = sim->kind[i] == GP__KIND_DEAD
-                          ? (uint32_t)nc
-                          : sim->grid.rank[gp__cell_linear(sim, sim->x + 3 * i, c)];
+        const size_t lin = gp__cell_linear(sim, sim->x + 3 * i, c);
+        const int live = sim->kind[i] != GP__KIND_DEAD;
+        sim->key[i] = live ? (uint32_t)lin : (uint32_t)g->ncells;
+        for (int k = 0; k < 3; k++) per_axis[k][c[k]] += (uint32_t)live;
     }
     gp__team_barrier(sim);
-    if (gp__team_lead()) cx->live = sort_by_key(sim);
+    if (gp__team_lead()) {
+        order_choose(sim);
+        cx->live = sort_by_key(sim);
+    }
     gp__team_barrier(sim);
     const size_t live = cx->live;
     permute_all(sim, live);

@@ -70,8 +70,8 @@ struct gp__feed {
     double fed[GP_DEM_MAX_SPECIES]; /* solid volume fed per mix entry [m^3] */
 };
 
-/* The cell grid (cells.c). Cells are ranked in lexicographic order, the axis with the most cells
- * outermost; particles are sorted by rank. */
+/* The cell grid (cells.c). Cells are ranked in lexicographic order (the outer axis chosen at
+ * every rebuild, the inner two by cell count); particles are sorted by rank. */
 struct gp__grid {
     int n[3];    /* cells per axis */
     int ax[3];   /* rank nesting: ax[0] the innermost (fastest varying) axis, ax[2] the outermost */
@@ -81,6 +81,11 @@ struct gp__grid {
     size_t ncells;
     uint32_t *rank;  /* [ncells] rank of the cell with linear index cx + n0 (cy + n1 cz) */
     uint32_t *start; /* [ncells + 1] first sorted particle of each ranked cell */
+    /* particles per slab of each axis (n[0] + n[1] + n[2] counts) as each thread counted them at
+     * the last rebuild, thread t's from slabs + t slab_stride (a multiple of a cache line) */
+    uint32_t *slabs;
+    size_t slab_stride, slabs_cap;
+    int pinned; /* the outer axis is kept (gp__order_set) */
 };
 
 /* Contact forces and torques are summed in fixed point: each pair's contribution is rounded to
@@ -340,6 +345,10 @@ void gp__partition(struct gp_dem *sim);
 void gp__partition_run(struct gp_dem *sim);
 void gp__buffers_map(struct gp_dem *sim);
 size_t gp__cell_linear(const struct gp_dem *sim, const double x[3], int c[3]);
+/* The cell order with `outer` as its outer axis, which the next rebuild sorts by; the rebuilds
+ * keep it if `pin`, else keep it unless another axis is clearly better (cells.c). Serial. The
+ * order changes no result (test_threads pins each). */
+void gp__order_set(struct gp_dem *sim, int outer, int pin);
 
 /* ---- integrate.c: integrator vtable ---- */
 struct gp__integrator {

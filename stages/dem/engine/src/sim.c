@@ -142,6 +142,7 @@ void gp_dem_destroy(struct gp_dem *sim)
     free(sim->ob_j);
     free(sim->ob_img);
     free(sim->grid.rank);
+    free(sim->grid.slabs);
     free(sim->grid.start);
     free(sim->scratch);
     free(sim->perm);

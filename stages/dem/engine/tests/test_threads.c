@@ -15,9 +15,12 @@
  * map, 3e-2 m), and summing in floating point differed by round-off (1e-14 m). Two one-thread runs
  * at once inside the caller's own parallel region must give the serial run's bits (handles are
  * independent; a one-thread run there must not take the caller's team for its own). The
- * per-thread timers are checked on a small bed.
+ * per-thread timers are checked on a small bed. The cell order (which axis the particles are
+ * sorted along first, chosen at every rebuild, cells.c) changes no bit either, on 1 and 2
+ * threads: forces are summed exactly and a pair's force is the same computed from either of its
+ * particles.
  */
-#include "gp_dem.h"
+#include "dem_int.h" /* gp__order_set */
 #include "gp_test.h"
 #include "tilted_bed.h"
 
@@ -30,12 +33,14 @@
 #define L (16 * D)
 
 /* Positions by particle ID after `steps` steps from checkpoint ck with `threads` threads (from
- * the middle on with `then` threads). */
-static double *run_from(const char *ck, int threads, int then, int steps, size_t *n,
-                        uint64_t *rebuilds)
+ * the middle on with `then` threads), the cell order's outer axis pinned to `outer` (-1: chosen
+ * by the rebuilds) and reported in *outer_end at the end (NULL: not). */
+static double *run_ordered(const char *ck, int threads, int then, int steps, size_t *n,
+                           uint64_t *rebuilds, int outer, int *outer_end)
 {
     struct gp_dem *sim = gp_dem_checkpoint_read(ck, threads, NULL);
     if (!sim) return NULL;
+    if (outer >= 0) gp__order_set(sim, outer, 1);
     tilted_bed_tilt(sim);
     struct gp_dem_stats st;
     gp_dem_stats_get(sim, &st);
@@ -46,8 +51,15 @@ static double *run_from(const char *ck, int threads, int then, int steps, size_t
     double *out = tilted_bed_positions(sim, n);
     gp_dem_stats_get(sim, &st);
     *rebuilds = st.rebuilds - rb0;
+    if (outer_end) *outer_end = sim->grid.ax[2];
     gp_dem_destroy(sim);
     return out;
+}
+
+static double *run_from(const char *ck, int threads, int then, int steps, size_t *n,
+                        uint64_t *rebuilds)
+{
+    return run_ordered(ck, threads, then, steps, n, rebuilds, -1, NULL);
 }
 
 static void compare_threads(int *gp_test_failed_, int integrator)
@@ -106,6 +118,22 @@ static void compare_threads(int *gp_test_failed_, int integrator)
         GP_ASSERT(memcmp(x, x1, 3 * n * sizeof(double)) == 0);
         free(x);
     }
+    /* the cell order neither: particles sorted along each of the three axes outermost (pinned:
+     * the rebuilds would choose z) give the same bits */
+    for (int outer = 0; outer < 3; outer++)
+        for (int threads = 1; threads <= 2; threads++) {
+            size_t n = 0;
+            uint64_t rb = 0;
+            int kept = -1;
+            double *x = run_ordered(ck, threads, threads, 1000, &n, &rb, outer, &kept);
+            GP_ASSERT(x != NULL && n == n1);
+            printf("integrator %d, outer axis %d (%d at the end), %d threads: largest position "
+                   "difference %.3g m\n",
+                   integrator, outer, kept, threads, x ? tilted_bed_diff(x, x1, n, L, -1) : -1.0);
+            GP_ASSERT_EQ_INT(kept, outer);
+            GP_ASSERT(x && memcmp(x, x1, 3 * n * sizeof(double)) == 0);
+            free(x);
+        }
     free(x1);
     unlink(ck);
 }
