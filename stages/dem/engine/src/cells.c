@@ -777,8 +777,10 @@ static void map_foreign(struct gp_dem *sim, int t)
     const uint64_t bit = (uint64_t)1 << t;
     th->lead = 0;
     th->reach = 0;
+    th->held_hi = th->pair_hi;
     for (uint32_t k = sim->nb_start[th->pair_lo]; k < sim->nb_start[th->pair_hi]; k++) {
         const uint32_t j = sim->nb_j[k];
+        if (j >= th->held_hi) th->held_hi = (size_t)j + 1;
         if (j - sim->nb_i[k] > th->reach) th->reach = j - sim->nb_i[k];
         if ((sim->nb_img[k] & 0x7f) == GP__NOSHIFT && j - sim->nb_i[k] > th->lead)
             th->lead = j - sim->nb_i[k];

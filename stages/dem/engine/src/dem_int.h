@@ -130,9 +130,10 @@ struct gp__thread {
     size_t pair_lo, pair_hi; /* rows of the neighbour list this thread computes */
     size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
     size_t part_lo, part_hi; /* particles it integrates */
-    size_t lead;  /* farthest partner (j - i) of its rows without a periodic shift (not state) */
-    int warm;     /* its pair rows' data is in the cache (a wave's later steps; not state) */
-    size_t reach; /* farthest partner (j - i) of its rows, any shift (not state) */
+    size_t lead;    /* farthest partner (j - i) of its rows without a periodic shift (not state) */
+    int warm;       /* its pair rows' data is in the cache (a wave's later steps; not state) */
+    size_t reach;   /* farthest partner (j - i) of its rows, any shift (not state) */
+    size_t held_hi; /* its buffer holds particles below this (not state) */
     double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
     struct gp_dem_thread_time time; /* timers (not state) */
     /* measured speeds of its pair rows and of its particle range (not state) */
@@ -373,11 +374,13 @@ static inline void gp__keep_two_largest(double d, double *a, double *b)
 
 /* Particles are integrated in blocks of GP__IBLOCK. gp__forces_sum: the contact force and torque
  * of particles [lo, hi) (hi - lo <= GP__IBLOCK) into f, t, summed in fixed point from the thread
- * buffers that hold them (exact: the same bits for any thread count), and those buffer entries
- * cleared: the buffers are zero whenever a pair pass starts, so it
- * accumulates without zeroing first. Called for disjoint ranges by the threads of a team. */
+ * buffers that hold them (exact: the same bits for any thread count), the calling thread th's
+ * own buffer entries cleared. gp__buffers_release, by every thread of the team once the pass is
+ * over (after a barrier): clears th's entries that other threads read. So the buffers are zero
+ * whenever a pair pass starts, and it accumulates without zeroing first. */
 #define GP__IBLOCK 128
-void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi);
+void gp__forces_sum(struct gp_dem *sim, struct gp__thread *th, size_t lo, size_t hi);
+void gp__buffers_release(struct gp_dem *sim, struct gp__thread *th);
 /* The end of the block that starts at lo in a range ending at hi. */
 static inline size_t gp__iblock_end(size_t lo, size_t hi)
 {

@@ -9,15 +9,17 @@
 
 #include <string.h>
 
-/* Contact force and torque of particles [lo, hi) into f, t (gravity and walls excluded), and
- * their buffer entries cleared, so that the buffers are zero when the next pair pass starts: the
+/* Contact force and torque of particles [lo, hi) into f, t (gravity and walls excluded): the
  * fixed-point sum of the thread buffers that hold each particle (bit t of bufmask; exact, so the
  * order is free), converted to newtons once (the torque: the sum of F_t x n times the radius).
  * Every particle is held by the buffer of the thread whose rows it is in; a block held by one
  * buffer alone (always with one thread) converts it directly; otherwise the holding buffers are
  * summed branch-free, and a buffer that holds none of the block's particles is not read at all (its
- * lines are another thread's). */
-GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi,
+ * lines are another thread's). The entries of the caller's own buffer (thread `me`) are cleared,
+ * so that it is zero when the next pair pass starts; another thread's are only read, and that
+ * thread clears them itself once the pass is over (gp__buffers_release): a line cleared here
+ * would cross between the cores twice a step instead of once. */
+GP__CLONES static void forces_sum_block(struct gp_dem *sim, int me, size_t lo, size_t hi,
                                         double *restrict f, double *restrict tq)
 {
     const uint64_t *restrict mask = sim->bufmask + lo;
@@ -26,14 +28,15 @@ GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi
     uint64_t any = 0; /* the buffers that hold a particle of the block: only they are read */
     for (size_t q = 0; q < m; q++) any |= mask[q];
     if (!(any & (any - 1))) { /* one buffer holds the whole block */
-        uint64_t *restrict b = sim->th[__builtin_ctzll(any)].buf + 6 * lo;
+        const int t = __builtin_ctzll(any);
+        uint64_t *restrict b = sim->th[t].buf + 6 * lo;
         GP__SIMD
         for (size_t q = 0; q < m; q++)
             for (int k = 0; k < 3; k++) {
                 f[3 * q + k] = (double)(int64_t)b[6 * q + k] * uf;
                 tq[3 * q + k] = (double)(int64_t)b[6 * q + 3 + k] * uf * r[q];
             }
-        memset(b, 0, 6 * m * sizeof *b);
+        if (t == me) memset(b, 0, 6 * m * sizeof *b);
         return;
     }
     uint64_t sf[3 * GP__IBLOCK], st[3 * GP__IBLOCK];
@@ -48,9 +51,8 @@ GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi
                 sf[3 * q + k] += b[6 * q + k] & held;
                 st[3 * q + k] += b[6 * q + 3 + k] & held;
             }
-            /* clear only the entries this buffer holds: others may be another thread's lines */
-            for (int k = 0; k < 6; k++) b[6 * q + k] &= ~held;
         }
+        if (t == me) memset(b, 0, 6 * m * sizeof *b); /* entries it does not hold are zero */
     }
     GP__SIMD
     for (size_t q = 0; q < m; q++)
@@ -61,9 +63,19 @@ GP__CLONES static void forces_sum_block(struct gp_dem *sim, size_t lo, size_t hi
 }
 
 /* Not cloned itself: an ifunc of an extern function would be exported from the stage library. */
-void gp__forces_sum(struct gp_dem *sim, size_t lo, size_t hi)
+void gp__forces_sum(struct gp_dem *sim, struct gp__thread *th, size_t lo, size_t hi)
 {
-    forces_sum_block(sim, lo, hi, sim->f + 3 * lo, sim->t + 3 * lo);
+    forces_sum_block(sim, (int)(th - sim->th), lo, hi, sim->f + 3 * lo, sim->t + 3 * lo);
+}
+
+void gp__buffers_release(struct gp_dem *sim, struct gp__thread *th)
+{
+    /* it holds [pair_lo, held_hi) at most (its rows' partners lie beyond them) */
+    const size_t a = th->pair_lo, z = th->held_hi;
+    const size_t lo_end = th->part_lo < z ? th->part_lo : z;
+    const size_t hi_start = th->part_hi > a ? th->part_hi : a;
+    if (a < lo_end) memset(th->buf + 6 * a, 0, 6 * (lo_end - a) * sizeof *th->buf);
+    if (hi_start < z) memset(th->buf + 6 * hi_start, 0, 6 * (z - hi_start) * sizeof *th->buf);
 }
 
 static inline double disp2(const struct gp_dem *sim, size_t i)
@@ -124,7 +136,8 @@ GP__CLONES static void kick_block(struct gp_dem *sim, size_t lo, size_t hi, doub
 /* Force and torque of the particles of [lo, hi) into fb, tb (3 per particle, from lo): contact,
  * and walls for the mobile ones near a wall (listed first: a per-particle test would be a
  * mispredicted branch), gravity excluded; the buffer entries are cleared. */
-static void forces_block(struct gp_dem *sim, size_t lo, size_t hi, double *fb, double *tb)
+static void forces_block(struct gp_dem *sim, struct gp__thread *th, size_t lo, size_t hi,
+                         double *fb, double *tb)
 {
     int nw = 0;
     uint32_t near[GP__IBLOCK];
@@ -132,7 +145,7 @@ static void forces_block(struct gp_dem *sim, size_t lo, size_t hi, double *fb, d
         near[nw] = (uint32_t)i;
         nw += sim->wnear[i]; /* only mobile particles are marked */
     }
-    forces_sum_block(sim, lo, hi, fb, tb);
+    forces_sum_block(sim, (int)(th - sim->th), lo, hi, fb, tb);
     for (int q = 0; q < nw; q++) {
         const size_t o = 3 * (near[q] - lo);
         gp__walls_apply(sim, near[q], fb + o, tb + o);
@@ -153,7 +166,7 @@ static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double 
         const size_t hi = gp__iblock_end(lo, th->part_hi);
         double *fb = sim->f + 3 * lo, *tb = sim->t + 3 * lo;
         if (fresh && !store) fb = fs, tb = ts;
-        if (fresh) forces_block(sim, lo, hi, fb, tb);
+        if (fresh) forces_block(sim, th, lo, hi, fb, tb);
         kick_block(sim, lo, hi, kick, fb, tb, d2);
         for (size_t i = lo; i < hi; i++) {
             if (sim->kind[i] == GP_DEM_DRIVEN) {
@@ -185,7 +198,7 @@ static void verlet_post(struct gp_dem *sim, struct gp__thread *th, int store)
     const double hdt = 0.5 * sim->p.dt, *g = sim->p.gravity;
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
         const size_t hi = gp__iblock_end(lo, th->part_hi);
-        forces_block(sim, lo, hi, sim->f + 3 * lo, sim->t + 3 * lo);
+        forces_block(sim, th, lo, hi, sim->f + 3 * lo, sim->t + 3 * lo);
         for (size_t i = lo; i < hi; i++) {
             if (sim->kind[i] != GP_DEM_MOBILE) continue;
             const double im = sim->invm[i], iI = sim->invI[i], *f = sim->f + 3 * i,

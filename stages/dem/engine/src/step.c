@@ -14,8 +14,8 @@
 #include <string.h>
 
 /* Pair forces of th's rows into its buffer, which is zero here: the integration pass that read
- * the last step's forces cleared the entries it read (gp__forces_sum), every entry the map
- * (gp__buffers_map) lets the pair pass write. */
+ * the last step's forces cleared the entries of its own thread's buffer (gp__forces_sum), and
+ * each thread the entries of its buffer that others read, after it (gp__buffers_release). */
 static void pair_pass(struct gp_dem *sim, struct gp__thread *th)
 {
     gp__linear_model.pair_rows(sim, th, th->pair_lo, th->pair_hi);
@@ -29,7 +29,9 @@ static void forces_only(struct gp_dem *sim, struct gp__thread *th)
     /* contact forces only: wall forces are evaluated again in the next post pass (keep the wall
      * history as is) */
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK)
-        gp__forces_sum(sim, lo, gp__iblock_end(lo, th->part_hi));
+        gp__forces_sum(sim, th, lo, gp__iblock_end(lo, th->part_hi));
+    gp__team_barrier(sim);
+    gp__buffers_release(sim, th);
 }
 
 /* Pair forces, then (once every thread's are in) the integrator's post-force pass. */
@@ -259,6 +261,7 @@ static void steps_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
             }
             post_force(sim, th, integ, s + 1 == cx->k); /* gp_dem_forces: the run's last step */
             gp__team_barrier(sim);
+            gp__buffers_release(sim, th); /* before the next step's first barrier */
             /* the others go on to the next step's first barrier, after which they read rc */
             if (lead) cx->rc = step_end(sim);
         }
