@@ -115,18 +115,21 @@ struct steps_ctx {
     struct gp__rebuild_ctx rb;
 };
 
-/* On the lead thread: start a rebuild if `now` (and no error is pending). */
-static void rebuild_decide(struct gp_dem *sim, struct steps_ctx *cx, int now)
+/* On the lead thread: rebuild if `now` (and no error is pending). */
+static void rebuild_decide(struct steps_ctx *cx, int now)
 {
     cx->rebuild = !cx->rc && now;
-    if (cx->rebuild) cx->rc = gp__rebuild_begin(sim, &cx->rb);
 }
 
-/* After the barrier that follows rebuild_decide: the rest of the rebuild it started, by the whole
- * team; returns the error to stop at (the same on every thread). */
+/* After the barrier that follows rebuild_decide (every thread has released its buffers): the
+ * rebuild it decided, by the whole team; returns the error to stop at (the same on every thread).
+ * Its start reallocates arrays, so it waits for that barrier too. */
 static int rebuild_team(struct gp_dem *sim, struct gp__thread *th, struct steps_ctx *cx)
 {
     if (cx->rc || !cx->rebuild) return cx->rc;
+    if (gp__team_lead()) cx->rc = gp__rebuild_begin(sim, &cx->rb);
+    gp__team_barrier(sim);
+    if (cx->rc) return cx->rc;
     gp__rebuild_team(sim, th, &cx->rb);
     gp__team_barrier(sim);
     if (gp__team_lead()) cx->rc = gp__rebuild_end(sim, &cx->rb);
@@ -233,9 +236,8 @@ static void steps_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
          * last build exceeds it (exact, and less often than 2 max > skin); an integrator that
          * moves particles before the forces is checked after that pass instead. */
         if (lead) {
-            rebuild_decide(sim, cx,
-                           sim->need_rebuild ||
-                               (!integ->pre_force && gp__max_approach(sim) > sim->p.skin));
+            rebuild_decide(cx, sim->need_rebuild ||
+                                   (!integ->pre_force && gp__max_approach(sim) > sim->p.skin));
             cx->wave = wave_length(sim, cx->k - s, cx->rebuild);
         }
         gp__team_barrier(sim);
@@ -255,7 +257,7 @@ static void steps_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
                 integ->pre_force(sim, th);
                 th->time.integrate += omp_get_wtime() - t0;
                 gp__team_barrier(sim);
-                if (lead) rebuild_decide(sim, cx, gp__max_approach(sim) > sim->p.skin);
+                if (lead) rebuild_decide(cx, gp__max_approach(sim) > sim->p.skin);
                 gp__team_barrier(sim);
                 if (rebuild_team(sim, th, cx)) return;
             }
