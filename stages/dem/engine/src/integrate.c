@@ -152,6 +152,36 @@ static void forces_block(struct gp_dem *sim, struct gp__thread *th, size_t lo, s
     }
 }
 
+/* Prefetch for writing the lines of particles [lo, hi) of a 3-per-particle array (their owner
+ * core takes them over before the stores come; the stores then do not stall on it). */
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("prfchw"), noinline))
+#endif
+static void
+prefetch_write(const double *a, size_t lo, size_t hi)
+{
+    const uintptr_t end = (uintptr_t)(a + 3 * hi);
+    for (uintptr_t p = (uintptr_t)(a + 3 * lo) & ~(uintptr_t)63; p < end; p += 64)
+        __builtin_prefetch((const void *)p, 1);
+}
+
+/* The positions and velocities of the particles th integrates that another thread's pair pass
+ * read (its rows and their partners): the lines are shared with that thread's core, and the
+ * kick's stores would wait for each to be taken over, one after the other; prefetched for
+ * writing at the start, they come together (+1 % at two threads, 3158 drum). */
+static void prefetch_shared(const struct gp_dem *sim, const struct gp__thread *th)
+{
+    for (int t = 0; t < sim->nthreads; t++) {
+        const struct gp__thread *o = &sim->th[t];
+        const size_t a = o->pair_lo > th->part_lo ? o->pair_lo : th->part_lo;
+        const size_t z = o->held_hi < th->part_hi ? o->held_hi : th->part_hi;
+        if (o == th || a >= z) continue;
+        prefetch_write(sim->x, a, z);
+        prefetch_write(sim->v, a, z);
+        prefetch_write(sim->w, a, z);
+    }
+}
+
 /* Kick and drift over th's particle range (forces computed now when fresh, else the stored ones
  * of the last step), the prescribed motion for driven particles, then the two largest
  * displacements since the rebuild. Symplectic Euler: fresh forces, kick = dt, kept in f, t only
@@ -162,6 +192,7 @@ static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double 
                               int store)
 {
     double dmax = 0, dmax2 = 0, d2[GP__IBLOCK], fs[3 * GP__IBLOCK], ts[3 * GP__IBLOCK];
+    if (sim->nthreads > 1) prefetch_shared(sim, th);
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
         const size_t hi = gp__iblock_end(lo, th->part_hi);
         double *fb = sim->f + 3 * lo, *tb = sim->t + 3 * lo;
