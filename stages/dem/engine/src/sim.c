@@ -86,12 +86,17 @@ static int check_params(struct gp_dem *sim, const struct gp_dem_params *p)
     return GP_DEM_OK;
 }
 
-void gp__set_threads(struct gp_dem *sim, int nthreads)
+int gp__threads_of(int nthreads)
 {
     int t = nthreads > 0 ? nthreads : omp_get_max_threads();
     if (t > 64) t = 64;
     if (t < 1) t = 1;
-    sim->nthreads = t;
+    return t;
+}
+
+void gp__set_threads(struct gp_dem *sim, int nthreads)
+{
+    sim->nthreads = gp__threads_of(nthreads);
 }
 
 struct gp_dem *gp_dem_create(const struct gp_dem_params *p, int *status)
@@ -226,13 +231,20 @@ int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
     if (nthreads < 0 || nthreads > 64)
         return gp__error(sim, GP_DEM_EINVAL, "nthreads %d out of 0..64", nthreads);
     sim->p.nthreads = nthreads;
-    gp__set_threads(sim, nthreads);
-    for (int k = 0; k < sim->nthreads; k++) {
+    return gp__threads_use(sim, gp__threads_of(nthreads));
+}
+
+int gp__threads_use(struct gp_dem *sim, int t)
+{
+    const size_t cap = sim->cap ? sim->cap : 1;
+    for (int k = 0; k < t; k++) /* first all buffers, so that a failure changes nothing */
+        if (grow((void **)&sim->th[k].buf, 6 * sizeof *sim->th[k].buf, cap))
+            return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
+    sim->nthreads = t;
+    for (int k = 0; k < t; k++) {
         sim->th[k].time = (struct gp_dem_thread_time){0, 0, 0};
         sim->th[k].pair_m = sim->th[k].integ_m = (struct gp__meter){0, 0, 0};
-        if (grow((void **)&sim->th[k].buf, 6 * sizeof *sim->th[k].buf, sim->cap ? sim->cap : 1))
-            return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
-        memset(sim->th[k].buf, 0, 6 * sizeof *sim->th[k].buf * (sim->cap ? sim->cap : 1));
+        memset(sim->th[k].buf, 0, 6 * sizeof *sim->th[k].buf * cap);
     }
     if (sim->resolved) gp__partition_run(sim);
     return GP_DEM_OK;

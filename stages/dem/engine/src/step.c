@@ -277,6 +277,13 @@ static int steps_run(struct gp_dem *sim, uint64_t k)
 {
     int rc;
     if (!sim->resolved && (rc = gp__resolve(sim))) return rc;
+    /* Inside a caller's parallel region that cannot nest another, OpenMP runs the team on the
+     * calling thread alone: step on one thread then (the partition's shares of the others would
+     * be left out), and on the configured count again once called outside (the same bits). */
+    const int t = omp_in_parallel() && omp_get_active_level() >= omp_get_max_active_levels()
+                      ? 1
+                      : gp__threads_of(sim->p.nthreads);
+    if (t != sim->nthreads && (rc = gp__threads_use(sim, t))) return rc;
     struct steps_ctx cx = {.k = k, .rc = GP_DEM_OK, .wave = 1};
     const double t0 = omp_get_wtime();
     gp__team_run(sim, steps_team, &cx);

@@ -89,15 +89,16 @@ static void compare_threads(int *gp_test_failed_, int integrator)
     GP_ASSERT(x1 != NULL);
     GP_ASSERT(n1 > 1000);
     GP_ASSERT(rb1 >= 2); /* the bed creeps: the list is rebuilt during the comparison */
-    /* handles are independent: two one-thread runs at once, inside the caller's own parallel
-     * region, give the serial run's bits */
+    /* handles are independent: two runs at once, inside the caller's own parallel region (which
+     * cannot nest another: a handle of two threads steps on one there), give the serial run's
+     * bits */
     double *xp[2] = {NULL, NULL};
     size_t np[2] = {0, 0};
 #pragma omp parallel num_threads(2)
     {
         const int me = omp_get_thread_num();
         uint64_t rb = 0;
-        xp[me] = run_from(ck, 1, 1, 1000, &np[me], &rb);
+        xp[me] = run_from(ck, 1 + me, 1 + me, 1000, &np[me], &rb);
     }
     for (int k = 0; k < 2; k++) {
         GP_ASSERT(xp[k] != NULL && np[k] == n1);
