@@ -135,7 +135,7 @@ GP__CLONES static void kick_block(struct gp_dem *sim, size_t lo, size_t hi, doub
 
 /* Force and torque of the particles of [lo, hi) into fb, tb (3 per particle, from lo): contact,
  * and walls for the mobile ones near a wall (listed first: a per-particle test would be a
- * mispredicted branch), gravity excluded; the buffer entries are cleared. */
+ * mispredicted branch), gravity excluded; th's own buffer entries are cleared. */
 static void forces_block(struct gp_dem *sim, struct gp__thread *th, size_t lo, size_t hi,
                          double *fb, double *tb)
 {
@@ -153,12 +153,15 @@ static void forces_block(struct gp_dem *sim, struct gp__thread *th, size_t lo, s
 }
 
 /* Prefetch for writing the lines of particles [lo, hi) of a 3-per-particle array (their owner
- * core takes them over before the stores come; the stores then do not stall on it). */
+ * core takes them over before the stores come; the stores then do not stall on it). On x86-64
+ * that is PREFETCHW, outside the baseline instruction set the rest is compiled for (CPUs
+ * without it run it as a no-op). */
 #if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target("prfchw"), noinline))
+#define GP__PREFETCHW __attribute__((target("prfchw"), noinline))
+#else
+#define GP__PREFETCHW
 #endif
-static void
-prefetch_write(const double *a, size_t lo, size_t hi)
+GP__PREFETCHW static void prefetch_write(const double *a, size_t lo, size_t hi)
 {
     const uintptr_t end = (uintptr_t)(a + 3 * hi);
     for (uintptr_t p = (uintptr_t)(a + 3 * lo) & ~(uintptr_t)63; p < end; p += 64)
