@@ -22,7 +22,8 @@
  *    order, never reused) is stable; gp_dem_index_of maps ID -> index.
  *  - Thread-safety: a handle is not thread-safe; call it from one thread at a time. Distinct
  *    handles are independent. The engine itself runs OpenMP threads inside gp_dem_step and
- *    gp_dem_run.
+ *    gp_dem_run; called inside the caller's own parallel region, where OpenMP cannot nest
+ *    another team (its default), they step on the calling thread alone (the same results).
  *  - Determinism: for a given parameter set and seed, results are bitwise identical run to run,
  *    across checkpoint/restart and for every thread count (1, 2, ... threads, changed mid-run or
  *    not): pair forces and torques are summed in fixed point (integers add exactly, in any order),
