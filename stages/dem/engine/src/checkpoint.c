@@ -189,7 +189,7 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
     sim->nwalls = 0; /* ensure_particles allocates the wall histories of walls 0..nwalls-1 */
     if (nthreads >= 0) {
         sim->p.nthreads = nthreads;
-        gp__set_threads(sim, nthreads);
+        sim->nthreads = gp__threads_of(nthreads);
     }
     if ((rc = gp__ensure_particles(sim, n ? n : 1)) || (rc = gp__ensure_ids(sim, sim->next_id + 1)))
         goto fail;

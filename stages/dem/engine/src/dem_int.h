@@ -265,7 +265,6 @@ int gp__add_raw(struct gp_dem *sim, int s, const double x[3], const double v[3],
 size_t gp__bytes(const struct gp_dem *sim);
 /* The thread count of a request (nthreads 0: OpenMP's default), 1..64. */
 int gp__threads_of(int nthreads);
-void gp__set_threads(struct gp_dem *sim, int nthreads);
 /* Step on t threads from now on: their force buffers (zeroed), timers and meters afresh, and the
  * partition if the grid is set; GP_DEM_ENOMEM if the buffers cannot be allocated. Serial. */
 int gp__threads_use(struct gp_dem *sim, int t);

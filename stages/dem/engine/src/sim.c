@@ -94,11 +94,6 @@ int gp__threads_of(int nthreads)
     return t;
 }
 
-void gp__set_threads(struct gp_dem *sim, int nthreads)
-{
-    sim->nthreads = gp__threads_of(nthreads);
-}
-
 struct gp_dem *gp_dem_create(const struct gp_dem_params *p, int *status)
 {
     struct gp_dem *sim = calloc(1, sizeof *sim);
@@ -114,7 +109,7 @@ struct gp_dem *gp_dem_create(const struct gp_dem_params *p, int *status)
     }
     sim->p = *p;
     gp__rng_seed(&sim->rng, p->seed);
-    gp__set_threads(sim, p->nthreads);
+    sim->nthreads = gp__threads_of(p->nthreads);
     sim->need_rebuild = 1;
     if (status) *status = GP_DEM_OK;
     return sim;
