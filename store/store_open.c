@@ -178,16 +178,62 @@ static enum gp_status make_dirs(struct gp_store *s, struct gp_store_err *err)
     return GP_OK;
 }
 
-static enum gp_status open_db(struct gp_store *s, struct gp_store_err *err)
+/* Open path on s->db with the settings every connection gets. */
+static enum gp_status connect_db(struct gp_store *s, const char *path, int flags,
+                                 struct gp_store_err *err)
 {
-    int flags = s->writable ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE : SQLITE_OPEN_READONLY;
-    int rc = sqlite3_open_v2(s->db_path, &s->db, flags | SQLITE_OPEN_NOMUTEX, NULL);
+    int rc = sqlite3_open_v2(path, &s->db, flags | SQLITE_OPEN_NOMUTEX, NULL);
     if (rc != SQLITE_OK) return gp_store_dbfail_(s, err, rc, "opening store.db");
     sqlite3_extended_result_codes(s->db, 1);
     sqlite3_busy_timeout(s->db, GP_BUSY_TIMEOUT_MS);
     sqlite3_db_config(s->db, SQLITE_DBCONFIG_DEFENSIVE, 1, (int *)NULL);
     sqlite3_db_config(s->db, SQLITE_DBCONFIG_ENABLE_LOAD_EXTENSION, 0, (int *)NULL);
-    enum gp_status st;
+    return GP_OK;
+}
+
+/*
+ * Create store.db atomically: the schema goes into tmp/store-init.db, which is renamed to
+ * store.db only once it is committed. A kill during creation so leaves either no store.db or a
+ * complete one, never an empty file that readers would take for a store. The caller holds the
+ * writer's lock, so no one else creates it meanwhile.
+ */
+static enum gp_status create_db(struct gp_store *s, struct gp_store_err *err)
+{
+    static const char *const leftovers[] = {"", "-journal", "-wal", "-shm"};
+    char init[PATH_MAX], stale[PATH_MAX + 16];
+    if (snprintf(init, sizeof init, "%s/tmp/store-init.db", s->dir) >= (int)sizeof init)
+        return gp_store_fail_(err, GP_EINVAL, "store: path too long: %s", s->dir);
+    for (size_t i = 0; i < sizeof leftovers / sizeof leftovers[0]; i++) {
+        snprintf(stale, sizeof stale, "%s%s", init, leftovers[i]);
+        unlink(stale); /* an earlier creation that was stopped */
+    }
+    enum gp_status st = connect_db(s, init, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, err);
+    if (st == GP_OK) st = gp_store_exec_(s, "PRAGMA synchronous=FULL", err);
+    if (st == GP_OK) st = gp_store_schema_apply_(s, err);
+    int rc = sqlite3_close_v2(s->db);
+    s->db = NULL;
+    if (st == GP_OK && rc != SQLITE_OK) st = gp_store_dbfail_(s, err, rc, "creating store.db");
+    if (st == GP_OK && rename(init, s->db_path) != 0)
+        st = gp_store_fail_(err, GP_EIO, "store: cannot rename %s to %s: %s", init, s->db_path,
+                            strerror(errno));
+    if (st == GP_OK && gp_store_fsync_dir_(s->dir) != 0)
+        st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", s->dir, strerror(errno));
+    if (st != GP_OK) unlink(init);
+    return st;
+}
+
+static enum gp_status open_db(struct gp_store *s, struct gp_store_err *err)
+{
+    struct stat sb;
+    if (s->writable && stat(s->db_path, &sb) != 0) {
+        if (errno != ENOENT)
+            return gp_store_fail_(err, GP_EIO, "store: %s: %s", s->db_path, strerror(errno));
+        enum gp_status st = create_db(s, err);
+        if (st != GP_OK) return st;
+    }
+    int flags = s->writable ? SQLITE_OPEN_READWRITE : SQLITE_OPEN_READONLY;
+    enum gp_status st = connect_db(s, s->db_path, flags, err);
+    if (st != GP_OK) return st;
     if (s->writable) {
         s->wal = !is_network_fs(s->dir);
         st = gp_store_exec_(s, s->wal ? "PRAGMA journal_mode=WAL" : "PRAGMA journal_mode=DELETE",
@@ -198,7 +244,7 @@ static enum gp_status open_db(struct gp_store *s, struct gp_store_err *err)
         if (st != GP_OK) return st;
     } else {
         sqlite3_stmt *q = NULL;
-        rc = sqlite3_prepare_v2(s->db, "PRAGMA journal_mode", -1, &q, NULL);
+        int rc = sqlite3_prepare_v2(s->db, "PRAGMA journal_mode", -1, &q, NULL);
         if (rc == SQLITE_OK && sqlite3_step(q) == SQLITE_ROW) {
             const char *m = (const char *)sqlite3_column_text(q, 0);
             s->wal = m && !strcmp(m, "wal");

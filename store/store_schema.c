@@ -183,6 +183,11 @@ enum gp_status gp_store_schema_apply_(struct gp_store *s, struct gp_store_err *e
                               "use a newer granpipe",
                               s->db_path, v, GP_STORE_SCHEMA_VERSION);
     if (v == GP_STORE_SCHEMA_VERSION) return GP_OK;
+    if (!s->writable && v == 0)
+        return gp_store_fail_(err, GP_ESTORE,
+                              "store: %s was never initialized (an older granpipe was stopped "
+                              "while creating it): run a pipeline (granpipe run) to create it",
+                              s->db_path);
     if (!s->writable)
         return gp_store_fail_(err, GP_ESTORE,
                               "store: %s has schema version %d, older than this granpipe's (%d): "

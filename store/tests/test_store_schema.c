@@ -4,6 +4,7 @@
 
 #include <sqlite3.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 GP_TEST(create_and_reopen)
 {
@@ -73,6 +74,43 @@ GP_TEST(read_only_without_store_fails_clearly)
     free(dir);
 }
 
+GP_TEST(interrupted_creation_is_recovered)
+{
+    char *dir = st_tmpdir("interrupted");
+    char p[700];
+    struct stat sb;
+    struct gp_store *s = NULL;
+    struct gp_store_err err = {{0}};
+    /* a creation stopped before its rename leaves a half-written tmp/store-init.db and no
+     * store.db: readers see no store, and the next writer starts the creation afresh */
+    snprintf(p, sizeof p, "%s/tmp", dir);
+    GP_ASSERT_EQ_INT(mkdir(p, 0755), 0);
+    snprintf(p, sizeof p, "%s/tmp/store-init.db", dir);
+    GP_ASSERT_EQ_INT(st_write(p, "half a page", 11), 0);
+    GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_READ_ONLY, &s, &err), GP_ENOTFOUND);
+    GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_WRITE, &s, &err), GP_OK);
+    GP_ASSERT_EQ_INT(gp_store_schema_version(s), GP_STORE_SCHEMA_VERSION);
+    gp_store_close(s);
+    GP_ASSERT_MSG(stat(p, &sb) != 0, "tmp/store-init.db left behind");
+
+    /* an empty store.db of version 0, as granpipe before the atomic creation could leave:
+     * a reader says what to do, a writer creates the schema in it */
+    snprintf(p, sizeof p, "%s/store.db", dir);
+    GP_ASSERT_EQ_INT(unlink(p), 0);
+    sqlite3 *db = NULL;
+    GP_ASSERT_EQ_INT(sqlite3_open(p, &db), SQLITE_OK);
+    GP_ASSERT_EQ_INT(sqlite3_exec(db, "PRAGMA journal_mode=WAL", NULL, NULL, NULL), SQLITE_OK);
+    sqlite3_close(db);
+    GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_READ_ONLY, &s, &err), GP_ESTORE);
+    GP_ASSERT_CONTAINS(err.msg, "never initialized");
+    GP_ASSERT_CONTAINS(err.msg, "granpipe run");
+    GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_WRITE, &s, &err), GP_OK);
+    gp_store_close(s);
+    GP_ASSERT_EQ_INT(st_sql_int(dir, "PRAGMA user_version"), GP_STORE_SCHEMA_VERSION);
+    st_rmrf(dir);
+    free(dir);
+}
+
 GP_TEST(newer_schema_is_refused)
 {
     char *dir = st_tmpdir("newer");
@@ -101,5 +139,5 @@ GP_TEST(default_dir_from_env)
     GP_ASSERT_STREQ(gp_store_default_dir(), ".granpipe");
 }
 
-GP_TEST_MAIN(create_and_reopen, read_only_without_store_fails_clearly, newer_schema_is_refused,
-             default_dir_from_env)
+GP_TEST_MAIN(create_and_reopen, read_only_without_store_fails_clearly,
+             interrupted_creation_is_recovered, newer_schema_is_refused, default_dir_from_env)
