@@ -10,6 +10,8 @@
  *       prints one result line per timed run on stdout, progress on stderr.
  *       --checkpoint FILE keeps the spin-up checkpoint; --spin-only stops after writing it;
  *       --from FILE skips loading and spin-up and times runs from that checkpoint.
+ *   gp_dem_bench stalls [--seconds 5]
+ *       spins on the clock and reports the time the CPU was taken away (cmd_stalls).
  *
  * The drum: analytic cylinder of radius R about z through x=y=0, mu 0.4, box +-(R+0.002) in x,y,
  * periodic z of length 0.015*K (K copies of the packing along z), gravity -y, dt 2.5e-5, skin
@@ -307,11 +309,37 @@ static int cmd_run(int argc, char **argv)
     return 0;
 }
 
+/* gp_dem_bench stalls [--seconds 5]: spin on the clock for that long and report the gaps in it,
+ * the time the CPU was taken from this process. Run on every CPU at once, it shows what the host
+ * gives when all are busy (measured on the benchmark VM: one vCPU stopped for 100 ms at a time,
+ * up to 15 times in 10 s, only while both were busy). */
+static int cmd_stalls(int argc, char **argv)
+{
+    const double seconds = atof(arg(argc, argv, "--seconds", "5"));
+    const double t0 = now();
+    double last = t0, lost = 0, worst = 0;
+    int over1ms = 0, over10ms = 0;
+    for (double t = t0; t - t0 < seconds; t = now()) {
+        const double gap = t - last;
+        if (gap > 1e-3) {
+            over1ms++;
+            over10ms += gap > 1e-2;
+            lost += gap;
+            worst = gap > worst ? gap : worst;
+        }
+        last = t;
+    }
+    printf("stalls seconds=%.1f gaps_over_1ms=%d gaps_over_10ms=%d lost_s=%.3f longest_ms=%.0f\n",
+           seconds, over1ms, over10ms, lost, 1e3 * worst);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     g_skin = atof(arg(argc, argv, "--skin", "0.001"));
     if (argc >= 2 && strcmp(argv[1], "fill") == 0) return cmd_fill(argc, argv);
     if (argc >= 2 && strcmp(argv[1], "run") == 0) return cmd_run(argc, argv);
-    fprintf(stderr, "usage: gp_dem_bench fill|run [options] (see the source header)\n");
+    if (argc >= 2 && strcmp(argv[1], "stalls") == 0) return cmd_stalls(argc, argv);
+    fprintf(stderr, "usage: gp_dem_bench fill|run|stalls [options] (see the source header)\n");
     return 2;
 }

@@ -148,7 +148,8 @@ struct gp__thread {
 struct gp__barrier {
     char before[64];
     _Atomic unsigned arrived, gen;
-    int spins; /* pauses before a waiter yields (set when the team starts) */
+    _Atomic unsigned sleepers; /* waiters asleep on gen (futex), or about to be */
+    int spins;                 /* pauses before a waiter yields (set when the team starts) */
     char after[64];
 };
 

@@ -8,15 +8,29 @@
  * 3158-particle benchmark drum takes ~120 us at two threads. It is a centralised
  * generation-counting barrier on C11 atomics: waiters spin on the generation with a pause, and
  * yield the CPU after a while (at once if the team has more threads than the process has CPUs)
- * so that a team with more threads than free cores still advances.
+ * so that a team with more threads than free cores still advances. A waiter still waiting after
+ * ~1 ms sleeps on the generation (a futex on Linux), woken by the last to arrive, which makes
+ * the system call only when someone sleeps. Such waits are the host's doing: on the benchmark
+ * VM, while both vCPUs are busy, the host at times stops one of them for 100 ms (up to 15 times
+ * in 10 s; never with one busy, nor with the other busy 90 % of the time), and a partner that
+ * spins through those stops brings the next one on sooner: asleep, the two-thread rate of the
+ * 3158 drum in such a spell was 30.15e6 (median of 16 interleaved rounds, 27.7-30.5) against
+ * 27.77e6 (24.4-30.9) spinning.
  */
 #include "dem_int.h"
 
 #include <sched.h>
+#if defined(__linux__)
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
 
 /* Pauses before a waiter starts yielding its CPU: ~20 us (a pause takes ~20 ns and a yield
  * 1.2 us on the benchmark VM; the threads' arrivals at a barrier differ by a few us). */
 #define GP__SPINS 1024
+/* Yields before a waiter goes to sleep (~1 ms more). */
+#define GP__YIELDS 800
 
 void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
                   void *arg)
@@ -30,6 +44,26 @@ void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thr
     sim->bar.spins = sim->nthreads > omp_get_num_procs() ? 0 : GP__SPINS;
 #pragma omp parallel num_threads(sim->nthreads)
     fn(sim, &sim->th[omp_get_thread_num()], arg);
+}
+
+/* Sleep while *w == v (or return at once); wake every sleeper on w. */
+static void futex_wait(_Atomic unsigned *w, unsigned v)
+{
+#if defined(__linux__)
+    syscall(SYS_futex, (unsigned *)w, FUTEX_WAIT_PRIVATE, v, NULL, NULL, 0);
+#else
+    (void)w, (void)v;
+    sched_yield();
+#endif
+}
+
+static void futex_wake_all(_Atomic unsigned *w)
+{
+#if defined(__linux__)
+    syscall(SYS_futex, (unsigned *)w, FUTEX_WAKE_PRIVATE, 0x7fffffff, NULL, NULL, 0);
+#else
+    (void)w;
+#endif
 }
 
 static inline void cpu_relax(void)
@@ -53,13 +87,19 @@ void gp__team_barrier(struct gp_dem *sim)
         /* the last to arrive: reset the count, then release the others (their writes before
          * arriving are visible to it through the count, its own and theirs to all through gen) */
         atomic_store_explicit(&b->arrived, 0, memory_order_relaxed);
-        atomic_store_explicit(&b->gen, g + 1, memory_order_release);
+        atomic_store_explicit(&b->gen, g + 1, memory_order_seq_cst);
+        if (atomic_load_explicit(&b->sleepers, memory_order_seq_cst)) futex_wake_all(&b->gen);
         return;
     }
     for (int spins = 0; atomic_load_explicit(&b->gen, memory_order_acquire) == g; spins++) {
-        if (spins < b->spins)
+        if (spins < b->spins) {
             cpu_relax();
-        else
+        } else if (spins < b->spins + GP__YIELDS) {
             sched_yield();
+        } else {
+            atomic_fetch_add_explicit(&b->sleepers, 1, memory_order_seq_cst);
+            futex_wait(&b->gen, g); /* returns at once if gen has moved on */
+            atomic_fetch_sub_explicit(&b->sleepers, 1, memory_order_relaxed);
+        }
     }
 }
