@@ -190,30 +190,34 @@ GP_TEST(thread_times)
 
 /* The team barrier holds everyone until the last arrives, also when the waiters went to sleep
  * (after ~1 ms, team.c), and sleeping waiters cost no CPU: each round one thread arrives 5 ms
- * late; spinning through that would cost the other ~100 ms of CPU time in all. */
+ * late; spinning through that would cost the other ~100 ms of CPU time in all. The team's own
+ * threads' CPU time is counted (OpenMP's idle workers of earlier, larger teams may still spin). */
 #define LATE_ROUNDS 20
 struct late {
     _Atomic int arrived[LATE_ROUNDS];
     _Atomic int wrong;
+    double cpu[64]; /* CPU seconds of each team thread */
 };
+
+static double thread_cpu_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 static void late_fn(struct gp_dem *sim, struct gp__thread *th, void *arg)
 {
     struct late *lt = arg;
     const int me = (int)(th - sim->th), T = omp_get_num_threads();
+    const double c0 = thread_cpu_seconds();
     for (int r = 0; r < LATE_ROUNDS; r++) {
         if (r % T == me) usleep(5000);
         atomic_fetch_add(&lt->arrived[r], 1);
         gp__team_barrier(sim);
         if (atomic_load(&lt->arrived[r]) != T) atomic_fetch_add(&lt->wrong, 1);
     }
-}
-
-static double cpu_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    lt->cpu[me] = thread_cpu_seconds() - c0;
 }
 
 GP_TEST(barrier_waiters_sleep)
@@ -224,16 +228,17 @@ GP_TEST(barrier_waiters_sleep)
     struct gp_dem *sim = gp_dem_create(&p, NULL);
     GP_ASSERT(sim != NULL);
     if (!sim) return;
-    struct late lt = {{0}, 0};
-    const double c0 = cpu_seconds(), w0 = omp_get_wtime();
+    struct late lt = {{0}, 0, {0}};
+    const double w0 = omp_get_wtime();
     gp__team_run(sim, late_fn, &lt);
-    const double cpu = cpu_seconds() - c0, wall = omp_get_wtime() - w0;
+    const double wall = omp_get_wtime() - w0, cpu = lt.cpu[0] + lt.cpu[1];
+    const unsigned sleepers = atomic_load(&sim->bar.sleepers);
+    gp_dem_destroy(sim);
     printf("barrier with a late thread: %.3f s wall, %.3f s CPU for 20 waits of 5 ms\n", wall, cpu);
     GP_ASSERT_EQ_INT(atomic_load(&lt.wrong), 0);
-    GP_ASSERT_EQ_INT((int)atomic_load(&sim->bar.sleepers), 0);
+    GP_ASSERT_EQ_INT((int)sleepers, 0);
     GP_ASSERT(wall >= LATE_ROUNDS * 0.005);
     if (omp_get_num_procs() >= 2) GP_ASSERT(cpu < 0.6 * LATE_ROUNDS * 0.005);
-    gp_dem_destroy(sim);
 }
 
 GP_TEST_MAIN(threads_match_euler, threads_match_verlet, thread_times, barrier_waiters_sleep)
