@@ -66,6 +66,17 @@ long long st_sql_int(const char *dir, const char *sql)
     return v;
 }
 
+int st_sql_exec(const char *dir, const char *sql)
+{
+    char path[1024];
+    snprintf(path, sizeof path, "%s/store.db", dir);
+    sqlite3 *db = NULL;
+    int rc = sqlite3_open(path, &db);
+    if (rc == SQLITE_OK) rc = sqlite3_exec(db, sql, NULL, NULL, NULL);
+    sqlite3_close(db);
+    return rc;
+}
+
 int st_put_text(struct gp_store *s, const char *name, const char *text, char hex[65])
 {
     char path[1024];

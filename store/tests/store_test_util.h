@@ -18,6 +18,9 @@ int st_write(const char *path, const void *data, size_t len);
 double st_now(void);
 /* One integer from SQL on a plain read-only sqlite3 connection to dir/store.db (-1 on error). */
 long long st_sql_int(const char *dir, const char *sql);
+/* Run SQL on a plain read-write sqlite3 connection to dir/store.db, creating the file if there is
+ * none; the SQLite result code. */
+int st_sql_exec(const char *dir, const char *sql);
 /* Put `text` as an object through tmp/; hex receives its name. 0 on success. */
 int st_put_text(struct gp_store *s, const char *name, const char *text, char hex[65]);
 /* Append, aborting the test program with a message on failure. */

@@ -97,10 +97,7 @@ GP_TEST(interrupted_creation_is_recovered)
      * a reader says what to do, a writer creates the schema in it */
     snprintf(p, sizeof p, "%s/store.db", dir);
     GP_ASSERT_EQ_INT(unlink(p), 0);
-    sqlite3 *db = NULL;
-    GP_ASSERT_EQ_INT(sqlite3_open(p, &db), SQLITE_OK);
-    GP_ASSERT_EQ_INT(sqlite3_exec(db, "PRAGMA journal_mode=WAL", NULL, NULL, NULL), SQLITE_OK);
-    sqlite3_close(db);
+    GP_ASSERT_EQ_INT(st_sql_exec(dir, "PRAGMA journal_mode=WAL"), SQLITE_OK);
     GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_READ_ONLY, &s, &err), GP_ESTORE);
     GP_ASSERT_CONTAINS(err.msg, "never initialized");
     GP_ASSERT_CONTAINS(err.msg, "granpipe run");
@@ -118,12 +115,7 @@ GP_TEST(newer_schema_is_refused)
     struct gp_store_err err = {{0}};
     GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_WRITE, &s, &err), GP_OK);
     gp_store_close(s);
-    char p[700];
-    snprintf(p, sizeof p, "%s/store.db", dir);
-    sqlite3 *db = NULL;
-    GP_ASSERT_EQ_INT(sqlite3_open(p, &db), SQLITE_OK);
-    GP_ASSERT_EQ_INT(sqlite3_exec(db, "PRAGMA user_version = 99", NULL, NULL, NULL), SQLITE_OK);
-    sqlite3_close(db);
+    GP_ASSERT_EQ_INT(st_sql_exec(dir, "PRAGMA user_version = 99"), SQLITE_OK);
     GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_WRITE, &s, &err), GP_ESTORE);
     GP_ASSERT_CONTAINS(err.msg, "newer");
     GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_READ_ONLY, &s, &err), GP_ESTORE);
