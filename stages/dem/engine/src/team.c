@@ -9,13 +9,13 @@
  * generation-counting barrier on C11 atomics: waiters spin on the generation with a pause, and
  * yield the CPU after a while (at once if the team has more threads than the process has CPUs)
  * so that a team with more threads than free cores still advances. A waiter still waiting after
- * ~1 ms sleeps on the generation (a futex on Linux), woken by the last to arrive, which makes
- * the system call only when someone sleeps. Such waits are the host's doing: on the benchmark
- * VM, while both vCPUs are busy, the host at times stops one of them for 100 ms (up to 15 times
- * in 10 s; never with one busy, nor with the other busy 90 % of the time), and a partner that
- * spins through those stops brings the next one on sooner: asleep, the two-thread rate of the
- * 3158 drum in such a spell was 30.15e6 (median of 16 interleaved rounds, 27.7-30.5) against
- * 27.77e6 (24.4-30.9) spinning.
+ * ~1 ms of yields that ran nothing else sleeps on the generation (a futex on Linux), woken by the
+ * last to arrive, which makes the system call only when someone sleeps. Such waits are the host's
+ * doing: on the benchmark VM, while both vCPUs are busy, the host at times stops one of them for
+ * 100 ms (up to 15 times in 10 s; never with one busy, nor with the other busy 90 % of the time),
+ * and a partner that spins through those stops brings the next one on sooner: asleep, the
+ * two-thread rate of the 3158 drum in such a spell was 30.15e6 (median of 16 interleaved
+ * rounds, 27.7-30.5) against 27.77e6 (24.4-30.9) spinning.
  */
 #include "dem_int.h"
 
@@ -29,8 +29,15 @@
 /* Pauses before a waiter starts yielding its CPU: ~20 us (a pause takes ~20 ns and a yield
  * 1.2 us on the benchmark VM; the threads' arrivals at a barrier differ by a few us). */
 #define GP__SPINS 1024
-/* Yields before a waiter goes to sleep (~1 ms more). */
-#define GP__YIELDS 800
+/* Idle yields before a waiter goes to sleep (~1 ms more): a yield is idle if it came back within
+ * GP__IDLE_YIELD seconds, so no other thread ran on the CPU meanwhile. A waiter whose yields run
+ * other threads (more threads than cores) keeps yielding instead: two 2-thread runs of 10,000
+ * steps on 2 vCPUs at once took 2.80 s (mean of 7 interleaved rounds) when waiters went to sleep
+ * after any 800 yields, 2.70 s with this rule (5 rounds) and 2.62 s without sleeping (7); in a
+ * spell of host stops the rule keeps the gain (medians of 12 rounds, two threads on the 3158 drum:
+ * 30.78e6 against 30.96e6 sleeping after any 800 yields and 29.48e6 never sleeping). */
+#define GP__YIELDS     800
+#define GP__IDLE_YIELD 10e-6
 
 void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
                   void *arg)
@@ -91,11 +98,16 @@ void gp__team_barrier(struct gp_dem *sim)
         if (atomic_load_explicit(&b->sleepers, memory_order_seq_cst)) futex_wake_all(&b->gen);
         return;
     }
-    for (int spins = 0; atomic_load_explicit(&b->gen, memory_order_acquire) == g; spins++) {
+    /* idle: yields that came straight back (no other thread wanted this CPU) */
+    int spins = 0, idle = 0;
+    while (atomic_load_explicit(&b->gen, memory_order_acquire) == g) {
         if (spins < b->spins) {
             cpu_relax();
-        } else if (spins < b->spins + GP__YIELDS) {
+            spins++;
+        } else if (idle < GP__YIELDS) {
+            const double t0 = omp_get_wtime();
             sched_yield();
+            idle += omp_get_wtime() - t0 < GP__IDLE_YIELD;
         } else {
             atomic_fetch_add_explicit(&b->sleepers, 1, memory_order_seq_cst);
             futex_wait(&b->gen, g); /* returns at once if gen has moved on */
