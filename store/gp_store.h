@@ -40,7 +40,7 @@
 extern "C" {
 #endif
 
-#define GP_STORE_SCHEMA_VERSION 3
+#define GP_STORE_SCHEMA_VERSION 4
 #define GP_STORE_DEFAULT_DIR    ".granpipe"
 
 struct gp_store;
@@ -189,6 +189,11 @@ struct gp_store_task_rec {
     struct gp_store_artifact *artifacts; /* ordered by port */
 };
 
+/* Whether `label` is recorded as naming task `key` (the `labels` view): *known gets 1 or 0.
+ * One indexed probe. Errors: GP_ESTORE (database). Same thread-safety as the handle. */
+enum gp_status gp_store_label_known(struct gp_store *s, const char *key, const char *label,
+                                    int *known, struct gp_store_err *err);
+
 /* Look up one key. GP_OK with rec->status GP_STORE_TASK_UNKNOWN if the key is not known.
  * Two indexed queries: fine for single lookups; use gp_store_cache_load() for a whole plan. */
 enum gp_status gp_store_task_lookup(struct gp_store *s, const char *key,
@@ -290,6 +295,8 @@ enum gp_store_problem_kind {
     GP_STORE_PROBLEM_HASH,          /* ... does not hash to its name */
     GP_STORE_PROBLEM_UNREADABLE,    /* ... cannot be read */
     GP_STORE_PROBLEM_ORPHAN,        /* an object no artifact refers to (harmless; not counted) */
+    GP_STORE_PROBLEM_DUPLICATE,     /* a key that succeeded twice in one run: one key is one
+                                       task, so one of the results was computed twice */
 };
 struct gp_store_problem {
     enum gp_store_problem_kind kind;

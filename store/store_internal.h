@@ -23,6 +23,7 @@ enum gp_stmt_id {
     GP_ST_INS_SWEEP,
     GP_ST_DEL_INPUTS,
     GP_ST_INS_INPUT,
+    GP_ST_INS_LABEL,
     GP_ST_TASK_STARTED,
     GP_ST_TASK_SUCCEEDED,
     GP_ST_DEL_ARTIFACTS,
@@ -37,6 +38,7 @@ enum gp_stmt_id {
     GP_ST_COLLECTED,
     GP_ST_LOOKUP_TASK,
     GP_ST_LOOKUP_ARTIFACTS,
+    GP_ST_LOOKUP_LABEL,
     GP_ST_COUNT
 };
 

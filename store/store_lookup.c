@@ -39,6 +39,22 @@ static void read_artifact(sqlite3_stmt *q, int col, struct gp_store_artifact *a)
     a->collected = sqlite3_column_int(q, col + 4);
 }
 
+enum gp_status gp_store_label_known(struct gp_store *s, const char *key, const char *label,
+                                    int *known, struct gp_store_err *err)
+{
+    sqlite3_stmt *q = gp_store_stmt_(
+        s, GP_ST_LOOKUP_LABEL, "SELECT 1 FROM p_labels WHERE label = ?1 AND task_key = ?2", err);
+    if (!q) return GP_ESTORE;
+    sqlite3_bind_text(q, 1, label, -1, SQLITE_STATIC);
+    sqlite3_bind_text(q, 2, key, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(q);
+    sqlite3_reset(q);
+    if (rc != SQLITE_ROW && rc != SQLITE_DONE)
+        return gp_store_dbfail_(s, err, rc, "looking up a label");
+    *known = rc == SQLITE_ROW;
+    return GP_OK;
+}
+
 enum gp_status gp_store_task_lookup(struct gp_store *s, const char *key,
                                     struct gp_store_task_rec *rec, struct gp_store_err *err)
 {

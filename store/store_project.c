@@ -129,6 +129,16 @@ static enum gp_status param(struct ev *e, const char *name, json_t *spec)
     return run(e, st, "updating p_params");
 }
 
+/* One label that names the task (idempotent; NULL is ignored). */
+static enum gp_status label(struct ev *e, const char *text)
+{
+    if (!text) return GP_OK;
+    STMT(e, GP_ST_INS_LABEL, "INSERT OR IGNORE INTO p_labels(label, task_key) VALUES(?1, ?2)");
+    bind_text(st, 1, text);
+    bind_text(st, 2, e->key);
+    return run(e, st, "updating p_labels");
+}
+
 static enum gp_status task_planned(struct ev *e)
 {
     enum gp_status r;
@@ -176,6 +186,13 @@ static enum gp_status task_planned(struct ev *e)
             gp_store_bind_json_(st, 3, v);
             if ((r = run(e, st, "updating p_sweep")) != GP_OK) return r;
         }
+    }
+    if ((r = label(e, jstr(e->p, "label"))) != GP_OK) return r;
+    size_t li;
+    json_t *l;
+    json_array_foreach(json_object_get(e->p, "labels"), li, l)
+    {
+        if ((r = label(e, json_string_value(l))) != GP_OK) return r;
     }
     json_t *inputs = json_object_get(e->p, "inputs");
     if (json_is_object(inputs)) {

@@ -118,7 +118,7 @@
 
 const char *const gp_store_projection_tables_[] = {
     "p_runs",      "p_tasks",   "p_task_inputs", "p_params", "p_sweep",
-    "p_artifacts", "p_metrics", "p_run_tasks",   NULL,
+    "p_artifacts", "p_metrics", "p_run_tasks",   "p_labels", NULL,
 };
 
 /* v2: a run's cache hits (tasks_cached events, one per up to 4096 keys) are no longer copied
@@ -143,6 +143,18 @@ const char *const gp_store_projection_tables_[] = {
     "DROP INDEX p_tasks_status;\n"                                                                 \
     "CREATE INDEX p_tasks_status ON p_tasks(status, task_key);\n"
 
+/* v4: every label that names a task (p_labels, the `labels` view). Two points of a plan with
+ * equal pre-images are one task; the node labels of both resolve to it. Projections are
+ * replayed so the labels of tasks planned before are indexed. */
+#define GP_SCHEMA_V4                                                                               \
+    "CREATE TABLE p_labels(\n"                                                                     \
+    "  label TEXT NOT NULL, task_key TEXT NOT NULL,\n"                                             \
+    "  PRIMARY KEY(label, task_key)) WITHOUT ROWID;\n"                                             \
+    "CREATE INDEX p_labels_task ON p_labels(task_key);\n"                                          \
+    "CREATE VIEW labels AS SELECT\n"                                                               \
+    "  l.label, l.task_key AS key, t.stage, t.node, t.status\n"                                    \
+    "FROM p_labels l LEFT JOIN p_tasks t ON t.task_key = l.task_key;\n"
+
 struct gp_migration {
     int to_version;
     const char *sql;
@@ -153,6 +165,7 @@ static const struct gp_migration migrations[] = {
     {1, GP_SCHEMA_EVENTS GP_SCHEMA_PROJECTIONS GP_SCHEMA_VIEWS, 0},
     {2, GP_SCHEMA_V2, 1},
     {3, GP_SCHEMA_V3, 0},
+    {4, GP_SCHEMA_V4, 1},
 };
 #define GP_N_MIGRATIONS ((int)(sizeof migrations / sizeof migrations[0]))
 

@@ -1,6 +1,7 @@
 /*
- * store_verify.c: `granpipe verify`: the database's integrity check, and every object a reusable
- * task depends on re-hashed (or size-checked); orphan objects are listed as harmless.
+ * store_verify.c: `granpipe verify`: the database's integrity check, every object a reusable
+ * task depends on re-hashed (or size-checked), keys that succeeded twice in one run; orphan
+ * objects are listed as harmless.
  */
 #include "store_internal.h"
 
@@ -96,6 +97,31 @@ static enum gp_status objects(struct gp_store *s, unsigned flags, struct verify 
     return GP_OK;
 }
 
+/* A key with two task_succeeded events in one run was computed twice at once (a second success
+ * in a later run is a recomputation, --verify-cache or a repair, and is fine). */
+static enum gp_status duplicates(struct gp_store *s, struct verify *v, struct gp_store_err *err)
+{
+    sqlite3_stmt *q = NULL;
+    int rc = sqlite3_prepare_v2(s->db,
+                                "SELECT task_key, run_id, count(*) FROM events "
+                                "WHERE kind = 'task_succeeded' AND task_key IS NOT NULL "
+                                "GROUP BY task_key, run_id HAVING count(*) > 1 ORDER BY task_key",
+                                -1, &q, NULL);
+    while (rc == SQLITE_OK && (rc = sqlite3_step(q)) == SQLITE_ROW) {
+        const char *key = (const char *)sqlite3_column_text(q, 0);
+        const char *run = (const char *)sqlite3_column_text(q, 1);
+        char msg[512];
+        snprintf(msg, sizeof msg,
+                 "task %.64s succeeded %d times in run %.64s: its result was computed more than "
+                 "once at a time; the recorded result is the last",
+                 key, sqlite3_column_int(q, 2), run ? run : "(none)");
+        report(v, GP_STORE_PROBLEM_DUPLICATE, key, NULL, msg);
+    }
+    sqlite3_finalize(q);
+    if (rc != SQLITE_DONE) return gp_store_dbfail_(s, err, rc, "checking for duplicated results");
+    return GP_OK;
+}
+
 static void orphans(struct gp_store *s, struct verify *v, char **refs, size_t n_refs)
 {
     char path[4200];
@@ -133,6 +159,7 @@ enum gp_status gp_store_verify(struct gp_store *s, unsigned flags, gp_store_prob
     if (n_problems) *n_problems = 0;
     enum gp_status st = integrity(s, &v, err);
     if (st == GP_OK) st = objects(s, flags, &v, &refs, &n_refs, err);
+    if (st == GP_OK) st = duplicates(s, &v, err);
     if (st == GP_OK) orphans(s, &v, refs, n_refs);
     for (size_t i = 0; i < n_refs; i++) free(refs[i]);
     free(refs);

@@ -110,7 +110,7 @@ int gp_cli_resolve_task(struct gp_store *s, const char *arg, char out[65])
     }
     if (rc == GP_OK && r.n == 0 && !strchr(arg, '\'')) {
         snprintf(sql, sizeof sql,
-                 "SELECT key FROM tasks WHERE label = '%s' "
+                 "SELECT key FROM tasks WHERE key IN (SELECT key FROM labels WHERE label = '%s') "
                  "ORDER BY status = 'succeeded' DESC, last_seq DESC LIMIT 2", /* its best try */
                  arg);
         rc = gp_store_query_rows(s, sql, NULL, resolve_row, &r, &err);

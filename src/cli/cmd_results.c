@@ -1,7 +1,8 @@
 /*
  * cmd_results.c: `granpipe results FILE`: one row per sweep point of a pipeline, with the sweep
  * variables and every metric of every task at that point (columns "node.metric"). A task that
- * varies over fewer variables (a fan-in, a stage that runs once) fills every point it covers.
+ * varies over fewer variables (a fan-in, a stage that runs once) fills every point it covers; a
+ * task that several nodes name (equal parameters) fills the columns of each.
  */
 #include "cli.h"
 
@@ -12,16 +13,14 @@
 
 struct metric_cell {
     size_t task; /* plan task index */
-    size_t column;
+    size_t seq;  /* the order the store gave it in */
+    char *name;  /* the metric */
     char *value;
 };
 
 struct results {
     const struct gp_plan *plan;
-    size_t n_tasks;
-    const char **sorted_keys; /* plan keys sorted, for lookups */
-    size_t *sorted_index;
-    char **columns; /* "node.metric" */
+    char **columns; /* the sweep variables, then "node.metric" */
     size_t n_columns;
     struct metric_cell *cells;
     size_t n_cells, cap_cells;
@@ -45,29 +44,6 @@ static int column_wanted(const char *columns, const char *name)
     return 0;
 }
 
-static struct results *g_sort_ctx;
-
-static int cmp_key_index(const void *a, const void *b)
-{
-    size_t i = *(const size_t *)a, j = *(const size_t *)b;
-    return strcmp(gp_plan_task(g_sort_ctx->plan, i)->key, gp_plan_task(g_sort_ctx->plan, j)->key);
-}
-
-static long find_task(const struct results *r, const char *key)
-{
-    size_t lo = 0, hi = r->n_tasks;
-    while (lo < hi) {
-        size_t mid = (lo + hi) / 2;
-        int c = strcmp(gp_plan_task(r->plan, r->sorted_index[mid])->key, key);
-        if (c == 0) return (long)r->sorted_index[mid];
-        if (c < 0)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return -1;
-}
-
 static size_t column_of(struct results *r, const char *name)
 {
     for (size_t i = 0; i < r->n_columns; i++)
@@ -79,17 +55,22 @@ static size_t column_of(struct results *r, const char *name)
     return r->n_columns++;
 }
 
+/* The column "node.metric", created in first-seen order; (size_t)-1 when --columns leaves it out
+ * or out of memory. */
+static size_t node_column(struct results *r, const char *node, const char *metric)
+{
+    char name[256];
+    snprintf(name, sizeof name, "%s.%s", node, metric);
+    return column_wanted(r->filter, name) ? column_of(r, name) : (size_t)-1;
+}
+
 static int metric_row(void *ctx, const struct gp_store_row *row)
 {
     struct results *r = ctx;
     if (row->n < 3 || !row->text[0] || !row->text[1]) return 0;
-    long t = find_task(r, row->text[0]);
-    if (t < 0) return 0;
-    char name[256];
-    snprintf(name, sizeof name, "%s.%s", gp_plan_task(r->plan, (size_t)t)->node, row->text[1]);
-    if (!column_wanted(r->filter, name)) return 0;
-    size_t col = column_of(r, name);
-    if (col == (size_t)-1) return 1;
+    const struct gp_plan_task *t = gp_plan_find_task(r->plan, row->text[0]);
+    if (!t) return 0;
+    node_column(r, t->node, row->text[1]); /* columns in the order the store recorded them */
     if (r->n_cells == r->cap_cells) {
         size_t cap = r->cap_cells ? 2 * r->cap_cells : 256;
         struct metric_cell *c = realloc(r->cells, cap * sizeof *c);
@@ -97,9 +78,16 @@ static int metric_row(void *ctx, const struct gp_store_row *row)
         r->cells = c;
         r->cap_cells = cap;
     }
-    r->cells[r->n_cells++] =
-        (struct metric_cell){(size_t)t, col, strdup(row->text[2] ? row->text[2] : "")};
+    r->cells[r->n_cells++] = (struct metric_cell){t->index, r->n_cells, strdup(row->text[1]),
+                                                  strdup(row->text[2] ? row->text[2] : "")};
     return 0;
+}
+
+static int cmp_cell_task(const void *a, const void *b)
+{
+    const struct metric_cell *x = a, *y = b;
+    if (x->task != y->task) return (x->task > y->task) - (x->task < y->task);
+    return (x->seq > y->seq) - (x->seq < y->seq);
 }
 
 /* One sweep point: a value text per sweep variable (NULL where the point does not set it). */
@@ -107,16 +95,17 @@ struct point {
     const char **values;
 };
 
-/* The values of the variables in `names` at point p (or at task t), joined with '\x1f'. */
+/* The values of the variables in `names` at row point p (or at plan point pt), joined with
+ * '\x1f'. */
 static char *projection(const struct gp_plan *plan, const struct point *p,
-                        const struct gp_plan_task *t, const char *const *names, size_t n)
+                        const struct gp_plan_point *pt, const char *const *names, size_t n)
 {
     size_t len = 1;
     const char **vals = calloc(n + 1, sizeof *vals);
     if (!vals) return NULL;
     for (size_t i = 0; i < n; i++) {
-        if (t) {
-            const struct gp_sweep_value *sv = gp_plan_task_value(t, names[i]);
+        if (pt) {
+            const struct gp_sweep_value *sv = gp_plan_point_value(pt, names[i]);
             vals[i] = sv ? sv->text : "";
         } else {
             size_t v = 0, nv = gp_plan_sweep_count(plan);
@@ -144,7 +133,7 @@ static int cmp_proj(const void *a, const void *b)
     return c ? c : (x->point > y->point) - (x->point < y->point);
 }
 
-/* Points: the tasks of the node that varies over the most variables (all of them, in a full
+/* Points: those of the node that varies over the most variables (all of them, in a full
  * sweep). A pipeline without a sweep has one empty point. */
 static size_t make_points(const struct gp_plan *plan, struct point **out)
 {
@@ -162,14 +151,90 @@ static size_t make_points(const struct gp_plan *plan, struct point **out)
     for (size_t k = 0; pts && k < n; k++) {
         pts[k].values = calloc(nv + 1, sizeof *pts[k].values);
         if (!pts[k].values || !best_vars) continue;
-        const struct gp_plan_task *t = gp_plan_task(plan, node->tasks[k]);
         for (size_t v = 0; v < nv; v++) {
-            const struct gp_sweep_value *sv = gp_plan_task_value(t, gp_plan_sweep_name(plan, v));
+            const struct gp_sweep_value *sv =
+                gp_plan_point_value(&node->points[k], gp_plan_sweep_name(plan, v));
             pts[k].values[v] = sv ? sv->text : NULL;
         }
     }
     *out = pts;
     return pts ? n : 0;
+}
+
+/* The cells of task ti: a run of the cells sorted by task. */
+static const struct metric_cell *task_cells(const struct results *r, size_t ti, size_t *n)
+{
+    size_t lo = 0, hi = r->n_cells;
+    while (lo < hi) {
+        size_t mid = (lo + hi) / 2;
+        if (r->cells[mid].task < ti)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    size_t end = lo;
+    while (end < r->n_cells && r->cells[end].task == ti) end++;
+    *n = end - lo;
+    return &r->cells[lo];
+}
+
+/* The matrix of cells, row point x column: the sweep values, then per node and point every
+ * metric of the task the point names, in each row whose values the point's agree with. */
+static const char **fill_matrix(struct results *r, const struct point *pts, size_t n_pts)
+{
+    const struct gp_plan *plan = r->plan;
+    size_t nv = gp_plan_sweep_count(plan), n_nodes = gp_plan_node_count(plan);
+    qsort(r->cells, r->n_cells, sizeof *r->cells, cmp_cell_task);
+    for (size_t nd = 0; nd < n_nodes; nd++) { /* columns first: the matrix needs their number */
+        const struct gp_plan_node *node = gp_plan_node(plan, nd);
+        for (size_t k = 0, n; k < node->n_tasks; k++) {
+            const struct metric_cell *c = task_cells(r, node->tasks[k], &n);
+            for (size_t i = 0; i < n; i++) node_column(r, node->name, c[i].name);
+        }
+    }
+    const char **m = calloc(n_pts * r->n_columns + 1, sizeof *m);
+    struct proj_entry *idx = calloc(n_pts + 1, sizeof *idx);
+    if (!m || !idx) {
+        free(idx);
+        free(m);
+        return NULL;
+    }
+    for (size_t p = 0; p < n_pts; p++)
+        for (size_t v = 0; v < nv; v++) m[p * r->n_columns + v] = pts[p].values[v];
+    /* Per node: the row points sorted by their projection on the node's variables; each point
+     * of the node then fills the run of rows whose projection equals its values. */
+    for (size_t nd = 0; nd < n_nodes; nd++) {
+        const struct gp_plan_node *node = gp_plan_node(plan, nd);
+        for (size_t p = 0; p < n_pts; p++) {
+            idx[p].text = projection(plan, &pts[p], NULL, node->vars, node->n_vars);
+            idx[p].point = p;
+        }
+        qsort(idx, n_pts, sizeof *idx, cmp_proj);
+        for (size_t k = 0, n; k < node->n_tasks; k++) {
+            const struct metric_cell *c = task_cells(r, node->tasks[k], &n);
+            if (!n) continue;
+            char *key = projection(plan, NULL, &node->points[k], node->vars, node->n_vars);
+            size_t lo = 0, hi = n_pts;
+            while (key && lo < hi) {
+                size_t mid = (lo + hi) / 2;
+                if (strcmp(idx[mid].text ? idx[mid].text : "", key) < 0)
+                    lo = mid + 1;
+                else
+                    hi = mid;
+            }
+            for (size_t i = 0; key && i < n; i++) {
+                size_t col = node_column(r, node->name, c[i].name);
+                for (size_t q = lo;
+                     col != (size_t)-1 && q < n_pts && idx[q].text && !strcmp(idx[q].text, key);
+                     q++)
+                    m[idx[q].point * r->n_columns + col] = c[i].value;
+            }
+            free(key);
+        }
+        for (size_t p = 0; p < n_pts; p++) free(idx[p].text);
+    }
+    free(idx);
+    return m;
 }
 
 static void print_csv_field(const char *s)
@@ -210,6 +275,73 @@ static const char *shown(const char *x, char *buf, size_t size)
     if (end == x || *end) return x;
     snprintf(buf, size, "%.6g", v);
     return buf;
+}
+
+static void print_csv(const struct results *r, const char **m, size_t n_pts)
+{
+    for (size_t col = 0; col < r->n_columns; col++) {
+        if (col) putchar(',');
+        print_csv_field(r->columns[col]);
+    }
+    printf("\n");
+    for (size_t p = 0; p < n_pts; p++) {
+        for (size_t col = 0; col < r->n_columns; col++) {
+            if (col) putchar(',');
+            print_csv_field(m[p * r->n_columns + col] ? m[p * r->n_columns + col] : "");
+        }
+        printf("\n");
+    }
+}
+
+static void print_json(const struct results *r, const char **m, size_t n_pts)
+{
+    printf("[");
+    for (size_t p = 0; p < n_pts; p++) {
+        printf("%s\n {", p ? "," : "");
+        int first = 1;
+        for (size_t col = 0; col < r->n_columns; col++) {
+            const char *x = m[p * r->n_columns + col];
+            if (!x) continue;
+            printf("%s", first ? "" : ", ");
+            first = 0;
+            print_json_string(r->columns[col]);
+            char *end;
+            strtod(x, &end);
+            printf(": ");
+            if (*x && !*end)
+                fputs(x, stdout);
+            else
+                print_json_string(x);
+        }
+        printf("}");
+    }
+    printf("\n]\n");
+}
+
+static void print_table(const struct results *r, const char **m, size_t n_pts)
+{
+    size_t *w = calloc(r->n_columns + 1, sizeof *w);
+    if (!w) return;
+    for (size_t col = 0; col < r->n_columns; col++) {
+        w[col] = strlen(r->columns[col]);
+        for (size_t p = 0; p < n_pts; p++) {
+            char buf[48];
+            const char *x = shown(m[p * r->n_columns + col], buf, sizeof buf);
+            if (strlen(x) > w[col]) w[col] = strlen(x);
+        }
+    }
+    for (size_t col = 0; col < r->n_columns; col++)
+        printf("%s%-*s", col ? "  " : "", (int)w[col], r->columns[col]);
+    printf("\n");
+    for (size_t p = 0; p < n_pts; p++) {
+        for (size_t col = 0; col < r->n_columns; col++) {
+            char buf[48];
+            printf("%s%*s", col ? "  " : "", (int)w[col],
+                   shown(m[p * r->n_columns + col], buf, sizeof buf));
+        }
+        printf("\n");
+    }
+    free(w);
 }
 
 static const char results_text[] =
@@ -256,12 +388,6 @@ int cmd_results(int argc, char **argv)
     if (!s) goto out;
     r.plan = plan;
     r.filter = columns;
-    r.n_tasks = gp_plan_task_count(plan);
-    r.sorted_index = calloc(r.n_tasks + 1, sizeof *r.sorted_index);
-    if (!r.sorted_index) goto out;
-    for (size_t i = 0; i < r.n_tasks; i++) r.sorted_index[i] = i;
-    g_sort_ctx = &r;
-    qsort(r.sorted_index, r.n_tasks, sizeof *r.sorted_index, cmp_key_index);
     nv = gp_plan_sweep_count(plan);
     for (size_t v = 0; v < nv; v++) column_of(&r, gp_plan_sweep_name(plan, v));
     struct gp_store_err err = {{0}};
@@ -274,106 +400,24 @@ int cmd_results(int argc, char **argv)
         goto out;
     }
     n_pts = make_points(plan, &pts);
-    /* the matrix of cells, point x column */
-    const char **m = calloc(n_pts * r.n_columns + 1, sizeof *m);
+    const char **m = fill_matrix(&r, pts, n_pts);
     if (!m) goto out;
-    for (size_t p = 0; p < n_pts; p++)
-        for (size_t v = 0; v < nv; v++) m[p * r.n_columns + v] = pts[p].values[v];
-    /* Per node: the points sorted by their projection on the node's variables; each metric
-     * cell then fills the run of points whose projection equals its task's values. */
-    struct proj_entry *idx = calloc(n_pts + 1, sizeof *idx);
-    for (size_t nd = 0; idx && nd < gp_plan_node_count(plan); nd++) {
-        const struct gp_plan_node *node = gp_plan_node(plan, nd);
-        for (size_t p = 0; p < n_pts; p++) {
-            idx[p].text = projection(plan, &pts[p], NULL, node->vars, node->n_vars);
-            idx[p].point = p;
-        }
-        qsort(idx, n_pts, sizeof *idx, cmp_proj);
-        for (size_t k = 0; k < r.n_cells; k++) {
-            const struct gp_plan_task *t = gp_plan_task(plan, r.cells[k].task);
-            if (t->node_index != nd) continue;
-            char *key = projection(plan, NULL, t, node->vars, node->n_vars);
-            size_t lo = 0, hi = n_pts;
-            while (key && lo < hi) {
-                size_t mid = (lo + hi) / 2;
-                if (strcmp(idx[mid].text ? idx[mid].text : "", key) < 0)
-                    lo = mid + 1;
-                else
-                    hi = mid;
-            }
-            for (size_t q = lo; key && q < n_pts && idx[q].text && !strcmp(idx[q].text, key); q++)
-                m[idx[q].point * r.n_columns + r.cells[k].column] = r.cells[k].value;
-            free(key);
-        }
-        for (size_t p = 0; p < n_pts; p++) free(idx[p].text);
-    }
-    free(idx);
-    if (fmt == 1) {
-        for (size_t col = 0; col < r.n_columns; col++) {
-            if (col) putchar(',');
-            print_csv_field(r.columns[col]);
-        }
-        printf("\n");
-        for (size_t p = 0; p < n_pts; p++) {
-            for (size_t col = 0; col < r.n_columns; col++) {
-                if (col) putchar(',');
-                print_csv_field(m[p * r.n_columns + col] ? m[p * r.n_columns + col] : "");
-            }
-            printf("\n");
-        }
-    } else if (fmt == 2) {
-        printf("[");
-        for (size_t p = 0; p < n_pts; p++) {
-            printf("%s\n {", p ? "," : "");
-            int first = 1;
-            for (size_t col = 0; col < r.n_columns; col++) {
-                const char *x = m[p * r.n_columns + col];
-                if (!x) continue;
-                printf("%s", first ? "" : ", ");
-                first = 0;
-                print_json_string(r.columns[col]);
-                char *end;
-                strtod(x, &end);
-                printf(": ");
-                if (*x && !*end)
-                    fputs(x, stdout);
-                else
-                    print_json_string(x);
-            }
-            printf("}");
-        }
-        printf("\n]\n");
-    } else {
-        size_t *w = calloc(r.n_columns + 1, sizeof *w);
-        for (size_t col = 0; w && col < r.n_columns; col++) {
-            w[col] = strlen(r.columns[col]);
-            for (size_t p = 0; p < n_pts; p++) {
-                char buf[48];
-                const char *x = shown(m[p * r.n_columns + col], buf, sizeof buf);
-                if (strlen(x) > w[col]) w[col] = strlen(x);
-            }
-        }
-        for (size_t col = 0; w && col < r.n_columns; col++)
-            printf("%s%-*s", col ? "  " : "", (int)w[col], r.columns[col]);
-        printf("\n");
-        for (size_t p = 0; w && p < n_pts; p++) {
-            for (size_t col = 0; col < r.n_columns; col++) {
-                char buf[48];
-                printf("%s%*s", col ? "  " : "", (int)w[col],
-                       shown(m[p * r.n_columns + col], buf, sizeof buf));
-            }
-            printf("\n");
-        }
-        free(w);
-    }
+    if (fmt == 1)
+        print_csv(&r, m, n_pts);
+    else if (fmt == 2)
+        print_json(&r, m, n_pts);
+    else
+        print_table(&r, m, n_pts);
     free(m);
     rc = 0;
 out:
     for (size_t i = 0; i < r.n_columns; i++) free(r.columns[i]);
     free(r.columns);
-    for (size_t i = 0; i < r.n_cells; i++) free(r.cells[i].value);
+    for (size_t i = 0; i < r.n_cells; i++) {
+        free(r.cells[i].name);
+        free(r.cells[i].value);
+    }
     free(r.cells);
-    free(r.sorted_index);
     for (size_t p = 0; p < n_pts; p++) free(pts[p].values);
     free(pts);
     gp_store_close(s);

@@ -247,6 +247,16 @@ static void explain_new(struct gp_store *s, const struct gp_plan_task *t)
     free(pre);
 }
 
+/* The other points that name t (equal parameters: one task, run once), at most five. */
+static void print_shared_labels(const struct gp_plan_task *t)
+{
+    if (t->n_labels < 2) return;
+    printf("      also named");
+    for (size_t k = 1; k < t->n_labels && k <= 5; k++)
+        printf("%s %s", k > 1 ? "," : "", t->labels[k]);
+    printf("%s (equal parameters: one task, run once)\n", t->n_labels > 6 ? ", ..." : "");
+}
+
 int cmd_plan(int argc, char **argv)
 {
     struct run_args a = {0};
@@ -280,10 +290,14 @@ int cmd_plan(int argc, char **argv)
         if (!have_store) why[i] = GP_EXEC_NEW;
         if (why[i] == GP_EXEC_CACHED) {
             n_cached++;
-            if (verbose) printf("  cached  %-40s %.12s\n", t->label, t->key);
+            if (verbose) {
+                printf("  cached  %-40s %.12s\n", t->label, t->key);
+                print_shared_labels(t);
+            }
             continue;
         }
         printf("  run     %-40s %.12s  %s\n", t->label, t->key, gp_exec_reason_text(why[i]));
+        print_shared_labels(t);
         if (why[i] == GP_EXEC_NEW && have_store && explained++ < 20) explain_new(store, t);
     }
     printf("%zu to run, %zu cached%s\n", n - n_cached, n_cached,

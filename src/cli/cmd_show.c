@@ -70,6 +70,8 @@ int cmd_show(int argc, char **argv)
                 "first_seen, finished_at, host, coalesce(error, '') AS error FROM tasks "
                 "WHERE key = '%s'",
                 key) ||
+        section(s, "labels (every node point that names this task)",
+                "SELECT label, node FROM labels WHERE key = '%s' ORDER BY label", key) ||
         section(s, "parameters",
                 "SELECT name, type, value, CASE hashed WHEN 1 THEN 'key' ELSE 'resource' END AS "
                 "role FROM params WHERE key = '%s' ORDER BY name",

@@ -63,9 +63,12 @@ json_t *gp_coord_planned_payload(const struct gp_plan *plan, const struct gp_pla
                                   json_string(gp_plan_task(plan, t->inputs[i].tasks[j])->key));
         json_object_set_new(inputs, t->inputs[i].port, keys);
     }
-    return json_pack("{s:s,s:s,s:s,s:s,s:o,s:o,s:o,s:o,s:s}", "stage", t->desc->name,
+    json_t *labels = json_array();
+    for (size_t i = 0; i < t->n_labels; i++)
+        json_array_append_new(labels, json_string(t->labels[i]));
+    return json_pack("{s:s,s:s,s:s,s:s,s:o,s:o,s:o,s:o,s:o,s:s}", "stage", t->desc->name,
                      "stage_version", t->desc->version, "node", t->node, "label", t->label,
-                     "preimage", json_loads(t->preimage_json, 0, NULL), "params",
+                     "labels", labels, "preimage", json_loads(t->preimage_json, 0, NULL), "params",
                      json_loads(t->params_json, 0, NULL), "sweep", sweep_json(t), "inputs", inputs,
                      "library", t->library ? t->library : "");
 }
@@ -432,6 +435,23 @@ static void emit_cached(struct gp_coord *c, json_t **keys)
     *keys = NULL;
 }
 
+/* Whether every label of t (it has several when several points name it) is recorded; a label
+ * added to a known task (a new node equal to one that ran) is recorded by planning it again,
+ * which is idempotent. 1, 0, or -1 on a store error (reported). */
+static int labels_recorded(struct gp_coord *c, const struct gp_plan_task *t)
+{
+    for (size_t i = 1; i < t->n_labels; i++) {
+        struct gp_store_err err = {{0}};
+        int known = 0;
+        if (gp_store_label_known(c->store, t->key, t->labels[i], &known, &err) != GP_OK) {
+            gp_progress_note(c->progress, "granpipe: error: %s", err.msg);
+            return -1;
+        }
+        if (!known) return 0;
+    }
+    return 1;
+}
+
 int gp_coord_plan_cache(struct gp_coord *c)
 {
     struct gp_store_cache *cache = NULL;
@@ -447,6 +467,13 @@ int gp_coord_plan_cache(struct gp_coord *c)
     for (size_t i = 0; i < c->n && rc == 0; i++) {
         struct gp_coord_job *j = &c->jobs[i];
         if (j->state != GP_COORD_WAIT) continue; /* adopted */
+        int labelled = j->t->n_labels > 1 ? labels_recorded(c, j->t) : 1;
+        if (labelled < 0) {
+            rc = -1;
+            break;
+        }
+        if (!labelled)
+            gp_coord_emit(c, "task_planned", j->t->key, gp_coord_planned_payload(c->plan, j->t));
         const struct gp_store_cache_entry *e = gp_store_cache_find(cache, j->t->key);
         int usable = e != NULL;
         for (size_t k = 0; usable && k < e->n_artifacts; k++)
@@ -474,7 +501,7 @@ int gp_coord_plan_cache(struct gp_coord *c)
             break;
         }
         j->attempt = rec.attempts;
-        if (rec.status == GP_STORE_TASK_UNKNOWN)
+        if (rec.status == GP_STORE_TASK_UNKNOWN && labelled)
             gp_coord_emit(c, "task_planned", j->t->key, gp_coord_planned_payload(c->plan, j->t));
         gp_store_task_rec_free(&rec);
         gp_progress_add_pending(c->progress, j->t->desc->name);
@@ -644,10 +671,10 @@ const char *gp_coord_input_paths(const struct gp_coord *c, size_t i, char (**pat
         const struct gp_plan_input *in = &t->inputs[p];
         for (size_t k = 0; !problem && k < in->n; k++, a++) {
             const struct gp_coord_job *up = &c->jobs[in->tasks[k]];
-            const struct gp_store_artifact *art = gp_coord_artifact_of(up, in->from_port);
+            const struct gp_store_artifact *art = gp_coord_artifact_of(up, in->from_ports[k]);
             if (!art) {
                 snprintf(msg, sizeof msg, "input '%s': task %s produced no '%s' output", in->port,
-                         up->t->label, in->from_port);
+                         up->t->label, in->from_ports[k]);
                 problem = msg;
                 break;
             }

@@ -20,7 +20,7 @@ int gp_slurm_spec_write(const struct gp_plan *plan, const struct gp_plan_task *t
         const struct gp_plan_input *in = &t->inputs[i];
         json_t *paths = json_array(), *sweeps = json_array();
         for (size_t k = 0; k < in->n; k++, a++) {
-            const struct gp_plan_task *up = gp_plan_task(plan, in->tasks[k]);
+            const struct gp_plan_point *up = in->from[k];
             json_array_append_new(paths, json_string(input_paths[a]));
             json_t *vals = json_array();
             for (size_t s = 0; s < up->n_values; s++)

@@ -140,8 +140,7 @@ static int launch_build(const struct gp_plan *plan, const struct gp_plan_task *t
     for (const struct gp_port_spec *p = d->ports; p->name; p++) n_out += p->dir == GP_PORT_OUT;
     for (size_t i = 0; i < t->n_inputs; i++) {
         n_art += t->inputs[i].n;
-        for (size_t k = 0; k < t->inputs[i].n; k++)
-            n_vals += gp_plan_task(plan, t->inputs[i].tasks[k])->n_values;
+        for (size_t k = 0; k < t->inputs[i].n; k++) n_vals += t->inputs[i].from[k]->n_values;
     }
     if (n_art != n_in) return -1;
     l->paths = calloc(n_out + 1, sizeof *l->paths);
@@ -172,7 +171,7 @@ static int launch_build(const struct gp_plan *plan, const struct gp_plan_task *t
         l->inputs[i].sweep = &l->sweep[a];
         l->inputs[i].n_sweep = &l->n_sweep[a];
         for (size_t k = 0; k < inp->n; k++, a++) {
-            const struct gp_plan_task *up = gp_plan_task(plan, inp->tasks[k]);
+            const struct gp_plan_point *up = inp->from[k];
             l->in_paths[a] = in[a];
             l->sweep[a] = &l->values[v];
             l->n_sweep[a] = up->n_values;

@@ -82,13 +82,27 @@ struct gp_sweep_value {
     json_t *json;     /* the value itself (integer, real, string, bool); borrowed */
 };
 
-/* One connected input port of a task. */
+/* One point of a node's sweep: the task it names and the node's sweep values there. Two points
+ * whose tasks would have the same key (two nodes with the same stage and parameters, a sweep
+ * point equal to a fixed node, range values that round alike) name one task: it is planned, run
+ * and recorded once, and every point that names it shares its outputs. */
+struct gp_plan_point {
+    size_t task;                         /* index into the plan's tasks */
+    const char *node;                    /* the node the point belongs to */
+    const char *label;                   /* "mix[R_rho=2,c_bar=0.1]", or "mix" */
+    size_t n_values;                     /* the node's sweep values at this point, in sweep */
+    const struct gp_sweep_value *values; /* declaration order */
+};
+
+/* One connected input port of a task: every artifact given to it, in order (the entries of a
+ * `needs:` list in the order written, each in sweep order). */
 struct gp_plan_input {
-    const char *port;      /* the task's input port name */
-    const char *from_node; /* upstream node */
-    const char *from_port; /* upstream output port name */
-    size_t n;              /* number of upstream tasks (1 for a plain edge, n for fan-in) */
-    const size_t *tasks;   /* indices into the plan's tasks, in sweep order */
+    const char *port;                        /* the task's input port name */
+    size_t n;                                /* number of entries */
+    const size_t *tasks;                     /* per entry: index into the plan's tasks */
+    const char *const *from_ports;           /* per entry: the upstream output port */
+    const struct gp_plan_point *const *from; /* per entry: the upstream point (its sweep values
+                                                are the ones the stage reads) */
 };
 
 struct gp_plan_task {
@@ -97,14 +111,16 @@ struct gp_plan_task {
     const char *node;                 /* node name ("mix") */
     size_t node_index;                /* index for gp_plan_node() */
     const char *label;                /* "mix[R_rho=2,c_bar=0.1]", or "mix" when no variables */
+    size_t n_labels;                  /* every point's label that names this task: labels[0] is */
+    const char *const *labels;        /* `label`, then the others in plan order */
     const struct gp_stage_desc *desc; /* borrowed from the registry */
     const char *library;              /* absolute path of the stage library */
     const char *params_json;   /* canonical params {name: {type, value, hashed}}; the executors
                                   fill the config struct from it (gp_plugins_cfg_from_json) */
     const char *preimage_json; /* canonical pre-image, what key hashes */
-    size_t n_values;           /* sweep values of this task, in sweep declaration order */
-    const struct gp_sweep_value *values;
-    size_t n_inputs; /* connected input ports, in the stage's port order */
+    size_t n_values;           /* sweep values of this task's first point, in sweep declaration */
+    const struct gp_sweep_value *values; /* order */
+    size_t n_inputs; /* connected input ports, in the stage's port order, one per port */
     const struct gp_plan_input *inputs;
     int threads;    /* resources.threads, else a `threads` resource param, else 1 */
     double timeout; /* resources.timeout in seconds; 0 = none */
@@ -129,8 +145,9 @@ struct gp_plan_node {
     const char *const *vars;
     size_t n_over; /* `over:` axes */
     const char *const *over;
-    size_t n_tasks; /* its tasks, indices into gp_plan_task() */
-    const size_t *tasks;
+    size_t n_tasks;      /* its points: tasks[i] is points[i].task, an index into */
+    const size_t *tasks; /* gp_plan_task(); a task shared with another point appears in */
+    const struct gp_plan_point *points; /* each node that names it */
 };
 
 struct gp_plan; /* opaque */
@@ -198,6 +215,8 @@ const struct gp_plan_node *gp_plan_find_node(const struct gp_plan *plan, const c
 
 /* The sweep value of variable `name` for task t, or NULL when t does not vary over it. */
 const struct gp_sweep_value *gp_plan_task_value(const struct gp_plan_task *t, const char *name);
+/* The sweep value of variable `name` at point pt, or NULL when its node does not vary over it. */
+const struct gp_sweep_value *gp_plan_point_value(const struct gp_plan_point *pt, const char *name);
 
 #ifdef __cplusplus
 }

@@ -96,11 +96,13 @@ struct gp__node {
     int cpus;                                        /* 0: not given */
     int ok;                                          /* node definition is usable */
     /* computed */
-    unsigned char *refs; /* per sweep var: referenced directly in with */
-    unsigned char *vars; /* per sweep var: varies over */
-    size_t *tasks;
-    size_t n_tasks;
-    size_t topo; /* position in topological order */
+    unsigned char *refs;          /* per sweep var: referenced directly in with */
+    unsigned char *vars;          /* per sweep var: varies over */
+    size_t *tasks;                /* per point: the task it names */
+    struct gp_plan_point *points; /* per point */
+    const long **point_idx;       /* per point: value index per sweep variable, -1 unvaried */
+    size_t n_tasks;               /* number of points */
+    size_t topo;                  /* position in topological order */
 };
 
 struct gp__spec {
@@ -160,18 +162,31 @@ char *gp__key(const json_t *preimage, char key[65]);
 #endif
 
 /* ------------------------------------------------------------------ plan */
+struct gp__shared_label {
+    size_t task;
+    const char *label;
+};
+
 struct gp_plan {
     struct gp__arena arena;
     struct gp__spec spec;
     const char *path, *workspace, *name;
     struct gp_plan_task *tasks;
-    long **task_idx; /* per task: value index per sweep variable, -1 when not varied */
     size_t n_tasks, cap_tasks;
+    size_t *key_index;               /* open addressing on the key: task index + 1, 0 empty */
+    size_t key_cap;                  /* a power of two, at least twice n_tasks */
+    struct gp__shared_label *shared; /* points that name a task an earlier point made */
+    size_t n_shared, cap_shared;
     struct gp_plan_node *nodes; /* topological order */
     size_t n_nodes;
     const char **sweep_names;
     size_t max_tasks;
 };
+
+/* The slot of `key` (64 lowercase hex digits) in the plan's key index: the slot holding it, or
+ * the empty one where it would go. Slots hold task index + 1; 0 is empty. The index must have
+ * room (key_cap > 0). */
+size_t *gp__plan_key_slot(const struct gp_plan *p, const char *key);
 
 /* Expand every node into tasks, resolve their parameters, key them. Errors go to diags. */
 void gp__plan_expand(struct gp_plan *p);

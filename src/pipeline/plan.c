@@ -130,7 +130,8 @@ void gp_plan_destroy(struct gp_plan *p)
     if (!p) return;
     json_decref(p->spec.owned);
     free(p->tasks);
-    free(p->task_idx);
+    free(p->key_index);
+    free(p->shared);
     gp__arena_release(&p->arena);
     free(p);
 }
@@ -182,9 +183,10 @@ const struct gp_plan_task *gp_plan_task(const struct gp_plan *p, size_t i)
 
 const struct gp_plan_task *gp_plan_find_task(const struct gp_plan *p, const char *key)
 {
-    for (size_t i = 0; i < p->n_tasks; i++)
-        if (!strcmp(p->tasks[i].key, key)) return &p->tasks[i];
-    return NULL;
+    size_t len = strspn(key, "0123456789abcdef");
+    if (len != 64 || key[len] || !p->key_cap) return NULL;
+    size_t slot = *gp__plan_key_slot(p, key);
+    return slot ? &p->tasks[slot - 1] : NULL;
 }
 
 size_t gp_plan_node_count(const struct gp_plan *p)
@@ -204,9 +206,20 @@ const struct gp_plan_node *gp_plan_find_node(const struct gp_plan *p, const char
     return NULL;
 }
 
+static const struct gp_sweep_value *value_named(const struct gp_sweep_value *v, size_t n,
+                                                const char *name)
+{
+    for (size_t i = 0; i < n; i++)
+        if (!strcmp(v[i].name, name)) return &v[i];
+    return NULL;
+}
+
 const struct gp_sweep_value *gp_plan_task_value(const struct gp_plan_task *t, const char *name)
 {
-    for (size_t i = 0; i < t->n_values; i++)
-        if (!strcmp(t->values[i].name, name)) return &t->values[i];
-    return NULL;
+    return value_named(t->values, t->n_values, name);
+}
+
+const struct gp_sweep_value *gp_plan_point_value(const struct gp_plan_point *pt, const char *name)
+{
+    return value_named(pt->values, pt->n_values, name);
 }

@@ -2,7 +2,8 @@
 # (crash isolation, timeouts, keep-going, Ctrl-C, kill -9 of the coordinator, locking, fan-in,
 # design queries over a contours table of analytic fits), and the XDMF export of a tiny heap and
 # tumbler run with the DEM stages.
-set(GP_EXEC_TESTS segfault timeout keep_going garbage fan_in lock sigint kill9 cli design export)
+set(GP_EXEC_TESTS segfault timeout keep_going garbage fan_in list_inputs identical_tasks lock sigint
+  kill9 cli design export)
 foreach(t ${GP_EXEC_TESTS})
   add_test(NAME exec_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.sh)
   set_tests_properties(exec_${t} PROPERTIES LABELS exec TIMEOUT 300

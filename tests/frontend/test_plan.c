@@ -54,7 +54,7 @@ GP_TEST(grid_and_fan_in)
     GP_ASSERT_EQ_INT(s1->inputs[0].n, 2);
     GP_ASSERT_STREQ(gp_plan_task(p, s1->inputs[0].tasks[0])->label, "src[R_rho=2,c=0.1]");
     GP_ASSERT_STREQ(gp_plan_task(p, s1->inputs[0].tasks[1])->label, "src[R_rho=2,c=0.3]");
-    GP_ASSERT_STREQ(s1->inputs[0].from_port, "item");
+    GP_ASSERT_STREQ(s1->inputs[0].from_ports[0], "item");
     /* topological order */
     for (size_t i = 0; i < gp_plan_task_count(p); i++) {
         const struct gp_plan_task *t = gp_plan_task(p, i);

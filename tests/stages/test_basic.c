@@ -215,6 +215,18 @@ static int sink_run(void *state)
         sum += v;
     }
     sum *= c->scale;
+    /* the sweep variable `a` of the entries, where they have one: what the stage reads of each
+     * input's point (a task shared by two points is read with the point's own values) */
+    double a_sum = 0;
+    size_t n_a = 0;
+    for (size_t i = 0; i < n; i++) {
+        double a;
+        if (s->api->input_sweep_value(s->task, "items", i, "a", &a) == GP_OK) {
+            a_sum += a;
+            n_a++;
+        }
+    }
+    if (n_a) s->api->metric(s->task, "a_sum", a_sum, "1");
     FILE *f = ts_open_out(s, "summary");
     if (!f) return GP_EIO;
     fprintf(f, "{\"count\": %zu, \"sum\": %.17g}\n", n, sum);
