@@ -250,7 +250,7 @@ static const struct gp_stage_desc bin_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "bin",
     .version = "1.0.0",
-    .cache_version = 1,
+    .cache_version = 2, /* 2: the deposit is binned by lab column */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC,
     .summary = "Eulerian fields, flux samples and deposit/core statistics from a DEM trajectory",

@@ -1,7 +1,14 @@
 /*
  * bin_deposit.c: the `bin` stage's heap deposit statistic (c_l in 50 streamwise bins over
- * 0 <= x <= L and sigma_hat via the fitflux core, SCIENCE.md eq. 3) and the tumbler profile
+ * 0 <= x <= L and sigma_hat via the fitflux core) and the tumbler profile
  * along the normal through the surface midpoint with the core-concentration series.
+ *
+ * A deposited particle is binned by the lab column it was deposited in: its horizontal
+ * position from the feed zone's edge W_f to the endwall W, mapped linearly onto 0 <= x <= L.
+ * Deposit stays where it was laid down while the surface rises above it, so its column is its
+ * place of deposition; its coordinate along the final surface is not (a particle H below that
+ * surface lies ~H sin(alpha) downstream of where it was deposited). Deposit under the feed zone
+ * (x < W_f) is left out.
  */
 #include "bin_write.h"
 
@@ -100,7 +107,10 @@ int bin_heap_deposit(const struct gp_host_api *api, struct gp_task *task, struct
             double xx, zz, vx, vz;
             bin_frame_apply(&fr, p, v, &xx, &zz, &vx, &vz);
             if (zz >= -delta || zz < zlo) continue;
-            x[m] = xx, vol[m] = M_PI * diam[i] * diam[i] * diam[i] / 6, use_sp[m] = sp[i], m++;
+            double column = (pos[3 * i] - tr->W_f) / (tr->W - tr->W_f);
+            if (!(column >= 0 && column <= 1)) continue; /* under the feed zone, or outside */
+            x[m] = column * o->L, vol[m] = M_PI * diam[i] * diam[i] * diam[i] / 6,
+            use_sp[m] = sp[i], m++;
         }
         int s = gp_fitflux_sigma_particles(x, vol, use_sp, m, o->L, o->dep_c, &o->sigma);
         if (s == GP_FITFLUX_OK) {

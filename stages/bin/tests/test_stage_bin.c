@@ -3,7 +3,8 @@
  * flowing layer -h < z' < 0 in the rotated, rising frame with u = U0 (1 + z'/h) (shear U0/h),
  * c_l = 0.2 + 0.6 (-z'/h), segregation velocities w_l = W0 (1 - c), w_s = -W0 c (mixture
  * w = 0), over a bed with c_l = 0.3 + 0.4 x'/L. Checks recovered c, shear, the flux samples (a
- * joint fit gives A = W0/(U0/h d_s), B = 0), the measured frame angle and the deposit sigma_hat.
+ * joint fit gives A = W0/(U0/h d_s), B = 0), the measured frame angle and the deposit sigma_hat;
+ * and a layered deposit binned by the lab column it was laid down in.
  */
 #include "gp_mock_host.h"
 #include "gp_stageio.h"
@@ -205,6 +206,67 @@ GP_TEST(bin_heap_overlap)
     gp_mock_free(m);
 }
 
+/* A layered deposit with a known answer: every lab column X from the feed zone's edge WF to the
+ * endwall W_ holds c_l = 0.3 + 0.4 (X - WF)/(W_ - WF) at every depth, and the deposit under the
+ * feed zone (X < WF) is pure large. Binned by lab column, the 50 bins are the linear profile and
+ * the feed-zone deposit is left out; binned along the final surface (a particle H below it
+ * moves ~H sin(alpha) downstream), the feed-zone deposit leaks into the first bins. */
+static void write_layered_deposit(const char *path, size_t n, double t_end)
+{
+    hid_t f = gp_h5_create(path);
+    double *pos = malloc(3 * n * sizeof *pos), *dia = malloc(n * sizeof *dia);
+    int *sp = malloc(n * sizeof *sp);
+    unsigned long long s = 7;
+    double I_end = 0.1 + VR * t_end;
+    for (size_t i = 0; i < n; i++) {
+        double X = rnd(&s) * W_, depth = 0.015 + 0.02 * rnd(&s); /* vertical, below the surface */
+        double c = X < WF ? 1.0 : 0.3 + 0.4 * (X - WF) / (W_ - WF);
+        pos[3 * i] = X;
+        pos[3 * i + 1] = rnd(&s) * TT;
+        pos[3 * i + 2] = I_end - (X - WF) * tan(ALPHA) - depth;
+        sp[i] = rnd(&s) < c ? 0 : 1;
+        dia[i] = D_S; /* one size: the volume fraction is the number fraction */
+    }
+    hsize_t d2[2] = {n, 3}, d1 = n;
+    gp_h5_write(f, "/deposit/position", H5T_NATIVE_DOUBLE, 2, d2, pos, "m");
+    gp_h5_write(f, "/deposit/species", H5T_NATIVE_INT32, 1, &d1, sp, NULL);
+    gp_h5_write(f, "/deposit/diameter", H5T_NATIVE_DOUBLE, 1, &d1, dia, "m");
+    gp_h5_set_attr_double(f, "/parameters/granpipe", "t_end", t_end);
+    H5Fclose(f);
+    free(pos);
+    free(dia);
+    free(sp);
+}
+
+GP_TEST(bin_heap_deposit_by_lab_column)
+{
+    struct gp_mock *m = gp_mock_new("bindep");
+    const char *traj = gp_mock_path(m, "traj.h5", 0), *dep = gp_mock_path(m, "dep.h5", 1);
+    write_heap(traj, 2000);
+    write_layered_deposit(dep, 200000, 1.0 + 0.1 * (NF - 1));
+    gp_mock_input(m, "trajectory", traj, NULL, 0);
+    gp_mock_input(m, "deposit", dep, NULL, 0);
+    const char *ov[] = {"deposit_depth=0.012", "deposit_window=false", "min_count=5", NULL};
+    int rc = gp_mock_run(m, "bin", ov);
+    GP_ASSERT_MSG(rc == GP_OK, "bin failed: %d %s", rc, gp_mock_error(m));
+    struct gp_fields_file ff;
+    char err[256];
+    GP_ASSERT_MSG(gp_fields_load(gp_mock_output(m, "fields"), &ff, err, sizeof err) == 0, "%s",
+                  err);
+    GP_ASSERT(ff.n_dep == 50);
+    double worst = 0;
+    for (size_t k = 0; k < ff.n_dep; k++)
+        worst = fmax(worst, fabs(ff.dep_c[k] - (0.3 + 0.4 * (k + 0.5) / 50)));
+    /* ~3000 particles a bin: a binomial standard deviation of ~0.009 */
+    printf("  first bin c_l %.4f (0.304), last %.4f (0.696), max |dc| %.4f; sigma_hat %.4f "
+           "(0.462)\n",
+           ff.dep_c[0], ff.dep_c[49], worst, ff.sigma_hat);
+    GP_ASSERT(worst < 0.04);
+    GP_ASSERT_ABS(ff.sigma_hat, 0.4 / sqrt(12.0) / 0.25, 0.02);
+    gp_fields_release(&ff);
+    gp_mock_free(m);
+}
+
 GP_TEST(bin_bad_window)
 {
     struct gp_mock *m = gp_mock_new("binbad");
@@ -217,4 +279,4 @@ GP_TEST(bin_bad_window)
     gp_mock_free(m);
 }
 
-GP_TEST_MAIN(bin_heap_centre, bin_heap_overlap, bin_bad_window)
+GP_TEST_MAIN(bin_heap_centre, bin_heap_overlap, bin_heap_deposit_by_lab_column, bin_bad_window)
