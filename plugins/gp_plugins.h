@@ -77,6 +77,14 @@ const struct gp_stage_desc *gp_plugins_stage(const struct gp_plugins *reg, size_
 /* The stage called `name`, or NULL. */
 const struct gp_stage_desc *gp_plugins_find(const struct gp_plugins *reg, const char *name);
 
+/* Why a library that might provide the unknown stage `name` was not loaded: the reason for the
+ * refused library named after the stage (as lazy lookups name them: `dem.heap` -> dem.so), else
+ * for the first library or search directory refused or failed to load; NULL when none was.
+ * Reasons read "/p/x.so is in a world-writable directory", "stage directory /p is world-writable",
+ * "GRANPIPE_STAGE_PATH entry 'lib' is relative (use an absolute path)" or a load error. Borrowed
+ * until gp_plugins_close(). Loads what lazy mode left out; thread-safe like gp_plugins_find(). */
+const char *gp_plugins_refusal(const struct gp_plugins *reg, const char *name);
+
 /* The nearest stage name to an unknown `name` (edit distance), or NULL when nothing is close. */
 const char *gp_plugins_suggest(const struct gp_plugins *reg, const char *name);
 

@@ -1,22 +1,60 @@
 /*
- * plugin_load.c: opening one stage library: safety check, dlopen(RTLD_NOW | RTLD_LOCAL), the
- * descriptor symbol, and the check of every descriptor it returns before any of them is used.
+ * plugin_load.c: opening one stage library: the trust check of the opened file, dlopen(RTLD_NOW |
+ * RTLD_LOCAL) of that same file (/proc/self/fd/N), the descriptor symbol, and the check of every
+ * descriptor it returns before any of them is used.
  */
 #include "plugin_load.h"
 
 #include <dlfcn.h>
+#include <errno.h>
+#include <limits.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define GP__MAX_STAGES_PER_LIB 1024
+
+/* Unload h, loaded as /proc/self/fd/<fd>, and close fd unless an object of that name is still
+ * mapped (a library the loader does not unload): the loader finds loaded objects by name first,
+ * so that descriptor number must never be reused for another library. */
+static void unload(void *h, int fd)
+{
+    if (h) dlclose(h);
+    if (fd < 0) return;
+    char fd_path[64];
+    snprintf(fd_path, sizeof fd_path, "/proc/self/fd/%d", fd);
+    void *still = dlopen(fd_path, RTLD_LAZY | RTLD_NOLOAD);
+    if (still)
+        dlclose(still); /* kept open on purpose */
+    else
+        close(fd);
+}
 
 int gp__library_open(const char *path, struct gp__library *lib, char *err, size_t n)
 {
     memset(lib, 0, sizeof *lib);
-    if (gp__check_file_safety(path, err, n)) return GP_EIO;
+    lib->fd = -1;
+    char real[PATH_MAX];
+    int fd = gp__library_open_fd(path, real, sizeof real, err, n);
+    if (fd < 0) {
+        lib->refused = 1;
+        return GP_EIO;
+    }
+    path = real; /* messages and provenance name the file loaded, not a link to it */
+    char fd_path[64];
+    snprintf(fd_path, sizeof fd_path, "/proc/self/fd/%d", fd);
+    if (access(fd_path, F_OK) != 0) {
+        int e = errno;
+        close(fd);
+        gp__fmt(err, n, "cannot load stage library '%s': %s: %s (is /proc mounted?)", path, fd_path,
+                strerror(e));
+        return GP_EIO;
+    }
     dlerror();
-    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    void *h = dlopen(fd_path, RTLD_NOW | RTLD_LOCAL);
     if (!h) {
+        close(fd);
         const char *why = dlerror();
         gp__fmt(err, n, "cannot load stage library '%s': %s", path, why ? why : "dlopen failed");
         return GP_EIO;
@@ -28,7 +66,7 @@ int gp__library_open(const char *path, struct gp__library *lib, char *err, size_
                 "'%s' is not a granpipe stage: no " GP_STAGE_DESCRIPTOR_SYMBOL
                 " symbol (define it with GP_EXPORT)",
                 path);
-        dlclose(h);
+        unload(h, fd);
         return GP_ENOTFOUND;
     }
     memcpy(&fn, &sym, sizeof fn); /* POSIX: object pointer to function pointer */
@@ -40,13 +78,13 @@ int gp__library_open(const char *path, struct gp__library *lib, char *err, size_
         int st = gp_plugins_check_desc(d, path, err, n);
         if (st != GP_OK) {
             free(descs);
-            dlclose(h);
+            unload(h, fd);
             return st;
         }
         const struct gp_stage_desc **nd = realloc(descs, (count + 1) * sizeof *nd);
         if (!nd) {
             free(descs);
-            dlclose(h);
+            unload(h, fd);
             gp__fmt(err, n, "out of memory");
             return GP_ENOMEM;
         }
@@ -56,16 +94,17 @@ int gp__library_open(const char *path, struct gp__library *lib, char *err, size_
     if (!count) {
         gp__fmt(err, n, "stage library '%s' declares no stages (gp_stage_descriptor(0) is NULL)",
                 path);
-        dlclose(h);
+        unload(h, fd);
         return GP_EINVAL;
     }
     lib->path = strdup(path);
     if (!lib->path) {
         free(descs);
-        dlclose(h);
+        unload(h, fd);
         return GP_ENOMEM;
     }
     lib->handle = h;
+    lib->fd = fd;
     lib->descs = descs;
     lib->n_descs = count;
     return GP_OK;
@@ -73,7 +112,7 @@ int gp__library_open(const char *path, struct gp__library *lib, char *err, size_
 
 void gp__library_close(struct gp__library *lib)
 {
-    if (lib->handle) dlclose(lib->handle);
+    unload(lib->handle, lib->fd);
     free(lib->path);
     free(lib->descs);
     memset(lib, 0, sizeof *lib);

@@ -40,7 +40,13 @@ void gp__value_text(const json_t *v, char *buf, size_t size);
 /* Render the allowed range of spec ("(0, 1] 1", "at least 1") into buf. */
 void gp__range_text(const struct gp_param_spec *spec, char *buf, size_t size);
 
-/* Is the library file or its directory unsafe? Returns 0 when fine, else -1 with err. */
-int gp__check_file_safety(const char *path, char *err, size_t err_size);
+/* Open the stage library at path for loading, once: resolve it (symlinks included) into real,
+ * open the resolved directory and check it (owner: the effective user or root; not group- or
+ * world-writable, sticky or not), open the file in that directory without following a link
+ * (O_RDONLY | O_CLOEXEC | O_NOFOLLOW) and check the open file (regular, same owner and mode
+ * rules). Returns the descriptor (the caller closes it; load it through /proc/self/fd/N so the
+ * checked file is the loaded one), or -1 with the reason in why, which starts with the resolved
+ * path: "/p/x.so is in a world-writable directory". Thread-safe. */
+int gp__library_open_fd(const char *path, char *real, size_t real_size, char *why, size_t n);
 
 #endif

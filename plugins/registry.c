@@ -1,7 +1,9 @@
 /*
- * registry.c: the registry of stages: walks the search path in order, lists the libraries,
- * loads them (all at once, or in lazy mode only as lookups need them), keeps the first stage of
- * each name in search order (later duplicates are warned about), answers lookups.
+ * registry.c: the registry of stages: walks the search path in order (refusing relative
+ * GRANPIPE_STAGE_PATH entries and untrusted directories), lists the libraries, loads them (all at
+ * once, or in lazy mode only as lookups need them), keeps the first stage of each name in search
+ * order (later duplicates are warned about), remembers why a library or directory was refused,
+ * answers lookups.
  */
 #include "plugin_load.h"
 
@@ -34,7 +36,15 @@ struct gp__candidate { /* a *.so found on the search path */
     int loaded;
 };
 
+struct gp__refusal {  /* a library or directory of the search path that was not loaded */
+    char *path;       /* as found on the search path */
+    const char *base; /* its file name ("" for a directory) */
+    char *why;        /* "/p/x.so is in a world-writable directory" */
+};
+
 struct gp_plugins {
+    struct gp__refusal *refused;
+    size_t n_refused;
     char **dirs;
     size_t n_dirs;
     struct gp__candidate *cands; /* search order */
@@ -61,6 +71,21 @@ static void warn(struct gp_plugins *r, const char *fmt, ...)
     if (!w) return;
     r->warnings = w;
     if ((w[r->n_warnings] = strdup(buf))) r->n_warnings++;
+}
+
+static void refuse(struct gp_plugins *r, const char *path, int is_dir, const char *why)
+{
+    struct gp__refusal *f = realloc(r->refused, (r->n_refused + 1) * sizeof *f);
+    if (!f) return;
+    r->refused = f;
+    char *p = strdup(path), *w = strdup(why);
+    if (!p || !w) {
+        free(p);
+        free(w);
+        return;
+    }
+    const char *slash = strrchr(p, '/');
+    f[r->n_refused++] = (struct gp__refusal){p, is_dir ? "" : slash ? slash + 1 : p, w};
 }
 
 static void add_dir(struct gp_plugins *r, const char *dir, int explicit_dir)
@@ -97,7 +122,8 @@ static void load_lib(struct gp_plugins *r, const char *path, size_t rank)
     char err[2048];
     struct gp__library lib;
     if (gp__library_open(path, &lib, err, sizeof err) != GP_OK) {
-        warn(r, "%s; skipped", err);
+        warn(r, "%s%s; skipped", lib.refused ? "refusing stage library: " : "", err);
+        refuse(r, path, 0, err);
         return;
     }
     struct gp__library *libs = realloc(r->libs, (r->n_libs + 1) * sizeof *libs);
@@ -206,8 +232,18 @@ struct gp_plugins *gp_plugins_open(const struct gp_plugins_options *opt)
         if (env) {
             char *copy = strdup(env), *save = NULL;
             for (char *tok = copy ? strtok_r(copy, ":", &save) : NULL; tok;
-                 tok = strtok_r(NULL, ":", &save))
-                add_dir(r, tok, 1);
+                 tok = strtok_r(NULL, ":", &save)) {
+                if (tok[0] == '/') {
+                    add_dir(r, tok, 1);
+                    continue;
+                }
+                /* relative to whatever the current directory is: never trusted */
+                char why[PATH_MAX + 96];
+                gp__fmt(why, sizeof why,
+                        "GRANPIPE_STAGE_PATH entry '%s' is relative (use an absolute path)", tok);
+                warn(r, "%s; skipped", why);
+                refuse(r, tok, 1, why);
+            }
             free(copy);
         }
         add_dir(r, GP_STAGE_BUILD_DIR_STR, 0);
@@ -217,15 +253,15 @@ struct gp_plugins *gp_plugins_open(const struct gp_plugins_options *opt)
         struct stat st;
         char err[1200];
         if (stat(r->dirs[i], &st) == 0) {
-            /* the directory check of gp__check_file_safety, once per directory */
-            uid_t me = getuid();
+            /* the directory rule of gp__library_open_fd, once per search directory */
+            uid_t me = geteuid();
             if ((st.st_uid != me && st.st_uid != 0) || (st.st_mode & (S_IWGRP | S_IWOTH))) {
-                gp__fmt(err, sizeof err,
-                        "refusing stage directory '%s': it is %s (chmod go-w, or own it)",
-                        r->dirs[i],
-                        st.st_mode & (S_IWGRP | S_IWOTH) ? "group- or world-writable"
-                                                         : "owned by another user");
-                warn(r, "%s; skipped", err);
+                gp__fmt(err, sizeof err, "stage directory %s is %s", r->dirs[i],
+                        st.st_mode & S_IWOTH   ? "world-writable"
+                        : st.st_mode & S_IWGRP ? "group-writable"
+                                               : "owned by another user");
+                warn(r, "refusing %s (chmod go-w, or own it); skipped", err);
+                refuse(r, r->dirs[i], 1, err);
                 continue;
             }
         }
@@ -242,6 +278,8 @@ void gp_plugins_close(struct gp_plugins *r)
     for (size_t i = 0; i < r->n_dirs; i++) free(r->dirs[i]);
     for (size_t i = 0; i < r->n_cands; i++) free(r->cands[i].path);
     for (size_t i = 0; i < r->n_warnings; i++) free(r->warnings[i]);
+    for (size_t i = 0; i < r->n_refused; i++) free(r->refused[i].path), free(r->refused[i].why);
+    free(r->refused);
     free(r->cands);
     pthread_mutex_destroy(&r->lock);
     free(r->libs);
@@ -326,6 +364,17 @@ const struct gp_stage_desc *gp_plugins_find(const struct gp_plugins *cr, const c
     }
     pthread_mutex_unlock(&r->lock);
     return d;
+}
+
+const char *gp_plugins_refusal(const struct gp_plugins *r, const char *name)
+{
+    complete(r);
+    size_t n = strcspn(name, ".");
+    for (size_t i = 0; i < r->n_refused; i++) { /* first the library named after the stage */
+        const char *b = r->refused[i].base;
+        if (!strncmp(b, name, n) && !strcmp(b + n, ".so")) return r->refused[i].why;
+    }
+    return r->n_refused ? r->refused[0].why : NULL;
 }
 
 const char *gp_plugins_suggest(const struct gp_plugins *r, const char *name)

@@ -412,13 +412,17 @@ static void parse_node(struct gp__spec *s, struct gp__node *n, const struct gp__
         n->desc = reg ? gp_plugins_find(reg, n->use) : NULL;
         if (!n->desc) {
             const char *near = reg ? gp_plugins_suggest(reg, n->use) : NULL;
+            const char *why = reg ? gp_plugins_refusal(reg, n->use) : NULL;
+            char refused[1400] = "";
+            if (why) snprintf(refused, sizeof refused, " (refused: %.1380s)", why);
             if (near)
-                gp__errn(s, use, NULL, "unknown stage '%s'; did you mean '%s'?", n->use, near);
+                gp__errn(s, use, NULL, "unknown stage '%s'%s; did you mean '%s'?", n->use, refused,
+                         near);
             else
                 gp__errn(s, use,
                          "`granpipe stages` lists the stages found on the search path "
                          "(GRANPIPE_STAGE_PATH)",
-                         "unknown stage '%s'", n->use);
+                         "unknown stage '%s'%s", n->use, refused);
             n->ok = 0;
         } else {
             n->library = gp_plugins_library(reg, n->desc);

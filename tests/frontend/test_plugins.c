@@ -106,7 +106,7 @@ GP_TEST(unsafe_and_duplicates)
     chmod(so, 0755);
     chmod(dir, 0777);
     GP_ASSERT(gp_plugins_check_library(so, err, sizeof err) != GP_OK);
-    GP_ASSERT_CONTAINS(err, "refusing stage directory");
+    GP_ASSERT_CONTAINS(err, "is in a world-writable directory");
     chmod(dir, 0700);
     unlink(so);
     rmdir(dir);
