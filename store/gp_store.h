@@ -392,6 +392,32 @@ enum gp_status gp_store_query_rows(struct gp_store *s, const char *sql, gp_store
 enum gp_status gp_store_query(const char *dir, const char *sql, enum gp_store_format format,
                               FILE *out, struct gp_store_err *err);
 
+/* Limits of a user query (gp_store_query_limited). */
+struct gp_store_query_limits {
+    double timeout_s;       /* stop the query after this long (<= 0: no limit) */
+    int64_t temp_max_bytes; /* memory SQLite may add for temporary tables, sorts and caches while
+                             * the query runs (<= 0: no limit); temporary storage is kept in
+                             * memory either way, never spilled to files in the temp directory */
+    int exceeded;           /* out: GP_STORE_LIMIT_TIME or GP_STORE_LIMIT_TEMP when one stopped
+                             * the query, else 0 */
+};
+#define GP_STORE_LIMIT_TIME 1
+#define GP_STORE_LIMIT_TEMP 2
+
+/*
+ * gp_store_query() with limits (lim may be NULL: none). Temporary storage is in memory
+ * (PRAGMA temp_store = MEMORY) and, with temp_max_bytes, capped by sqlite3_hard_heap_limit64()
+ * at the memory in use when the query starts plus temp_max_bytes; the limit is process-wide and
+ * restored on return, so do not run other SQLite work in other threads meanwhile (meant for
+ * one-shot processes like `granpipe query`). A query that runs out of time fails with
+ * GP_ECANCELED and "query stopped after 30 s"; one that needs more memory with GP_ENOMEM and
+ * "query needs more than 256 MB of temporary space"; lim->exceeded says which. Rows printed
+ * before the limit was hit stay printed.
+ */
+enum gp_status gp_store_query_limited(const char *dir, const char *sql, enum gp_store_format format,
+                                      FILE *out, struct gp_store_query_limits *lim,
+                                      struct gp_store_err *err);
+
 /* As gp_store_query() on an open handle. */
 enum gp_status gp_store_query_print(struct gp_store *s, const char *sql,
                                     enum gp_store_format format, FILE *out,

@@ -1,6 +1,7 @@
 /*
  * store_query.c: read-only SQL for users (`granpipe query`, `results`, `status`): the authorizer
- * that refuses anything but reading, the row callback API, and the table / CSV / JSON printers.
+ * that refuses anything but reading, the row callback API, the table / CSV / JSON printers, and
+ * the time and temporary-memory limits of `granpipe query`.
  */
 #include "store_internal.h"
 
@@ -8,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <time.h>
 
 #define GP_VIEWS_HINT                                                                              \
     "use SELECT over the views tasks, params, metrics, lineage, runs, artifacts, events"
@@ -537,13 +539,80 @@ enum gp_status gp_store_query_print(struct gp_store *s, const char *sql,
 enum gp_status gp_store_query(const char *dir, const char *sql, enum gp_store_format format,
                               FILE *out, struct gp_store_err *err)
 {
+    return gp_store_query_limited(dir, sql, format, out, NULL, err);
+}
+
+struct deadline {
+    struct timespec end; /* CLOCK_MONOTONIC */
+    int hit;
+};
+
+/* The progress handler: nonzero interrupts the statement (SQLITE_INTERRUPT). */
+static int past_deadline(void *ctx)
+{
+    struct deadline *d = ctx;
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    if (now.tv_sec > d->end.tv_sec ||
+        (now.tv_sec == d->end.tv_sec && now.tv_nsec >= d->end.tv_nsec))
+        d->hit = 1;
+    return d->hit;
+}
+
+/* Keep the temporary database in memory; the read-only authorizer refuses the pragma, so it
+ * is set with the authorizer off. */
+static enum gp_status temp_in_memory(struct gp_store *s, struct gp_store_err *err)
+{
+    sqlite3_set_authorizer(s->db, NULL, NULL);
+    int rc = sqlite3_exec(s->db, "PRAGMA temp_store = MEMORY", NULL, NULL, NULL);
+    if (s->authorizer_on) gp_store_authorizer_install_(s->db, &s->auth);
+    if (rc != SQLITE_OK) return gp_store_dbfail_(s, err, rc, "setting temp_store");
+    return GP_OK;
+}
+
+enum gp_status gp_store_query_limited(const char *dir, const char *sql, enum gp_store_format format,
+                                      FILE *out, struct gp_store_query_limits *lim,
+                                      struct gp_store_err *err)
+{
     struct gp_store *s = NULL;
+    if (lim) lim->exceeded = 0;
     enum gp_status st = gp_store_open(dir, GP_STORE_READ_ONLY, &s, err);
     if (st != GP_OK) {
         if (err && !strncmp(err->msg, "store: ", 7)) memcpy(err->msg, "query:", 6);
         return st;
     }
+    if (!lim) {
+        st = gp_store_query_print(s, sql, format, out, err);
+        gp_store_close(s);
+        return st;
+    }
+    if ((st = temp_in_memory(s, err)) != GP_OK) {
+        gp_store_close(s);
+        return st;
+    }
+    struct deadline d = {{0, 0}, 0};
+    if (lim->timeout_s > 0) {
+        clock_gettime(CLOCK_MONOTONIC, &d.end);
+        double whole = (double)(int64_t)lim->timeout_s;
+        d.end.tv_sec += (time_t)whole;
+        d.end.tv_nsec += (long)((lim->timeout_s - whole) * 1e9);
+        if (d.end.tv_nsec >= 1000000000L) d.end.tv_sec++, d.end.tv_nsec -= 1000000000L;
+        sqlite3_progress_handler(s->db, 1000, past_deadline, &d);
+    }
+    sqlite3_int64 old_limit = -1;
+    if (lim->temp_max_bytes > 0)
+        old_limit = sqlite3_hard_heap_limit64(sqlite3_memory_used() + lim->temp_max_bytes);
     st = gp_store_query_print(s, sql, format, out, err);
+    if (old_limit >= 0) sqlite3_hard_heap_limit64(old_limit);
+    sqlite3_progress_handler(s->db, 0, NULL, NULL);
     gp_store_close(s);
+    if (st != GP_OK && d.hit) {
+        lim->exceeded = GP_STORE_LIMIT_TIME;
+        st = gp_store_fail_(err, GP_ECANCELED, "query stopped after %g s", lim->timeout_s);
+    } else if (st != GP_OK && old_limit >= 0 && err && strstr(err->msg, "out of memory")) {
+        lim->exceeded = GP_STORE_LIMIT_TEMP;
+        st = gp_store_fail_(err, GP_ENOMEM, "query needs more than %g MB of temporary space",
+                            (double)lim->temp_max_bytes / (1024.0 * 1024.0));
+    }
     return st;
 }

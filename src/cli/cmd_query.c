@@ -12,18 +12,37 @@ static const char query_options[] =
     "events table (docs/store.md lists their columns). Writes are refused.\n\n"
     "options:\n"
     "  --csv           CSV (RFC 4180 quoting, LF line ends) with a header line\n"
-    "  --json          a JSON array of objects\n";
+    "  --json          a JSON array of objects\n"
+    "  --timeout SECONDS\n"
+    "                  stop a query that runs longer (default 30; 0: no limit)\n"
+    "  --temp-max MB   memory for temporary tables and sorts, which are never spilled to the\n"
+    "                  temporary directory (default 256; 0: no limit)\n";
+
+/* A non-negative number for option `name`, or -1 with a message. */
+static double nonneg(const char *name, const char *text)
+{
+    char *end = NULL;
+    double v = strtod(text, &end);
+    if (end == text || *end || !(v >= 0) || v > 1e9) {
+        gp_cli_fail("%s takes a number >= 0, not '%s'", name, text);
+        return -1;
+    }
+    return v;
+}
 
 int cmd_query(int argc, char **argv)
 {
     static const struct option opts[] = {
         {"csv", no_argument, NULL, 'c'},
         {"json", no_argument, NULL, 'J'},
+        {"timeout", required_argument, NULL, 'T'},
+        {"temp-max", required_argument, NULL, 'M'},
         {"store", required_argument, NULL, 'S'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     enum gp_store_format fmt = GP_STORE_FORMAT_TABLE;
+    double timeout = 30, temp_mb = 256;
     const char *dir = NULL;
     optind = 0;
     int c;
@@ -32,7 +51,11 @@ int cmd_query(int argc, char **argv)
             fmt = GP_STORE_FORMAT_CSV;
         else if (c == 'J')
             fmt = GP_STORE_FORMAT_JSON;
-        else if (c == 'S')
+        else if (c == 'T') {
+            if ((timeout = nonneg("--timeout", optarg)) < 0) return 2;
+        } else if (c == 'M') {
+            if ((temp_mb = nonneg("--temp-max", optarg)) < 0) return 2;
+        } else if (c == 'S')
             dir = optarg;
         else if (c == 'h')
             return gp_cli_usage(stdout, "query", query_options), 0;
@@ -41,9 +64,13 @@ int cmd_query(int argc, char **argv)
     }
     if (optind != argc - 1) return gp_cli_usage(stderr, "query", query_options), 2;
     struct gp_store_err err = {{0}};
-    int rc = gp_store_query(dir, argv[optind], fmt, stdout, &err);
+    struct gp_store_query_limits lim = {timeout, (int64_t)(temp_mb * 1024 * 1024), 0};
+    int rc = gp_store_query_limited(dir, argv[optind], fmt, stdout, &lim, &err);
     if (rc != GP_OK) {
-        fprintf(stderr, "granpipe: error: %s\n", err.msg);
+        fprintf(stderr, "granpipe: error: %s%s\n", err.msg,
+                lim.exceeded == GP_STORE_LIMIT_TIME   ? " (--timeout SECONDS to allow longer)"
+                : lim.exceeded == GP_STORE_LIMIT_TEMP ? " (--temp-max MB to allow more)"
+                                                      : "");
         return rc == GP_ENOTFOUND ? 2 : 1;
     }
     return 0;

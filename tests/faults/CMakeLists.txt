@@ -4,6 +4,7 @@
 #                         commits (gp_iofail.so, LD_PRELOAD) and in a full tmpfs
 #   test_plugin_trust.sh  symlinked libraries judged by their target, relative stage path
 #                         entries, the refusal reason in unknown-stage errors
+#   test_query_limits.sh  granpipe query: --timeout, --temp-max, no spill to the temp directory
 #   test_security.sh      stage library trust, the current directory, path escapes, damaged
 #                         artifacts and databases
 # Built here: the shim and the test stage test.allocs (its own stage directory).
@@ -25,7 +26,7 @@ if(NOT GP_SANITIZE)
 endif()
 add_custom_target(gp_fault_tools ALL DEPENDS gp_iofail gpfaultstage_test_allocs)
 
-foreach(t alloc_faults io_faults security plugin_trust)
+foreach(t alloc_faults io_faults security plugin_trust query_limits)
   add_test(NAME faults_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.sh)
   set_tests_properties(faults_${t} PROPERTIES LABELS faults TIMEOUT 600
     ENVIRONMENT "GP=$<TARGET_FILE:granpipe>;GRANPIPE_STAGE_PATH=${GP_FAULT_STAGE_DIR}:${GP_TEST_STAGE_DIR}:${GP_STAGE_BUILD_DIR};GP_TEST_SRC=${PROJECT_SOURCE_DIR}/tests/exec;GP_IOFAIL_SO=$<TARGET_FILE:gp_iofail>;GP_TEST_STAGE_DIR=${GP_TEST_STAGE_DIR};GP_STAGE_BUILD_DIR=${GP_STAGE_BUILD_DIR}")
