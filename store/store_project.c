@@ -369,6 +369,35 @@ static enum gp_status run_finished(struct ev *e)
     return run(e, st, "updating p_runs");
 }
 
+/* run_interrupted (run_id: the dead run) {"reason", "by_run", "counts"}: a later coordinator,
+ * holding the store's lock, found the run still `running`. Only a running run changes; its end is
+ * the time of its last recorded task or run event. Rare: the statement is not cached. */
+static enum gp_status run_interrupted(struct ev *e)
+{
+    if (!e->run_id) return GP_OK;
+    sqlite3_stmt *st = NULL;
+    int rc = sqlite3_prepare_v2(
+        e->s->db,
+        "UPDATE p_runs SET status = 'interrupted', ran = ?2, cached = ?3, failed = ?4, "
+        "skipped = ?5, last_seq = ?6, finished = (SELECT time FROM events WHERE seq = "
+        "max(p_runs.last_seq, coalesce((SELECT max(seq) FROM p_run_tasks WHERE run_id = ?1), 0))), "
+        "wall_s = (SELECT time FROM events WHERE seq = max(p_runs.last_seq, coalesce((SELECT "
+        "max(seq) FROM p_run_tasks WHERE run_id = ?1), 0))) - started "
+        "WHERE run_id = ?1 AND status = 'running'",
+        -1, &st, NULL);
+    if (rc != SQLITE_OK) return gp_store_dbfail_(e->s, e->err, rc, "updating p_runs");
+    json_t *c = json_object_get(e->p, "counts");
+    bind_text(st, 1, e->run_id);
+    bind_field(st, 2, c, "ran");
+    bind_field(st, 3, c, "cached");
+    bind_field(st, 4, c, "failed");
+    bind_field(st, 5, c, "skipped");
+    sqlite3_bind_int64(st, 6, e->seq);
+    enum gp_status r = run(e, st, "updating p_runs");
+    sqlite3_finalize(st);
+    return r;
+}
+
 static enum gp_status artifact_collected(struct ev *e)
 {
     const char *sha = jstr(e->p, "sha256");
@@ -396,6 +425,7 @@ static const struct kind_rule rules[] = {
     {"task_interrupted", "interrupted", task_interrupted},
     {"run_started", NULL, run_started},
     {"run_finished", NULL, run_finished},
+    {"run_interrupted", NULL, run_interrupted},
     {"artifact_collected", NULL, artifact_collected},
 };
 

@@ -273,7 +273,9 @@ int gp_coord_build_graph(struct gp_coord *c)
     return 0;
 }
 
-void gp_coord_emit(struct gp_coord *c, const char *kind, const char *key, json_t *payload)
+/* gp_coord_emit() for the run run_id (the events about an earlier run name it). */
+static void emit_as(struct gp_coord *c, const char *run_id, const char *kind, const char *key,
+                    json_t *payload)
 {
     struct gp_store_err err = {{0}};
     if (!payload) payload = json_object();
@@ -287,11 +289,16 @@ void gp_coord_emit(struct gp_coord *c, const char *kind, const char *key, json_t
         }
     }
     if (!c->store_failed &&
-        gp_store_append_json(c->store, c->run_id, kind, key, payload, NULL, &err) != GP_OK) {
+        gp_store_append_json(c->store, run_id, kind, key, payload, NULL, &err) != GP_OK) {
         gp_progress_note(c->progress, "granpipe: error: cannot record '%s': %s", kind, err.msg);
         c->store_failed = 1;
     }
     json_decref(payload);
+}
+
+void gp_coord_emit(struct gp_coord *c, const char *kind, const char *key, json_t *payload)
+{
+    emit_as(c, c->run_id, kind, key, payload);
 }
 
 void gp_coord_flush(struct gp_coord *c, double max_age)
@@ -536,8 +543,80 @@ static void interrupted(struct gp_coord *c, const struct gp_coord_unfinished *u)
     c->sum.interrupted++;
 }
 
+/* A run recorded as running, as read: run_id, host, pid, ran, cached, failed, skipped. */
+struct dead_run {
+    char *run_id, *host, *pid;
+    json_int_t counts[4];
+};
+
+struct dead_list {
+    struct dead_run *r;
+    size_t n, cap;
+};
+
+static int dead_row(void *ctx, const struct gp_store_row *row)
+{
+    struct dead_list *l = ctx;
+    if (l->n == l->cap) {
+        size_t cap = l->cap ? 2 * l->cap : 8;
+        struct dead_run *r = realloc(l->r, cap * sizeof *r);
+        if (!r) return 1;
+        l->r = r, l->cap = cap;
+    }
+    struct dead_run *r = &l->r[l->n++];
+    r->run_id = dup_or_null(row->text[0]);
+    r->host = dup_or_null(row->text[1]);
+    r->pid = dup_or_null(row->text[2]);
+    for (int k = 0; k < 4; k++) r->counts[k] = (json_int_t)row->ival[3 + k];
+    return 0;
+}
+
+/* Every other run still recorded as running is over: this coordinator holds the store's
+ * exclusive lock (gp_store_open WRITE, a flock that NFS clients share across hosts), which its
+ * coordinator held until it died. Each gets run_interrupted with what the store has of it. */
+static int interrupt_dead_runs(struct gp_coord *c)
+{
+    struct dead_list l = {0};
+    struct gp_store_err err = {{0}};
+    char sql[1024];
+    snprintf(sql, sizeof sql,
+             "SELECT r.run_id, r.host, r.pid, coalesce(sum(t.outcome = 'ran'), 0), "
+             "coalesce(sum(t.outcome = 'cached'), 0), coalesce(sum(t.outcome = 'failed'), 0), "
+             "coalesce(sum(t.outcome = 'skipped'), 0) FROM runs r LEFT JOIN run_tasks t ON "
+             "t.run_id = r.run_id WHERE r.status = 'running' AND r.run_id <> '%s' "
+             "GROUP BY r.run_id ORDER BY r.first_seq",
+             c->run_id); /* run ids are [0-9A-Za-z-] (gp_coord_run_id) */
+    int rc = gp_store_query_rows(c->store, sql, NULL, dead_row, &l, &err);
+    if (rc != GP_OK)
+        gp_progress_note(c->progress, "granpipe: error: %s",
+                         err.msg[0] ? err.msg : "out of memory");
+    for (size_t i = 0; i < l.n; i++) {
+        struct dead_run *r = &l.r[i];
+        if (rc == GP_OK && r->run_id) {
+            char why[512];
+            snprintf(why, sizeof why,
+                     "its coordinator (pid %s on %s) ended without recording run_finished; run "
+                     "%s found it so, holding the store's lock",
+                     r->pid ? r->pid : "?", r->host ? r->host : "?", c->run_id);
+            emit_as(c, r->run_id, "run_interrupted", NULL,
+                    json_pack("{s:s,s:s,s:{s:I,s:I,s:I,s:I}}", "reason", why, "by_run", c->run_id,
+                              "counts", "ran", r->counts[0], "cached", r->counts[1], "failed",
+                              r->counts[2], "skipped", r->counts[3]));
+        }
+        free(r->run_id), free(r->host), free(r->pid);
+    }
+    if (rc == GP_OK && l.n)
+        gp_progress_note(c->progress,
+                         "granpipe: %zu earlier run%s ended without finishing (killed?); "
+                         "recorded as interrupted",
+                         l.n, l.n == 1 ? "" : "s");
+    free(l.r);
+    return rc == GP_OK ? 0 : -1;
+}
+
 int gp_coord_reconcile(struct gp_coord *c, gp_coord_adopt_fn adopt)
 {
+    if (interrupt_dead_runs(c) != 0) return -1;
     struct unfinished_list l = {0};
     struct gp_store_err err = {{0}};
     int rc = gp_store_query_rows(

@@ -168,9 +168,11 @@ struct gp_coord_unfinished {
 typedef int (*gp_coord_adopt_fn)(struct gp_coord *c, const struct gp_coord_unfinished *u);
 
 /*
- * Every task whose last event is task_started (an earlier coordinator ended without its
- * outcome) is offered to `adopt` (may be NULL), else recorded as task_interrupted; one note
- * counts each. Returns -1 on a store error.
+ * Settle what earlier coordinators left unfinished. Call it after gp_coord_run_started(), on the
+ * WRITE handle (its lock proves no other coordinator is active on the store): every other run
+ * still recorded as running gets run_interrupted (with its recorded counts); every task whose
+ * last event is task_started is offered to `adopt` (may be NULL), else recorded as
+ * task_interrupted. One note counts each kind. Returns -1 on a store error.
  */
 int gp_coord_reconcile(struct gp_coord *c, gp_coord_adopt_fn adopt);
 
