@@ -669,10 +669,56 @@ void gp_coord_run_started(struct gp_coord *c, const char *executor)
     gp_store_set_group_sync(c->store, 1);
 }
 
+/* Columns: outcome, count. */
+static int outcome_row(void *ctx, const struct gp_store_row *row)
+{
+    struct gp_exec_summary *n = ctx;
+    const char *o = row->text[0] ? row->text[0] : "";
+    size_t k = (size_t)row->ival[1];
+    if (!strcmp(o, "ran")) n->ran = k;
+    if (!strcmp(o, "cached")) n->cached = k;
+    if (!strcmp(o, "failed")) n->failed = k;
+    if (!strcmp(o, "skipped")) n->skipped = k;
+    if (!strcmp(o, "interrupted")) n->interrupted = k;
+    return 0;
+}
+
+/* Replace the counts of c->sum by the outcomes this run has in the store, once what it emitted
+ * is committed: after a failed write (ENOSPC) the events of the failed batch and every later one
+ * are not there, and the tasks they describe will run again. */
+static void count_recorded(struct gp_coord *c)
+{
+    gp_coord_flush(c, 0.0);
+    struct gp_exec_summary n = {0};
+    struct gp_store_err err = {{0}};
+    char sql[256];
+    snprintf(sql, sizeof sql,
+             "SELECT outcome, count(*) FROM run_tasks WHERE run_id = '%s' GROUP BY outcome",
+             c->run_id); /* run ids are [0-9A-Za-z-] (gp_coord_run_id) */
+    if (gp_store_query_rows(c->store, sql, NULL, outcome_row, &n, &err) != GP_OK) {
+        gp_progress_note(c->progress,
+                         "granpipe: warning: cannot read this run's outcomes back from the store "
+                         "(%s); the counts below are those of the coordinator",
+                         err.msg[0] ? err.msg : "out of memory");
+        return;
+    }
+    size_t said = c->sum.ran + c->sum.cached + c->sum.failed + c->sum.skipped;
+    size_t kept = n.ran + n.cached + n.failed + n.skipped;
+    if (kept < said)
+        gp_progress_note(c->progress,
+                         "granpipe: %zu task outcome%s could not be recorded in the store; the "
+                         "counts below are what it holds (those tasks run again next time)",
+                         said - kept, said - kept == 1 ? "" : "s");
+    c->sum.ran = n.ran, c->sum.cached = n.cached, c->sum.failed = n.failed;
+    c->sum.skipped = n.skipped, c->sum.interrupted = n.interrupted;
+    gp_progress_set_counts(c->progress, n.ran, n.cached, n.failed, n.skipped);
+}
+
 size_t gp_coord_run_finished(struct gp_coord *c, json_t *extra_counts)
 {
     size_t not_run = 0;
     for (size_t i = 0; i < c->n; i++) not_run += c->jobs[i].state == GP_COORD_WAIT;
+    count_recorded(c);
     const char *status = gp_coord_stop                                          ? "interrupted"
                          : (c->sum.failed || c->sum.skipped || c->store_failed) ? "failed"
                                                                                 : "ok";

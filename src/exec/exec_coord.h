@@ -181,9 +181,12 @@ int gp_coord_reconcile(struct gp_coord *c, gp_coord_adopt_fn adopt);
 void gp_coord_run_started(struct gp_coord *c, const char *executor);
 
 /*
- * End of the run: append run_finished (status, counts with `extra_counts` merged in (consumed;
- * may be NULL), wall_s), commit, and print the final line. Returns the number of tasks that
- * did not run.
+ * End of the run: commit what was emitted, take the counts of c->sum (ran, cached, failed,
+ * skipped, interrupted) from the outcomes the store holds for this run (the run_tasks view: after
+ * a failed write they are fewer than the coordinator saw, and a note says how many are missing),
+ * append run_finished (status, those counts with `extra_counts` merged in (consumed; may be
+ * NULL), wall_s), commit, and print the final line with the same counts. Returns the number of
+ * tasks that did not run.
  */
 size_t gp_coord_run_finished(struct gp_coord *c, json_t *extra_counts);
 

@@ -300,6 +300,12 @@ void gp_progress_tick(struct gp_progress *p)
                p->total, p->ran, p->cached, p->failed, running, eta);
 }
 
+void gp_progress_set_counts(struct gp_progress *p, size_t ran, size_t cached, size_t failed,
+                            size_t skipped)
+{
+    p->ran = ran, p->cached = cached, p->failed = failed, p->skipped = skipped;
+}
+
 void gp_progress_finish(struct gp_progress *p, double wall_s)
 {
     clear_block(p);

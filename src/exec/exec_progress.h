@@ -44,6 +44,10 @@ void gp_progress_note(struct gp_progress *p, const char *fmt, ...)
 
 /* Redraw if due (at most 10 times a second on a tty; every 30 s of plain progress lines). */
 void gp_progress_tick(struct gp_progress *p);
+/* Replace the ran/cached/failed/skipped counts (with those recorded in the store) before the
+ * summary line. */
+void gp_progress_set_counts(struct gp_progress *p, size_t ran, size_t cached, size_t failed,
+                            size_t skipped);
 /* Final summary line; clears the live block. */
 void gp_progress_finish(struct gp_progress *p, double wall_s);
 

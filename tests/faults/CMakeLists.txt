@@ -1,10 +1,12 @@
-# Fault-injection and security tests (issue 8), label faults:
+# Fault-injection and security tests (issues 8 and 20), label faults:
 #   test_alloc_faults.sh  GRANPIPE_FAIL_ALLOC_AT=N for N = 1, 2, ... until the run succeeds
 #   test_io_faults.sh     ENOSPC/EIO in the coordinator's writes, fsyncs, renames and SQLite
 #                         commits (gp_iofail.so, LD_PRELOAD) and in a full tmpfs
 #   test_plugin_trust.sh  symlinked libraries judged by their target, relative stage path
 #                         entries, the refusal reason in unknown-stage errors
 #   test_query_limits.sh  granpipe query: --timeout, --temp-max, no spill to the temp directory
+#   test_enospc_summary.sh
+#                         after ENOSPC, the run summary counts what the store holds
 #   test_security.sh      stage library trust, the current directory, path escapes, damaged
 #                         artifacts and databases
 # Built here: the shim and the test stage test.allocs (its own stage directory).
@@ -26,7 +28,7 @@ if(NOT GP_SANITIZE)
 endif()
 add_custom_target(gp_fault_tools ALL DEPENDS gp_iofail gpfaultstage_test_allocs)
 
-foreach(t alloc_faults io_faults security plugin_trust query_limits)
+foreach(t alloc_faults io_faults security plugin_trust query_limits enospc_summary)
   add_test(NAME faults_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.sh)
   set_tests_properties(faults_${t} PROPERTIES LABELS faults TIMEOUT 600
     ENVIRONMENT "GP=$<TARGET_FILE:granpipe>;GRANPIPE_STAGE_PATH=${GP_FAULT_STAGE_DIR}:${GP_TEST_STAGE_DIR}:${GP_STAGE_BUILD_DIR};GP_TEST_SRC=${PROJECT_SOURCE_DIR}/tests/exec;GP_IOFAIL_SO=$<TARGET_FILE:gp_iofail>;GP_TEST_STAGE_DIR=${GP_TEST_STAGE_DIR};GP_STAGE_BUILD_DIR=${GP_STAGE_BUILD_DIR}")
