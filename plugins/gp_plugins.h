@@ -78,8 +78,10 @@ const struct gp_stage_desc *gp_plugins_stage(const struct gp_plugins *reg, size_
 const struct gp_stage_desc *gp_plugins_find(const struct gp_plugins *reg, const char *name);
 
 /* Why a library that might provide the unknown stage `name` was not loaded: the reason for the
- * refused library named after the stage (as lazy lookups name them: `dem.heap` -> dem.so), else
- * for the first library or search directory refused or failed to load; NULL when none was.
+ * library named after the stage (as lazy lookups name them: `dem.heap` -> dem.so) if it was
+ * refused or failed to load, else for the first library or search directory refused by the trust
+ * rules (a library that loaded but is broken, e.g. built for another ABI, is not named for
+ * stages it is not named after); NULL when there is none.
  * Reasons read "/p/x.so is in a world-writable directory", "stage directory /p is world-writable",
  * "GRANPIPE_STAGE_PATH entry 'lib' is relative (use an absolute path)" or a load error. Borrowed
  * until gp_plugins_close(). Loads what lazy mode left out; thread-safe like gp_plugins_find(). */

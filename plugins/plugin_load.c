@@ -3,11 +3,13 @@
  * RTLD_LOCAL) of that same file (/proc/self/fd/N), the descriptor symbol, and the check of every
  * descriptor it returns before any of them is used.
  */
+#define _GNU_SOURCE /* dlinfo() */
 #include "plugin_load.h"
 
 #include <dlfcn.h>
 #include <errno.h>
 #include <limits.h>
+#include <link.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,9 +17,9 @@
 
 #define GP__MAX_STAGES_PER_LIB 1024
 
-/* Unload h, loaded as /proc/self/fd/<fd>, and close fd unless an object of that name is still
- * mapped (a library the loader does not unload): the loader finds loaded objects by name first,
- * so that descriptor number must never be reused for another library. */
+/* Unload h, loaded as /proc/self/fd/<fd>, and close fd unless an object known by that name is
+ * still mapped (a library the loader does not unload): the loader finds loaded objects by name
+ * first, so that descriptor number must then never be reused for another library. */
 static void unload(void *h, int fd)
 {
     if (h) dlclose(h);
@@ -25,10 +27,11 @@ static void unload(void *h, int fd)
     char fd_path[64];
     snprintf(fd_path, sizeof fd_path, "/proc/self/fd/%d", fd);
     void *still = dlopen(fd_path, RTLD_LAZY | RTLD_NOLOAD);
-    if (still)
-        dlclose(still); /* kept open on purpose */
-    else
-        close(fd);
+    struct link_map *map = NULL;
+    int named = still && dlinfo(still, RTLD_DI_LINKMAP, &map) == 0 && map && map->l_name &&
+                !strcmp(map->l_name, fd_path);
+    if (still) dlclose(still);
+    if (!named) close(fd); /* else kept open on purpose */
 }
 
 int gp__library_open(const char *path, struct gp__library *lib, char *err, size_t n)

@@ -40,6 +40,7 @@ struct gp__refusal {  /* a library or directory of the search path that was not 
     char *path;       /* as found on the search path */
     const char *base; /* its file name ("" for a directory) */
     char *why;        /* "/p/x.so is in a world-writable directory" */
+    int trust;        /* refused by the trust rules (else it failed to load) */
 };
 
 struct gp_plugins {
@@ -73,7 +74,7 @@ static void warn(struct gp_plugins *r, const char *fmt, ...)
     if ((w[r->n_warnings] = strdup(buf))) r->n_warnings++;
 }
 
-static void refuse(struct gp_plugins *r, const char *path, int is_dir, const char *why)
+static void refuse(struct gp_plugins *r, const char *path, int is_dir, const char *why, int trust)
 {
     struct gp__refusal *f = realloc(r->refused, (r->n_refused + 1) * sizeof *f);
     if (!f) return;
@@ -85,7 +86,7 @@ static void refuse(struct gp_plugins *r, const char *path, int is_dir, const cha
         return;
     }
     const char *slash = strrchr(p, '/');
-    f[r->n_refused++] = (struct gp__refusal){p, is_dir ? "" : slash ? slash + 1 : p, w};
+    f[r->n_refused++] = (struct gp__refusal){p, is_dir ? "" : slash ? slash + 1 : p, w, trust};
 }
 
 static void add_dir(struct gp_plugins *r, const char *dir, int explicit_dir)
@@ -123,7 +124,7 @@ static void load_lib(struct gp_plugins *r, const char *path, size_t rank)
     struct gp__library lib;
     if (gp__library_open(path, &lib, err, sizeof err) != GP_OK) {
         warn(r, "%s%s; skipped", lib.refused ? "refusing stage library: " : "", err);
-        refuse(r, path, 0, err);
+        refuse(r, path, 0, err, lib.refused);
         return;
     }
     struct gp__library *libs = realloc(r->libs, (r->n_libs + 1) * sizeof *libs);
@@ -242,7 +243,7 @@ struct gp_plugins *gp_plugins_open(const struct gp_plugins_options *opt)
                 gp__fmt(why, sizeof why,
                         "GRANPIPE_STAGE_PATH entry '%s' is relative (use an absolute path)", tok);
                 warn(r, "%s; skipped", why);
-                refuse(r, tok, 1, why);
+                refuse(r, tok, 1, why, 1);
             }
             free(copy);
         }
@@ -261,7 +262,7 @@ struct gp_plugins *gp_plugins_open(const struct gp_plugins_options *opt)
                         : st.st_mode & S_IWGRP ? "group-writable"
                                                : "owned by another user");
                 warn(r, "refusing %s (chmod go-w, or own it); skipped", err);
-                refuse(r, r->dirs[i], 1, err);
+                refuse(r, r->dirs[i], 1, err, 1);
                 continue;
             }
         }
@@ -374,7 +375,9 @@ const char *gp_plugins_refusal(const struct gp_plugins *r, const char *name)
         const char *b = r->refused[i].base;
         if (!strncmp(b, name, n) && !strcmp(b + n, ".so")) return r->refused[i].why;
     }
-    return r->n_refused ? r->refused[0].why : NULL;
+    for (size_t i = 0; i < r->n_refused; i++) /* then any refused as untrusted */
+        if (r->refused[i].trust) return r->refused[i].why;
+    return NULL;
 }
 
 const char *gp_plugins_suggest(const struct gp_plugins *r, const char *name)
