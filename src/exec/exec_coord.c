@@ -276,7 +276,9 @@ int gp_coord_build_graph(struct gp_coord *c)
     return 0;
 }
 
-void gp_coord_emit(struct gp_coord *c, const char *kind, const char *key, json_t *payload)
+/* gp_coord_emit() for the run run_id (the events about an earlier run name it). */
+static void emit_as(struct gp_coord *c, const char *run_id, const char *kind, const char *key,
+                    json_t *payload)
 {
     struct gp_store_err err = {{0}};
     if (!payload) payload = json_object();
@@ -290,11 +292,16 @@ void gp_coord_emit(struct gp_coord *c, const char *kind, const char *key, json_t
         }
     }
     if (!c->store_failed &&
-        gp_store_append_json(c->store, c->run_id, kind, key, payload, NULL, &err) != GP_OK) {
+        gp_store_append_json(c->store, run_id, kind, key, payload, NULL, &err) != GP_OK) {
         gp_progress_note(c->progress, "granpipe: error: cannot record '%s': %s", kind, err.msg);
         c->store_failed = 1;
     }
     json_decref(payload);
+}
+
+void gp_coord_emit(struct gp_coord *c, const char *kind, const char *key, json_t *payload)
+{
+    emit_as(c, c->run_id, kind, key, payload);
 }
 
 void gp_coord_flush(struct gp_coord *c, double max_age)
@@ -563,8 +570,80 @@ static void interrupted(struct gp_coord *c, const struct gp_coord_unfinished *u)
     c->sum.interrupted++;
 }
 
+/* A run recorded as running, as read: run_id, host, pid, ran, cached, failed, skipped. */
+struct dead_run {
+    char *run_id, *host, *pid;
+    json_int_t counts[4];
+};
+
+struct dead_list {
+    struct dead_run *r;
+    size_t n, cap;
+};
+
+static int dead_row(void *ctx, const struct gp_store_row *row)
+{
+    struct dead_list *l = ctx;
+    if (l->n == l->cap) {
+        size_t cap = l->cap ? 2 * l->cap : 8;
+        struct dead_run *r = realloc(l->r, cap * sizeof *r);
+        if (!r) return 1;
+        l->r = r, l->cap = cap;
+    }
+    struct dead_run *r = &l->r[l->n++];
+    r->run_id = dup_or_null(row->text[0]);
+    r->host = dup_or_null(row->text[1]);
+    r->pid = dup_or_null(row->text[2]);
+    for (int k = 0; k < 4; k++) r->counts[k] = (json_int_t)row->ival[3 + k];
+    return 0;
+}
+
+/* Every other run still recorded as running is over: this coordinator holds the store's
+ * exclusive lock (gp_store_open WRITE, a flock that NFS clients share across hosts), which its
+ * coordinator held until it died. Each gets run_interrupted with what the store has of it. */
+static int interrupt_dead_runs(struct gp_coord *c)
+{
+    struct dead_list l = {0};
+    struct gp_store_err err = {{0}};
+    char sql[1024];
+    snprintf(sql, sizeof sql,
+             "SELECT r.run_id, r.host, r.pid, coalesce(sum(t.outcome = 'ran'), 0), "
+             "coalesce(sum(t.outcome = 'cached'), 0), coalesce(sum(t.outcome = 'failed'), 0), "
+             "coalesce(sum(t.outcome = 'skipped'), 0) FROM runs r LEFT JOIN run_tasks t ON "
+             "t.run_id = r.run_id WHERE r.status = 'running' AND r.run_id <> '%s' "
+             "GROUP BY r.run_id ORDER BY r.first_seq",
+             c->run_id); /* run ids are [0-9A-Za-z-] (gp_coord_run_id) */
+    int rc = gp_store_query_rows(c->store, sql, NULL, dead_row, &l, &err);
+    if (rc != GP_OK)
+        gp_progress_note(c->progress, "granpipe: error: %s",
+                         err.msg[0] ? err.msg : "out of memory");
+    for (size_t i = 0; i < l.n; i++) {
+        struct dead_run *r = &l.r[i];
+        if (rc == GP_OK && r->run_id) {
+            char why[512];
+            snprintf(why, sizeof why,
+                     "its coordinator (pid %s on %s) ended without recording run_finished; run "
+                     "%s found it so, holding the store's lock",
+                     r->pid ? r->pid : "?", r->host ? r->host : "?", c->run_id);
+            emit_as(c, r->run_id, "run_interrupted", NULL,
+                    json_pack("{s:s,s:s,s:{s:I,s:I,s:I,s:I}}", "reason", why, "by_run", c->run_id,
+                              "counts", "ran", r->counts[0], "cached", r->counts[1], "failed",
+                              r->counts[2], "skipped", r->counts[3]));
+        }
+        free(r->run_id), free(r->host), free(r->pid);
+    }
+    if (rc == GP_OK && l.n)
+        gp_progress_note(c->progress,
+                         "granpipe: %zu earlier run%s ended without finishing (killed?); "
+                         "recorded as interrupted",
+                         l.n, l.n == 1 ? "" : "s");
+    free(l.r);
+    return rc == GP_OK ? 0 : -1;
+}
+
 int gp_coord_reconcile(struct gp_coord *c, gp_coord_adopt_fn adopt)
 {
+    if (interrupt_dead_runs(c) != 0) return -1;
     struct unfinished_list l = {0};
     struct gp_store_err err = {{0}};
     int rc = gp_store_query_rows(
@@ -617,10 +696,56 @@ void gp_coord_run_started(struct gp_coord *c, const char *executor)
     gp_store_set_group_sync(c->store, 1);
 }
 
+/* Columns: outcome, count. */
+static int outcome_row(void *ctx, const struct gp_store_row *row)
+{
+    struct gp_exec_summary *n = ctx;
+    const char *o = row->text[0] ? row->text[0] : "";
+    size_t k = (size_t)row->ival[1];
+    if (!strcmp(o, "ran")) n->ran = k;
+    if (!strcmp(o, "cached")) n->cached = k;
+    if (!strcmp(o, "failed")) n->failed = k;
+    if (!strcmp(o, "skipped")) n->skipped = k;
+    if (!strcmp(o, "interrupted")) n->interrupted = k;
+    return 0;
+}
+
+/* Replace the counts of c->sum by the outcomes this run has in the store, once what it emitted
+ * is committed: after a failed write (ENOSPC) the events of the failed batch and every later one
+ * are not there, and the tasks they describe will run again. */
+static void count_recorded(struct gp_coord *c)
+{
+    gp_coord_flush(c, 0.0);
+    struct gp_exec_summary n = {0};
+    struct gp_store_err err = {{0}};
+    char sql[256];
+    snprintf(sql, sizeof sql,
+             "SELECT outcome, count(*) FROM run_tasks WHERE run_id = '%s' GROUP BY outcome",
+             c->run_id); /* run ids are [0-9A-Za-z-] (gp_coord_run_id) */
+    if (gp_store_query_rows(c->store, sql, NULL, outcome_row, &n, &err) != GP_OK) {
+        gp_progress_note(c->progress,
+                         "granpipe: warning: cannot read this run's outcomes back from the store "
+                         "(%s); the counts below are those of the coordinator",
+                         err.msg[0] ? err.msg : "out of memory");
+        return;
+    }
+    size_t said = c->sum.ran + c->sum.cached + c->sum.failed + c->sum.skipped;
+    size_t kept = n.ran + n.cached + n.failed + n.skipped;
+    if (kept < said)
+        gp_progress_note(c->progress,
+                         "granpipe: %zu task outcome%s could not be recorded in the store; the "
+                         "counts below are what it holds (those tasks run again next time)",
+                         said - kept, said - kept == 1 ? "" : "s");
+    c->sum.ran = n.ran, c->sum.cached = n.cached, c->sum.failed = n.failed;
+    c->sum.skipped = n.skipped, c->sum.interrupted = n.interrupted;
+    gp_progress_set_counts(c->progress, n.ran, n.cached, n.failed, n.skipped);
+}
+
 size_t gp_coord_run_finished(struct gp_coord *c, json_t *extra_counts)
 {
     size_t not_run = 0;
     for (size_t i = 0; i < c->n; i++) not_run += c->jobs[i].state == GP_COORD_WAIT;
+    count_recorded(c);
     const char *status = gp_coord_stop                                          ? "interrupted"
                          : (c->sum.failed || c->sum.skipped || c->store_failed) ? "failed"
                                                                                 : "ok";

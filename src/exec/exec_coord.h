@@ -168,9 +168,11 @@ struct gp_coord_unfinished {
 typedef int (*gp_coord_adopt_fn)(struct gp_coord *c, const struct gp_coord_unfinished *u);
 
 /*
- * Every task whose last event is task_started (an earlier coordinator ended without its
- * outcome) is offered to `adopt` (may be NULL), else recorded as task_interrupted; one note
- * counts each. Returns -1 on a store error.
+ * Settle what earlier coordinators left unfinished. Call it after gp_coord_run_started(), on the
+ * WRITE handle (its lock proves no other coordinator is active on the store): every other run
+ * still recorded as running gets run_interrupted (with its recorded counts); every task whose
+ * last event is task_started is offered to `adopt` (may be NULL), else recorded as
+ * task_interrupted. One note counts each kind. Returns -1 on a store error.
  */
 int gp_coord_reconcile(struct gp_coord *c, gp_coord_adopt_fn adopt);
 
@@ -179,9 +181,12 @@ int gp_coord_reconcile(struct gp_coord *c, gp_coord_adopt_fn adopt);
 void gp_coord_run_started(struct gp_coord *c, const char *executor);
 
 /*
- * End of the run: append run_finished (status, counts with `extra_counts` merged in (consumed;
- * may be NULL), wall_s), commit, and print the final line. Returns the number of tasks that
- * did not run.
+ * End of the run: commit what was emitted, take the counts of c->sum (ran, cached, failed,
+ * skipped, interrupted) from the outcomes the store holds for this run (the run_tasks view: after
+ * a failed write they are fewer than the coordinator saw, and a note says how many are missing),
+ * append run_finished (status, those counts with `extra_counts` merged in (consumed; may be
+ * NULL), wall_s), commit, and print the final line with the same counts. Returns the number of
+ * tasks that did not run.
  */
 size_t gp_coord_run_finished(struct gp_coord *c, json_t *extra_counts);
 
