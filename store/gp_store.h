@@ -5,7 +5,8 @@
  *
  *     store.db          SQLite database (WAL; synchronous=FULL while writing)
  *     lock              flock()ed by the one writer; holds "pid host start-time" of the holder
- *     objects/xx/<hex>  content-addressed artifacts, named by SHA-256, mode 0444
+ *     objects/xx/<hex>  content-addressed artifacts, named by SHA-256, mode 0444; store.db keeps
+ *                       each one's fingerprint (size, mtime_ns, ctime_ns, inode) of its last hash
  *     logs/             task logs (<task key>.log), written by the coordinator
  *     tmp/              partial outputs; emptied by every WRITE open
  *     scratch/          per-task scratch space of workers
@@ -40,7 +41,7 @@
 extern "C" {
 #endif
 
-#define GP_STORE_SCHEMA_VERSION 3
+#define GP_STORE_SCHEMA_VERSION 4
 #define GP_STORE_DEFAULT_DIR    ".granpipe"
 
 struct gp_store;
@@ -170,12 +171,23 @@ enum gp_store_task_status {
 /* "planned", "running", ... ("unknown" for anything else). Static string. */
 const char *gp_store_task_status_name(enum gp_store_task_status st);
 
+/* What an object file looked like when its content last hashed to its name (object_fingerprints).
+ * Reuse trusts the file without reading it only while all four still match (one stat). */
+struct gp_store_fingerprint {
+    int known; /* 0: none recorded (re-hash before trusting) */
+    uint64_t size;
+    int64_t mtime_ns;
+    int64_t ctime_ns; /* chmod, touch -d, a write, a rename: all move it */
+    uint64_t inode;   /* cp -p or a restore makes a new file */
+};
+
 struct gp_store_artifact {
     char port[64];
     char sha256[65];
     uint64_t size;
     char format[16];
-    int collected; /* 1 if gc removed the object: the task is then not a cache hit */
+    int collected; /* 1 if gc (or verify --repair) removed the object: not a cache hit */
+    struct gp_store_fingerprint fp; /* of the object, as loaded with the record */
 };
 
 /* One task as the cache sees it. artifacts is owned by the record (gp_store_task_rec_free). */
@@ -184,7 +196,7 @@ struct gp_store_task_rec {
     int attempts;
     double wall_s; /* of the last terminal event, 0 if none */
     int reusable;  /* succeeded and no artifact collected: a cache hit candidate (check the
-                      objects with gp_store_object_check before reuse) */
+                      objects with gp_store_artifact_check before reuse) */
     size_t n_artifacts;
     struct gp_store_artifact *artifacts; /* ordered by port */
 };
@@ -256,13 +268,16 @@ long gp_store_preimage_diff(const char *a_json, const char *b_json, gp_store_dif
 /*
  * Move a finished artifact into the store: fsync tmp_path, check its format ("h5": HDF5
  * signature; "json": parses; anything else: no check), SHA-256 it, chmod 0444 and rename it to
- * objects/xx/<hex>, then fsync the directory. If an object of that name and size already exists
- * the temporary file is removed instead (dedup); an existing object of the wrong size (damaged)
- * is replaced. tmp_path must be on the store's file system (use gp_store_tmp_path()). On GP_OK
- * out_hex (65 bytes) and *out_size (may be NULL) describe the object and tmp_path is gone.
- * Errors: GP_EIO (file system; tmp_path left in place), GP_EFORMAT (content is not `format`).
- * Works with any handle (objects need no database lock); the caller records the artifact with a
- * task_succeeded event only after this returns.
+ * objects/xx/<hex>, then fsync the directory, and record the object's fingerprint. If an object
+ * of that name already exists it is re-hashed (whatever its fingerprint says): if it has that
+ * content the temporary file is removed instead (dedup) and its fingerprint refreshed; if not
+ * (damaged, even with the same size) it is replaced. tmp_path must be on the store's file system
+ * (use gp_store_tmp_path()). On GP_OK out_hex (65 bytes) and *out_size (may be NULL) describe the
+ * object and tmp_path is gone. Errors: GP_EIO (file system; tmp_path left in place), GP_EFORMAT
+ * (content is not `format`), GP_ESTORE (recording the fingerprint; the object is in place).
+ * Works with any handle (a READ_ONLY one records no fingerprint); inside gp_store_begin() the
+ * fingerprint joins the transaction. The caller records the artifact with a task_succeeded event
+ * only after this returns.
  */
 enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, const char *format,
                                    char out_hex[65], uint64_t *out_size, struct gp_store_err *err);
@@ -272,12 +287,23 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
 enum gp_status gp_store_object_path(const struct gp_store *s, const char *hex, char *buf,
                                     size_t size);
 
-/* Is the object usable for a cache hit? GP_OK if it exists with `size` bytes and its content
- * hashes to hex — checked always with deep, and without deep whenever the file was modified after
- * it was stored (its mtime is not older than its ctime); GP_ENOTFOUND if it is missing; GP_EFORMAT
- * if the size or hash is wrong; GP_EIO if it cannot be read. */
-enum gp_status gp_store_object_check(const struct gp_store *s, const char *hex, uint64_t size,
-                                     int deep, struct gp_store_err *err);
+/*
+ * Is the object usable for a cache hit? One stat: GP_ENOTFOUND if it is missing, GP_EFORMAT if
+ * its size is not `size`. Then, without `deep`, GP_OK if its recorded fingerprint still holds
+ * (size, mtime_ns, ctime_ns and inode unchanged since its content last hashed to hex). Otherwise
+ * (deep, no fingerprint, or one that differs) the content is re-hashed: GP_EFORMAT if it does not
+ * hash to hex (the fingerprint is dropped), else GP_OK and the fingerprint is refreshed (on a WRITE
+ * handle; inside gp_store_begin() it joins the transaction). GP_EIO if it cannot be read,
+ * GP_ESTORE if the fingerprint cannot be read or written. A change that leaves the fingerprint
+ * as it was (bit rot under the file system) is found only with `deep` (granpipe verify).
+ */
+enum gp_status gp_store_object_check(struct gp_store *s, const char *hex, uint64_t size, int deep,
+                                     struct gp_store_err *err);
+
+/* As gp_store_object_check(a->sha256, a->size, deep), starting from the fingerprint loaded with
+ * the record (a->fp), so that a whole plan's checks need no query while the fingerprints hold. */
+enum gp_status gp_store_artifact_check(struct gp_store *s, const struct gp_store_artifact *a,
+                                       int deep, struct gp_store_err *err);
 
 /* ---------------------------------------------------------------------------------------------
  * Verification (store_verify.c)
@@ -296,17 +322,22 @@ struct gp_store_problem {
     const char *task_key; /* a task that uses the object (NULL for INTEGRITY, ORPHAN) */
     const char *sha256;   /* NULL for INTEGRITY */
     const char *message;  /* one line for the user */
+    int repaired;         /* REPAIR: the object was removed and its tasks marked to run again */
 };
 typedef void (*gp_store_problem_fn)(void *ctx, const struct gp_store_problem *p);
 
-#define GP_STORE_VERIFY_QUICK                                                                      \
-    0x1u /* sizes; re-hash only objects modified after they were stored                            \
-          */
+/* sizes; re-hash only objects whose fingerprint differs or is missing */
+#define GP_STORE_VERIFY_QUICK 0x1u
+/* WRITE handles: remove each MISSING, SIZE or HASH object and append an artifact_collected event
+ * (reason "damaged") for it, so the tasks that made it are no longer cache hits and run again
+ * when a pipeline needs them; fingerprints of objects that hash right are refreshed */
+#define GP_STORE_VERIFY_REPAIR 0x2u
 
 /* Check the database (PRAGMA integrity_check) and every object of every reusable task (exists,
  * size, SHA-256 unless QUICK); report each problem through fn (may be NULL) and its count in
- * *n_problems (orphans are reported but not counted). Works with READ_ONLY handles. Returns GP_OK
- * even when problems are found; an error only if the check itself could not run. */
+ * *n_problems (orphans are reported but not counted); with REPAIR, repaired problems are reported
+ * with `repaired` set (still counted). Works with READ_ONLY handles (REPAIR: GP_EINVAL). Returns
+ * GP_OK even when problems are found; an error only if the check itself could not run. */
 enum gp_status gp_store_verify(struct gp_store *s, unsigned flags, gp_store_problem_fn fn,
                                void *ctx, size_t *n_problems, struct gp_store_err *err);
 

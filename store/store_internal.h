@@ -10,6 +10,8 @@
 #include <jansson.h>
 #include <sqlite3.h>
 
+struct stat;
+
 /* Prepared statements kept for the life of the handle (the hot paths: append, project, lookup). */
 enum gp_stmt_id {
     GP_ST_INSERT_EVENT,
@@ -37,6 +39,9 @@ enum gp_stmt_id {
     GP_ST_COLLECTED,
     GP_ST_LOOKUP_TASK,
     GP_ST_LOOKUP_ARTIFACTS,
+    GP_ST_FP_GET,
+    GP_ST_FP_PUT,
+    GP_ST_FP_DROP,
     GP_ST_COUNT
 };
 
@@ -92,6 +97,21 @@ extern const char *const gp_store_projection_tables_[]; /* NULL-terminated */
 enum gp_status gp_store_project_(struct gp_store *s, int64_t seq, double time, const char *run_id,
                                  const char *kind, const char *task_key, json_t *payload,
                                  struct gp_store_err *err);
+
+/* Object fingerprints (table object_fingerprints). store_fingerprint.c
+ * of_stat: the fingerprint of a stat result. holds: 1 if fp is known and sb matches it in size,
+ * mtime_ns, ctime_ns and inode. read: columns (size, mtime_ns, ctime_ns, inode) at `col`, all
+ * NULL for none (a LEFT JOIN miss). get: the recorded one (known = 0 if none). put: record sb as
+ * the fingerprint of hex, whose content was just hashed; drop: forget it (both no-ops on a
+ * READ_ONLY handle; inside gp_store_begin() they join the transaction). */
+void gp_store_fp_of_stat_(const struct stat *sb, struct gp_store_fingerprint *fp);
+int gp_store_fp_holds_(const struct gp_store_fingerprint *fp, const struct stat *sb);
+void gp_store_fp_read_(sqlite3_stmt *q, int col, struct gp_store_fingerprint *fp);
+enum gp_status gp_store_fp_get_(struct gp_store *s, const char *hex,
+                                struct gp_store_fingerprint *fp, struct gp_store_err *err);
+enum gp_status gp_store_fp_put_(struct gp_store *s, const char *hex, const struct stat *sb,
+                                struct gp_store_err *err);
+enum gp_status gp_store_fp_drop_(struct gp_store *s, const char *hex, struct gp_store_err *err);
 
 /* Install (auth != NULL) or remove (NULL) the read-only authorizer on db. store_query.c */
 void gp_store_authorizer_install_(sqlite3 *db, struct gp_store_auth *auth);

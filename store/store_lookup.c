@@ -1,6 +1,7 @@
 /*
  * store_lookup.c: what the planner asks the store: one task's status and artifacts, an in-memory
- * snapshot of every reusable task for a whole plan, and the tasks left running by a crash.
+ * snapshot of every reusable task for a whole plan (with each object's fingerprint), and the tasks
+ * left running by a crash.
  */
 #include "store_internal.h"
 
@@ -29,7 +30,8 @@ static void copy(char *dst, size_t size, const unsigned char *src)
     snprintf(dst, size, "%s", src ? (const char *)src : "");
 }
 
-/* Columns (port, sha256, size, format, collected) at offset `col` into a. */
+/* Columns (port, sha256, size, format, collected, then the fingerprint's size, mtime_ns, ctime_ns,
+ * inode, NULL if none) at offset `col` into a. */
 static void read_artifact(sqlite3_stmt *q, int col, struct gp_store_artifact *a)
 {
     copy(a->port, sizeof a->port, sqlite3_column_text(q, col));
@@ -37,6 +39,7 @@ static void read_artifact(sqlite3_stmt *q, int col, struct gp_store_artifact *a)
     a->size = (uint64_t)sqlite3_column_int64(q, col + 2);
     copy(a->format, sizeof a->format, sqlite3_column_text(q, col + 3));
     a->collected = sqlite3_column_int(q, col + 4);
+    gp_store_fp_read_(q, col + 5, &a->fp);
 }
 
 enum gp_status gp_store_task_lookup(struct gp_store *s, const char *key,
@@ -59,8 +62,10 @@ enum gp_status gp_store_task_lookup(struct gp_store *s, const char *key,
     if (rc != SQLITE_ROW) return gp_store_dbfail_(s, err, rc, "looking up a task");
 
     q = gp_store_stmt_(s, GP_ST_LOOKUP_ARTIFACTS,
-                       "SELECT port, sha256, size, format, collected FROM p_artifacts "
-                       "WHERE task_key = ?1 ORDER BY port",
+                       "SELECT a.port, a.sha256, a.size, a.format, a.collected, f.size, "
+                       "f.mtime_ns, f.ctime_ns, f.inode FROM p_artifacts a "
+                       "LEFT JOIN object_fingerprints f ON f.sha256 = a.sha256 "
+                       "WHERE a.task_key = ?1 ORDER BY a.port",
                        err);
     if (!q) return GP_ESTORE;
     sqlite3_bind_text(q, 1, key, -1, SQLITE_STATIC);
@@ -151,8 +156,10 @@ enum gp_status gp_store_cache_load(struct gp_store *s, struct gp_store_cache **o
     sqlite3_stmt *q = NULL;
     int rc = sqlite3_prepare_v2(s->db,
                                 "SELECT t.task_key, a.port, a.sha256, a.size, a.format, "
-                                "a.collected FROM p_tasks t LEFT JOIN p_artifacts a "
-                                "ON a.task_key = t.task_key WHERE t.status = 'succeeded' "
+                                "a.collected, f.size, f.mtime_ns, f.ctime_ns, f.inode "
+                                "FROM p_tasks t LEFT JOIN p_artifacts a "
+                                "ON a.task_key = t.task_key LEFT JOIN object_fingerprints f "
+                                "ON f.sha256 = a.sha256 WHERE t.status = 'succeeded' "
                                 "ORDER BY t.task_key, a.port",
                                 -1, &q, NULL);
     const char *last = NULL;

@@ -1,7 +1,8 @@
 /*
  * store_objects.c: the content-addressed object directory objects/xx/<sha256>: moving a
- * finished artifact in durably (fsync, hash, chmod 0444, rename, fsync dir), dedup, paths, and
- * the size/hash check done before an object is reused.
+ * finished artifact in durably (fsync, hash, chmod 0444, rename, fsync dir), dedup onto an
+ * existing object only after re-hashing it, paths, and the check done before an object is reused
+ * (size, then its fingerprint, or a re-hash where the fingerprint does not hold).
  */
 #include "store_internal.h"
 
@@ -60,12 +61,19 @@ static enum gp_status check_format(int fd, const char *path, const char *format,
     return GP_OK;
 }
 
-/* Was the file written after it was stored? Storing writes, then chmods and renames, so an
- * untouched object has mtime < ctime; a later write moves both to the same instant. */
-static int modified_after_store(const struct stat *sb)
+/* Does the object file at dst hold exactly the content `hex` of `size` bytes? Re-hashed (a
+ * fingerprint is not enough: this is the one chance to replace a damaged file with good bytes);
+ * *sb receives its stat from before the read. */
+static int holds_content(const char *dst, const char *hex, uint64_t size, struct stat *sb)
 {
-    return sb->st_mtim.tv_sec > sb->st_ctim.tv_sec ||
-           (sb->st_mtim.tv_sec == sb->st_ctim.tv_sec && sb->st_mtim.tv_nsec >= sb->st_ctim.tv_nsec);
+    int fd = open(dst, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+    if (fd < 0) return 0;
+    char got[GP_SHA256_HEX_LEN + 1];
+    uint64_t n = 0;
+    int same = fstat(fd, sb) == 0 && S_ISREG(sb->st_mode) && (uint64_t)sb->st_size == size &&
+               gp_sha256_fd(fd, got, &n) == 0 && n == size && !strcmp(got, hex);
+    close(fd);
+    return same;
 }
 
 enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, const char *format,
@@ -105,9 +113,8 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
         goto out;
     }
     struct stat ob;
-    if (stat(dst, &ob) == 0 && S_ISREG(ob.st_mode) && (uint64_t)ob.st_size == size &&
-        !modified_after_store(&ob)) {
-        /* dedup: the same content is already stored (a modified copy is replaced below) */
+    if (holds_content(dst, hex, size, &ob)) {
+        /* dedup: the same content is already stored (anything else there is replaced below) */
         unlink(tmp_path);
     } else {
         if (fchmod(fd, 0444) != 0) {
@@ -119,6 +126,10 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
             st = gp_store_fail_(
                 err, GP_EIO, "store: cannot move %s to %s: %s%s", tmp_path, dst, strerror(e),
                 e == EXDEV ? " (write temporary files under the store's tmp/)" : "");
+            goto out;
+        }
+        if (fstat(fd, &ob) != 0) { /* after the rename, which may move ctime */
+            st = gp_store_fail_(err, GP_EIO, "store: stat %s: %s", dst, strerror(errno));
             goto out;
         }
     }
@@ -134,6 +145,7 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
             goto out;
         }
     }
+    if ((st = gp_store_fp_put_(s, hex, &ob, err)) != GP_OK) goto out;
     memcpy(out_hex, hex, sizeof hex);
     if (out_size) *out_size = size;
 out:
@@ -141,8 +153,10 @@ out:
     return st;
 }
 
-enum gp_status gp_store_object_check(const struct gp_store *s, const char *hex, uint64_t size,
-                                     int deep, struct gp_store_err *err)
+/* gp_store_object_check() with the fingerprint `snap` loaded with the record (NULL: none). */
+static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t size,
+                                   const struct gp_store_fingerprint *snap, int deep,
+                                   struct gp_store_err *err)
 {
     char path[4200];
     if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
@@ -160,19 +174,45 @@ enum gp_status gp_store_object_check(const struct gp_store *s, const char *hex, 
         return gp_store_fail_(err, GP_EFORMAT,
                               "store: object %s has %llu bytes, %llu were recorded", hex,
                               (unsigned long long)sb.st_size, (unsigned long long)size);
-    /* A modified object (or any on a file system with coarse timestamps) is re-hashed even
-     * without `deep`: a corrupted artifact of the right size is never reused silently, at no
-     * cost for untouched ones. */
-    if (!deep && !modified_after_store(&sb)) return GP_OK;
+    /* Trusted unread only while the fingerprint of its last hash holds; the recorded one is
+     * read when the snapshot's does not (another task sharing the object may have refreshed it). */
+    struct gp_store_fingerprint rec = {0};
+    int holds = gp_store_fp_holds_(snap, &sb);
+    if (!holds) {
+        enum gp_status fst = gp_store_fp_get_(s, hex, &rec, err);
+        if (fst != GP_OK) return fst;
+        holds = gp_store_fp_holds_(&rec, &sb);
+    }
+    if (!deep && holds) return GP_OK;
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+    struct stat fb;
     char got[GP_SHA256_HEX_LEN + 1];
     uint64_t n = 0;
-    if (gp_sha256_file(path, got, &n) != 0)
-        return gp_store_fail_(err, GP_EIO, "store: cannot read object %s: %s", hex,
-                              strerror(errno));
-    if (strcmp(got, hex) != 0)
+    if (fd < 0 || fstat(fd, &fb) != 0 || gp_sha256_fd(fd, got, &n) != 0) {
+        int e = errno;
+        if (fd >= 0) close(fd);
+        return gp_store_fail_(err, GP_EIO, "store: cannot read object %s: %s", hex, strerror(e));
+    }
+    close(fd);
+    if (strcmp(got, hex) != 0 || n != size) {
+        gp_store_fp_drop_(s, hex, NULL); /* never trusted again before a good put */
         return gp_store_fail_(err, GP_EFORMAT,
                               "store: object %s is corrupt (its content hashes "
                               "to %.12s...)",
                               hex, got);
-    return GP_OK;
+    }
+    if (gp_store_fp_holds_(&rec, &fb) || gp_store_fp_holds_(snap, &fb)) return GP_OK;
+    return gp_store_fp_put_(s, hex, &fb, err); /* the fingerprint of what was just read */
+}
+
+enum gp_status gp_store_object_check(struct gp_store *s, const char *hex, uint64_t size, int deep,
+                                     struct gp_store_err *err)
+{
+    return check_object(s, hex, size, NULL, deep, err);
+}
+
+enum gp_status gp_store_artifact_check(struct gp_store *s, const struct gp_store_artifact *a,
+                                       int deep, struct gp_store_err *err)
+{
+    return check_object(s, a->sha256, a->size, &a->fp, deep, err);
 }

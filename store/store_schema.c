@@ -4,7 +4,7 @@
  * The schema version is PRAGMA user_version. migrations[i] takes the database from version i to
  * i + 1; a WRITE open applies every pending one in one transaction. A migration that changes how
  * events are projected sets `rebuild`, and the projections are then replayed from the events.
- * To add v4: append {4, "ALTER TABLE ...; DROP VIEW x; CREATE VIEW x ...", 1}, bump
+ * To add v5: append {5, "ALTER TABLE ...; DROP VIEW x; CREATE VIEW x ...", 1}, bump
  * GP_STORE_SCHEMA_VERSION in gp_store.h, and update docs/store.md.
  */
 #include "store_internal.h"
@@ -143,6 +143,14 @@ const char *const gp_store_projection_tables_[] = {
     "DROP INDEX p_tasks_status;\n"                                                                 \
     "CREATE INDEX p_tasks_status ON p_tasks(status, task_key);\n"
 
+/* v4: object fingerprints (store_fingerprint.c): the stat of each object file when its content
+ * last hashed to its name. Physical cache state, not provenance: not a projection, not replayed
+ * or cleared by gp_store_rebuild(); a missing row only means "re-hash before trusting". */
+#define GP_SCHEMA_V4                                                                               \
+    "CREATE TABLE object_fingerprints(\n"                                                          \
+    "  sha256 TEXT PRIMARY KEY, size INTEGER NOT NULL, mtime_ns INTEGER NOT NULL,\n"               \
+    "  ctime_ns INTEGER NOT NULL, inode INTEGER NOT NULL, hashed REAL NOT NULL) WITHOUT ROWID;\n"
+
 struct gp_migration {
     int to_version;
     const char *sql;
@@ -153,6 +161,7 @@ static const struct gp_migration migrations[] = {
     {1, GP_SCHEMA_EVENTS GP_SCHEMA_PROJECTIONS GP_SCHEMA_VIEWS, 0},
     {2, GP_SCHEMA_V2, 1},
     {3, GP_SCHEMA_V3, 0},
+    {4, GP_SCHEMA_V4, 0},
 };
 #define GP_N_MIGRATIONS ((int)(sizeof migrations / sizeof migrations[0]))
 

@@ -17,7 +17,7 @@ const struct gp_cli_command gp_cli_commands[] = {
     {"query", cmd_query, "SQL [--csv|--json]", "read-only SQL over the documented views"},
     {"stages", cmd_stages, "", "the stages found on the search path"},
     {"describe", cmd_describe, "STAGE", "a stage's parameters, presets and ports as YAML"},
-    {"verify", cmd_verify, "[--quick]", "check the database and every stored artifact"},
+    {"verify", cmd_verify, "[--quick] [--repair]", "check the database and every stored artifact"},
     {"gc", cmd_gc, "[FILE...] [--keep-runs N] [--dry-run]",
      "remove artifacts no listed pipeline or recent run uses"},
     {"store", cmd_store, "rebuild", "replay the event log into the projection tables"},

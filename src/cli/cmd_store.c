@@ -7,18 +7,29 @@
 
 static void print_problem(void *ctx, const struct gp_store_problem *p)
 {
-    (void)ctx;
-    printf("%s %s\n", p->kind == GP_STORE_PROBLEM_ORPHAN ? "note:   " : "problem:", p->message);
+    size_t *n_repaired = ctx;
+    *n_repaired += p->repaired != 0;
+    printf("%s %s\n",
+           p->kind == GP_STORE_PROBLEM_ORPHAN ? "note:    "
+           : p->repaired                      ? "repaired:"
+                                              : "problem: ",
+           p->message);
 }
 
-static const char verify_text[] = "Checks the database (PRAGMA integrity_check) and re-hashes "
-                                  "every stored artifact.\n\noptions:\n"
-                                  "  --quick         check sizes only, do not re-hash\n";
+static const char verify_text[] =
+    "Checks the database (PRAGMA integrity_check) and re-hashes every stored artifact.\n"
+    "A run re-hashes only artifacts whose file changed (size, mtime, ctime or inode); damage\n"
+    "that leaves those as they were (bit rot) is found here.\n\noptions:\n"
+    "  --quick         check sizes; re-hash only artifacts whose file changed\n"
+    "  --repair        remove each missing, truncated or corrupt artifact and record it as\n"
+    "                  collected: the tasks that made it run again when a pipeline needs them\n"
+    "                  (exit 0 if every problem was repaired)\n";
 
 int cmd_verify(int argc, char **argv)
 {
     static const struct option opts[] = {
         {"quick", no_argument, NULL, 'q'},
+        {"repair", no_argument, NULL, 'r'},
         {"store", required_argument, NULL, 'S'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
@@ -30,6 +41,8 @@ int cmd_verify(int argc, char **argv)
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'q')
             flags |= GP_STORE_VERIFY_QUICK;
+        else if (c == 'r')
+            flags |= GP_STORE_VERIFY_REPAIR;
         else if (c == 'S')
             dir = optarg;
         else if (c == 'h')
@@ -38,15 +51,19 @@ int cmd_verify(int argc, char **argv)
             return gp_cli_usage(stderr, "verify", verify_text), 2;
     }
     if (optind != argc) return gp_cli_usage(stderr, "verify", verify_text), 2;
-    struct gp_store *s = gp_cli_store(dir, GP_STORE_READ_ONLY);
+    struct gp_store *s =
+        gp_cli_store(dir, flags & GP_STORE_VERIFY_REPAIR ? GP_STORE_WRITE : GP_STORE_READ_ONLY);
     if (!s) return 2;
-    size_t n = 0;
+    size_t n = 0, n_repaired = 0;
     struct gp_store_err err = {{0}};
-    int rc = gp_store_verify(s, flags, print_problem, NULL, &n, &err);
+    int rc = gp_store_verify(s, flags, print_problem, &n_repaired, &n, &err);
     gp_store_close(s);
     if (rc != GP_OK) return gp_cli_fail("%s", err.msg);
-    printf("verify: %zu problem%s\n", n, n == 1 ? "" : "s");
-    return n ? 1 : 0;
+    if (flags & GP_STORE_VERIFY_REPAIR)
+        printf("verify: %zu problem%s, %zu repaired\n", n, n == 1 ? "" : "s", n_repaired);
+    else
+        printf("verify: %zu problem%s\n", n, n == 1 ? "" : "s");
+    return n > n_repaired ? 1 : 0;
 }
 
 static void print_collected(void *ctx, const char *sha, uint64_t size)

@@ -23,9 +23,7 @@ const char *gp_exec_reason_text(enum gp_exec_reason r)
 static int artifacts_usable(struct gp_store *store, const struct gp_store_cache_entry *e, int deep)
 {
     for (size_t i = 0; i < e->n_artifacts; i++)
-        if (gp_store_object_check(store, e->artifacts[i].sha256, e->artifacts[i].size, deep,
-                                  NULL) != GP_OK)
-            return 0;
+        if (gp_store_artifact_check(store, &e->artifacts[i], deep, NULL) != GP_OK) return 0;
     return 1;
 }
 

@@ -273,19 +273,26 @@ int gp_coord_build_graph(struct gp_coord *c)
     return 0;
 }
 
+/* Open the group transaction if none is open: events, and the fingerprints that object puts and
+ * checks record, join it (one commit for many). */
+static void coord_txn(struct gp_coord *c)
+{
+    struct gp_store_err err = {{0}};
+    if (c->in_txn || c->store_failed) return;
+    if (gp_store_begin(c->store, &err) == GP_OK) {
+        c->in_txn = 1;
+        c->txn_started = gp_coord_mono();
+    } else {
+        gp_progress_note(c->progress, "granpipe: error: %s", err.msg);
+        c->store_failed = 1;
+    }
+}
+
 void gp_coord_emit(struct gp_coord *c, const char *kind, const char *key, json_t *payload)
 {
     struct gp_store_err err = {{0}};
     if (!payload) payload = json_object();
-    if (!c->in_txn && !c->store_failed) {
-        if (gp_store_begin(c->store, &err) == GP_OK) {
-            c->in_txn = 1;
-            c->txn_started = gp_coord_mono();
-        } else {
-            gp_progress_note(c->progress, "granpipe: error: %s", err.msg);
-            c->store_failed = 1;
-        }
-    }
+    coord_txn(c);
     if (!c->store_failed &&
         gp_store_append_json(c->store, c->run_id, kind, key, payload, NULL, &err) != GP_OK) {
         gp_progress_note(c->progress, "granpipe: error: cannot record '%s': %s", kind, err.msg);
@@ -390,6 +397,7 @@ int gp_coord_succeed(struct gp_coord *c, size_t i, size_t slot, const char *atte
     json_t *arts = NULL;
     const char *status = NULL;
     char msg[700];
+    coord_txn(c);
     if (gp_coord_collect_outputs(c->store, d, attempt_dir, &j->arts, &j->n_arts, &arts, &status,
                                  msg, sizeof msg) != 0) {
         json_decref(extra);
@@ -444,14 +452,15 @@ int gp_coord_plan_cache(struct gp_coord *c)
     size_t n_cached = 0;
     int rc = 0;
     json_t *keys = NULL; /* this chunk of cache hits */
+    coord_txn(c);        /* refreshed fingerprints join the events' commit */
     for (size_t i = 0; i < c->n && rc == 0; i++) {
         struct gp_coord_job *j = &c->jobs[i];
         if (j->state != GP_COORD_WAIT) continue; /* adopted */
         const struct gp_store_cache_entry *e = gp_store_cache_find(cache, j->t->key);
         int usable = e != NULL;
         for (size_t k = 0; usable && k < e->n_artifacts; k++)
-            usable = gp_store_object_check(c->store, e->artifacts[k].sha256, e->artifacts[k].size,
-                                           c->opt->deep_verify, NULL) == GP_OK;
+            usable = gp_store_artifact_check(c->store, &e->artifacts[k], c->opt->deep_verify,
+                                             NULL) == GP_OK;
         if (usable) {
             if (!keys && !(keys = json_array())) rc = -1;
             if (rc || copy_artifacts(j, e->artifacts, e->n_artifacts) != 0 ||

@@ -148,7 +148,8 @@ int gp_coord_succeed(struct gp_coord *c, size_t i, size_t slot, const char *atte
 
 /*
  * For every job still waiting: reuse its cached result when the store has one whose objects
- * are present (--verify-cache: re-hashed), else note its attempts and append task_planned for a
+ * are present with the recorded size and fingerprint (re-hashed where the fingerprint does not
+ * hold; --verify-cache: always), else note its attempts and append task_planned for a
  * new key and count it as pending. Cache hits are recorded as tasks_cached events of up to
  * GP_COORD_CACHED_CHUNK keys. Sets c->sum.cached. Returns -1 on a store error or out of memory.
  */
