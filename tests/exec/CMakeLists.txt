@@ -1,8 +1,10 @@
 # Executor and CLI tests: shell scripts that drive the granpipe binary with the test-only stages
 # (crash isolation, timeouts, keep-going, Ctrl-C, kill -9 of the coordinator, locking, fan-in,
-# design queries over a contours table of analytic fits), and the XDMF export of a tiny heap and
+# design queries over a contours table of analytic fits, same-size damaged objects being
+# recomputed and repaired), and the XDMF export of a tiny heap and
 # tumbler run with the DEM stages.
-set(GP_EXEC_TESTS segfault timeout keep_going garbage fan_in lock sigint kill9 cli design export)
+set(GP_EXEC_TESTS segfault timeout keep_going garbage fan_in lock sigint kill9 cli design export
+    damage)
 foreach(t ${GP_EXEC_TESTS})
   add_test(NAME exec_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.sh)
   set_tests_properties(exec_${t} PROPERTIES LABELS exec TIMEOUT 300
