@@ -181,6 +181,7 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
         snprintf(payload, sizeof payload, "{\"sha256\":\"%s\",\"size\":%llu}", v[i].sha,
                  (unsigned long long)v[i].size);
         st = gp_store_append(s, NULL, "artifact_collected", NULL, payload, NULL, err);
+        if (st == GP_OK) st = gp_store_fp_drop_(s, v[i].sha, err); /* its file goes */
     }
     if (st != GP_OK || opts->dry_run) {
         struct gp_store_err e2;

@@ -170,6 +170,10 @@ GP_TEST(gc_keeps_what_is_asked)
     GP_ASSERT_EQ_INT(gp_store_gc(s, &o, NULL, NULL, &rep, &err), GP_OK);
     GP_ASSERT_EQ_INT(rep.n_objects, 1);
     GP_ASSERT_EQ_INT(gp_store_object_check(s, h2, 4, 0, &err), GP_ENOTFOUND);
+    char fp_sql[160];
+    snprintf(fp_sql, sizeof fp_sql, "SELECT count(*) FROM object_fingerprints WHERE sha256 = '%s'",
+             h2);
+    GP_ASSERT_EQ_INT(st_sql_int(dir, fp_sql), 0); /* gc drops the fingerprint with the file */
     GP_ASSERT_EQ_INT(gp_store_object_check(s, h1, 3, 0, &err), GP_OK);
     GP_ASSERT_EQ_INT(gp_store_object_check(s, h3, 5, 0, &err), GP_OK);
     struct gp_store_task_rec rec;
