@@ -22,6 +22,26 @@ char *gp__strndup(struct gp__arena *a, const char *s, size_t n);
 char *gp__sprintf(struct gp__arena *a, const char *fmt, ...) GP_PRINTF(2, 3);
 void gp__arena_release(struct gp__arena *a);
 
+/* ------------------------------------------------------------------ hash set (hset.c) */
+/* A set of indices into a caller's array, found by hash; the caller compares the items, so the
+ * set serves any key (strings, numbers, rows). Not thread-safe; a zeroed struct is empty. */
+struct gp__hset_slot {
+    uint64_t hash;
+    size_t idx1; /* index + 1; 0: empty */
+};
+struct gp__hset {
+    struct gp__hset_slot *slot;
+    size_t cap, n;
+};
+/* FNV-1a of n bytes continuing h (0: start); never 0. */
+uint64_t gp__hash_bytes(uint64_t h, const void *p, size_t n);
+/* The index of an item with this hash for which eq(ctx, index) is nonzero, or (size_t)-1. */
+size_t gp__hset_find(const struct gp__hset *h, uint64_t hash, int (*eq)(void *ctx, size_t idx),
+                     void *ctx);
+/* Add index idx under hash (no duplicate check). Returns 0 when out of memory. */
+int gp__hset_put(struct gp__hset *h, uint64_t hash, size_t idx);
+void gp__hset_free(struct gp__hset *h);
+
 /* ------------------------------------------------------------------ YAML tree */
 enum gp__ykind { GP__Y_SCALAR = 1, GP__Y_SEQ, GP__Y_MAP };
 
