@@ -144,6 +144,8 @@ struct gp__spec {
 /* Report an error at a node. */
 void gp__err(struct gp__spec *s, int src, int line, int col, const char *hint, const char *fmt, ...)
     GP_PRINTF(6, 7);
+void gp__warn(struct gp__spec *s, int src, int line, int col, const char *hint, const char *fmt,
+              ...) GP_PRINTF(6, 7);
 void gp__errn(struct gp__spec *s, const struct gp__ynode *at, const char *hint, const char *fmt,
               ...) GP_PRINTF(4, 5);
 void gp__warnn(struct gp__spec *s, const struct gp__ynode *at, const char *hint, const char *fmt,
@@ -161,6 +163,8 @@ const char *gp__value_label(struct gp__arena *a, const json_t *v);
 size_t gp__sweep_zip_len(struct gp__spec *s);
 /* Find ${var} references in a node's `with` and mark node->refs; reports undefined ones. */
 void gp__sweep_refs(struct gp__spec *s, struct gp__node *n);
+/* Warn at the declaration of each sweep variable that no node references (after gp__sweep_refs). */
+void gp__sweep_unused(struct gp__spec *s);
 /* Resolve edges, check ports, order topologically, detect cycles, compute variables. */
 void gp__dag_build(struct gp__spec *s);
 /* Index of sweep variable / node by name, or (size_t)-1. */

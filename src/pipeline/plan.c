@@ -71,7 +71,10 @@ struct gp_plan *gp_plan_load_text(const char *path, const char *text, size_t len
                                   struct gp_diags *diags)
 {
     struct gp_plan *p = calloc(1, sizeof *p);
-    if (!p) return NULL;
+    if (!p) {
+        gp_diags_add(diags, GP_DIAG_ERROR, path, 0, 0, NULL, "out of memory");
+        return NULL;
+    }
     size_t errors0 = gp_diags_error_count(diags);
     struct gp__spec *s = &p->spec;
     s->arena = &p->arena;
@@ -105,6 +108,7 @@ struct gp_plan *gp_plan_load_text(const char *path, const char *text, size_t len
         gp__spec_build(s, root, reg);
         if (s->zip) gp__sweep_zip_len(s);
         for (size_t i = 0; i < s->n_nodes; i++) gp__sweep_refs(s, &s->nodes[i]);
+        gp__sweep_unused(s);
         gp__dag_build(s);
         if (s->n_order == s->n_nodes) gp__plan_expand(p);
     }

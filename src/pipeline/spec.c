@@ -27,6 +27,15 @@ void gp__err(struct gp__spec *s, int src, int line, int col, const char *hint, c
     va_end(ap);
 }
 
+void gp__warn(struct gp__spec *s, int src, int line, int col, const char *hint, const char *fmt,
+              ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vreport(s, GP_DIAG_WARNING, src, line, col, hint, fmt, ap);
+    va_end(ap);
+}
+
 void gp__errn(struct gp__spec *s, const struct gp__ynode *at, const char *hint, const char *fmt,
               ...)
 {

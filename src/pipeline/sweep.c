@@ -130,6 +130,33 @@ static int parse_range(struct gp__spec *s, struct gp__svar *v, const struct gp__
     return 1;
 }
 
+/* Values are equal when json_equal says so or when both are numbers of the same value (1 and
+ * 1.0); the hash agrees: numbers hash their double value, -0 as 0. */
+struct value_probe {
+    const struct gp__svar *v;
+    const json_t *j;
+};
+
+static int value_eq(void *ctx, size_t idx)
+{
+    const struct value_probe *p = ctx;
+    const json_t *a = p->v->values[idx].json;
+    return json_equal(a, p->j) || (json_is_number(a) && json_is_number(p->j) &&
+                                   json_number_value(a) == json_number_value(p->j));
+}
+
+static uint64_t value_hash(const json_t *j)
+{
+    if (json_is_number(j)) {
+        double x = json_number_value(j);
+        if (x == 0) x = 0; /* -0.0 */
+        return gp__hash_bytes(0, &x, sizeof x);
+    }
+    if (json_is_string(j)) return gp__hash_bytes(0, json_string_value(j), json_string_length(j));
+    int t = json_is_object(j) || json_is_array(j) ? JSON_OBJECT : (int)json_typeof(j);
+    return gp__hash_bytes(0, &t, sizeof t);
+}
+
 int gp__sweep_var_parse(struct gp__spec *s, struct gp__svar *v, const struct gp__ynode *def)
 {
     switch (def->kind) {
@@ -151,25 +178,38 @@ int gp__sweep_var_parse(struct gp__spec *s, struct gp__svar *v, const struct gp_
             return 0;
         }
         v->values = gp__alloc(s->arena, def->n * sizeof *v->values);
+        if (!v->values) {
+            gp__errn(s, def, NULL, "out of memory");
+            return 0;
+        }
+        struct gp__hset seen = {0}; /* indices of the values so far */
         for (size_t i = 0; i < def->n; i++) {
             const struct gp__ynode *e = def->vals[i];
             if (e->kind != GP__Y_SCALAR) {
                 gp__errn(s, e, NULL, "values of sweep variable '%s' must be scalars, not %s",
                          v->name, gp__ykind_name(e));
+                gp__hset_free(&seen);
                 return 0;
             }
             json_t *j = gp__yscalar_json(e);
-            for (size_t k = 0; k < v->n; k++)
-                if (json_equal(v->values[k].json, j) ||
-                    (json_is_number(j) && json_is_number(v->values[k].json) &&
-                     json_number_value(j) == json_number_value(v->values[k].json))) {
-                    gp__errn(s, e, "each value of a sweep variable must be distinct",
-                             "sweep variable '%s' has the value '%s' twice", v->name, e->text);
-                    json_decref(j);
-                    return 0;
-                }
+            struct value_probe probe = {v, j};
+            uint64_t h = value_hash(j);
+            if (j && gp__hset_find(&seen, h, value_eq, &probe) != (size_t)-1) {
+                gp__errn(s, e, "each value of a sweep variable must be distinct",
+                         "sweep variable '%s' has the value '%s' twice", v->name, e->text);
+                json_decref(j);
+                gp__hset_free(&seen);
+                return 0;
+            }
+            if (!j || !gp__hset_put(&seen, h, v->n)) {
+                json_decref(j);
+                gp__hset_free(&seen);
+                gp__errn(s, e, NULL, "out of memory");
+                return 0;
+            }
             add_value(s, v, j, e);
         }
+        gp__hset_free(&seen);
         return 1;
     case GP__Y_MAP:
         return parse_range(s, v, def);
@@ -240,6 +280,27 @@ static void scan_refs(struct gp__spec *s, struct gp__node *n, const struct gp__y
 void gp__sweep_refs(struct gp__spec *s, struct gp__node *n)
 {
     if (n->with) scan_refs(s, n, n->with);
+}
+
+void gp__sweep_unused(struct gp__spec *s)
+{
+    unsigned char *used = gp__alloc(s->arena, s->n_vars + 1);
+    if (!used) return;
+    for (size_t i = 0; i < s->n_nodes; i++) {
+        const struct gp__node *n = &s->nodes[i];
+        for (size_t k = 0; n->refs && k < s->n_vars; k++) used[k] |= n->refs[k];
+        for (size_t k = 0; k < n->n_over; k++) {
+            size_t x = gp__var_index(s, n->over[k]);
+            if (x != (size_t)-1) used[x] = 1;
+        }
+    }
+    for (size_t k = 0; k < s->n_vars; k++) {
+        const struct gp__svar *v = &s->vars[k];
+        if (!used[k] && !v->bad)
+            gp__warn(s, v->src, v->line, v->col,
+                     "reference it as ${name} in a node's `with:` values, or remove it",
+                     "sweep variable '%s' is not used by any node", v->name);
+    }
 }
 
 json_t *gp__subst(struct gp__spec *s, const struct gp__ynode *v, const long *idx, int *src,

@@ -38,6 +38,18 @@ static struct gp_plan_task *new_task(struct gp_plan *p)
     return t;
 }
 
+struct row_probe {
+    const long *pts;
+    size_t nv;
+    const long *row;
+};
+
+static int row_eq(void *ctx, size_t idx)
+{
+    const struct row_probe *p = ctx;
+    return !memcmp(&p->pts[idx * p->nv], p->row, p->nv * sizeof *p->row);
+}
+
 /* The points of node n: an array of idx arrays (n_vars longs each). */
 static long *node_points(struct gp_plan *p, const struct gp__node *n, size_t *count)
 {
@@ -76,14 +88,23 @@ static long *node_points(struct gp_plan *p, const struct gp__node *n, size_t *co
     long *pts = gp__alloc(&p->arena, (len * nv + 1) * sizeof *pts);
     if (!pts) return NULL;
     size_t m = 0;
+    struct gp__hset seen = {0}; /* the distinct rows so far */
+    struct row_probe probe = {pts, nv, NULL};
     for (size_t i = 0; i < len; i++) {
         long *row = &pts[m * nv];
         for (size_t v = 0; v < nv; v++)
             row[v] = n->vars[v] ? (s->vars[v].is_scalar ? 0 : (long)i) : -1;
-        int dup = 0;
-        for (size_t j = 0; j < m && !dup; j++) dup = !memcmp(&pts[j * nv], row, nv * sizeof *row);
-        if (!dup) m++;
+        uint64_t h = gp__hash_bytes(0, row, nv * sizeof *row);
+        probe.row = row;
+        if (gp__hset_find(&seen, h, row_eq, &probe) != (size_t)-1) continue;
+        if (!gp__hset_put(&seen, h, m)) {
+            gp__hset_free(&seen);
+            gp__err(s, n->src, n->line, n->col, NULL, "out of memory");
+            return NULL;
+        }
+        m++;
     }
+    gp__hset_free(&seen);
     *count = m;
     return pts;
 }
