@@ -68,7 +68,7 @@ static void unprotect_vars(char *t, size_t len);
  * deep, and an alias copies its anchored node only while the copies made so far stay within
  * GP__YAML_MAX_ALIAS_NODES. A copy (not a shared subtree) because --set edits the tree. */
 #define GP__YAML_MAX_DEPTH       64
-#define GP__YAML_MAX_ALIAS_NODES 100000
+#define GP__YAML_MAX_ALIAS_NODES 100000 /* a 101-node `with:` block aliased ~990 times, ~10 MB */
 
 struct anchor {
     const char *name;
@@ -99,6 +99,7 @@ struct build {
     size_t len;
     int src;
     int ok, stop, oom;
+    yaml_mark_t oom_mark;
     struct frame stack[GP__YAML_MAX_DEPTH + 1];
     size_t depth;
     struct gp__ynode *root;
@@ -122,11 +123,10 @@ static void error_at(struct build *b, yaml_mark_t m, const char *hint, const cha
     b->ok = 0;
 }
 
+/* Reported by gp__yaml_parse once the reader's buffers are released (the report needs memory). */
 static void out_of_memory(struct build *b, yaml_mark_t m)
 {
-    if (!b->oom)
-        error_at(b, m, "the pipeline file, its aliases or the machine's memory limit are too large",
-                 "out of memory while reading the YAML");
+    if (!b->oom) b->oom_mark = m;
     b->oom = 1;
     b->ok = 0;
     b->stop = 1;
@@ -541,7 +541,7 @@ struct gp__ynode *gp__yaml_parse(struct gp__arena *a, const char *file, int src,
     char *prot = protect_vars(text, len);
     if (!prot || !yaml_parser_initialize(&parser)) {
         free(prot);
-        out_of_memory(&b, (yaml_mark_t){0, 0, 0});
+        gp_diags_add(d, GP_DIAG_ERROR, file, 0, 0, NULL, "out of memory while reading the YAML");
         *ok = 0;
         return NULL;
     }
@@ -557,6 +557,10 @@ struct gp__ynode *gp__yaml_parse(struct gp__arena *a, const char *file, int src,
     gp__hset_free(&b.anchor_set);
     yaml_parser_delete(&parser);
     free(prot);
+    if (b.oom)
+        error_at(&b, b.oom_mark,
+                 "the file, what its aliases expand to or the memory limit is too large",
+                 "out of memory while reading the YAML");
     *ok = b.ok;
     return b.ok ? b.root : NULL;
 }
