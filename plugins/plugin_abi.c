@@ -87,9 +87,59 @@ static int known_format(const char *f)
     return 0;
 }
 
+struct named {
+    const char *name;
+    size_t i;
+};
+
+static int named_cmp(const void *a, const void *b)
+{
+    const struct named *x = a, *y = b;
+    int c = strcmp(x->name, y->name);
+    return c ? c : (x->i > y->i) - (x->i < y->i);
+}
+
+/* Flags per entry of names[0..k) (none NULL): 1 when an earlier entry has the same name. Sorting
+ * keeps this O(k log k) for tables of any size. NULL when out of memory; free() it. */
+static unsigned char *later_duplicates(const char *const *names, size_t k)
+{
+    struct named *v = malloc((k ? k : 1) * sizeof *v);
+    unsigned char *dup = calloc(k ? k : 1, 1);
+    if (!v || !dup) {
+        free(v);
+        free(dup);
+        return NULL;
+    }
+    for (size_t i = 0; i < k; i++) v[i] = (struct named){names[i], i};
+    qsort(v, k, sizeof *v, named_cmp);
+    for (size_t i = 1; i < k; i++)
+        if (!strcmp(v[i].name, v[i - 1].name)) dup[v[i].i] = 1;
+    free(v);
+    return dup;
+}
+
+/* later_duplicates of the names of a table of k entries of size sz whose first member is the
+ * name; k stops at the first entry with a NULL name. */
+static unsigned char *table_duplicates(const void *table, size_t sz, size_t *k)
+{
+    const char *base = table;
+    size_t m = 0;
+    while (base && *(const char *const *)(const void *)(base + m * sz)) m++;
+    const char **names = malloc((m ? m : 1) * sizeof *names);
+    if (!names) return NULL;
+    for (size_t i = 0; i < m; i++) names[i] = *(const char *const *)(const void *)(base + i * sz);
+    unsigned char *dup = later_duplicates(names, m);
+    free((void *)names);
+    *k = m;
+    return dup;
+}
+
+static int check_tables(const struct gp_stage_desc *d, const char *what, char *err, size_t n,
+                        const unsigned char *pdup, const unsigned char *qdup);
+
 int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, char *err, size_t n)
 {
-    char what[1200], why[512];
+    char what[1200];
     if (library)
         gp__fmt(what, sizeof what, "stage library '%s'", library);
     else
@@ -117,16 +167,35 @@ int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, ch
                              : "destroy()");
         return GP_EINVAL;
     }
+    size_t np = 0, nq = 0;
+    unsigned char *pdup = table_duplicates(d->params, sizeof *d->params, &np);
+    unsigned char *qdup = table_duplicates(d->ports, sizeof *d->ports, &nq);
+    if (!pdup || !qdup) {
+        free(pdup);
+        free(qdup);
+        gp__fmt(err, n, "%s: out of memory", what);
+        return GP_ENOMEM;
+    }
+    st = check_tables(d, what, err, n, pdup, qdup);
+    free(pdup);
+    free(qdup);
+    return st;
+}
+
+/* The parameter, preset and port tables (pdup, qdup: later_duplicates of params and ports). */
+static int check_tables(const struct gp_stage_desc *d, const char *what, char *err, size_t n,
+                        const unsigned char *pdup, const unsigned char *qdup)
+{
+    char why[512];
     for (const struct gp_param_spec *p = d->params; p && p->name; p++) {
         if (!is_ident(p->name)) {
             gp__fmt(err, n, "%s: bad parameter name '%s'", what, p->name);
             return GP_EINVAL;
         }
-        for (const struct gp_param_spec *q = d->params; q < p; q++)
-            if (!strcmp(q->name, p->name)) {
-                gp__fmt(err, n, "%s: parameter '%s' is declared twice", what, p->name);
-                return GP_EINVAL;
-            }
+        if (pdup[p - d->params]) {
+            gp__fmt(err, n, "%s: parameter '%s' is declared twice", what, p->name);
+            return GP_EINVAL;
+        }
         if (!gp__field_size(p->type)) {
             gp__fmt(err, n, "%s: parameter '%s' has an unknown type %u", what, p->name, p->type);
             return GP_EINVAL;
@@ -181,11 +250,10 @@ int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, ch
             gp__fmt(err, n, "%s: bad port name '%s'", what, p->name);
             return GP_EINVAL;
         }
-        for (const struct gp_port_spec *q = d->ports; q < p; q++)
-            if (!strcmp(q->name, p->name)) {
-                gp__fmt(err, n, "%s: port '%s' is declared twice", what, p->name);
-                return GP_EINVAL;
-            }
+        if (qdup[p - d->ports]) {
+            gp__fmt(err, n, "%s: port '%s' is declared twice", what, p->name);
+            return GP_EINVAL;
+        }
         if (p->dir != GP_PORT_IN && p->dir != GP_PORT_OUT) {
             gp__fmt(err, n, "%s: port '%s' has a bad direction %u", what, p->name, p->dir);
             return GP_EINVAL;

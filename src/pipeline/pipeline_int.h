@@ -58,8 +58,10 @@ struct gp__ynode {
 };
 
 /* Parse one YAML document from text into a tree allocated in a (NULL when empty or on error;
- * syntax errors and duplicate keys are reported to d under file, nodes get src). *ok is 0 when
- * there was an error. */
+ * nodes get src). Reported to d under file, at their line:col: syntax and reader errors,
+ * duplicate keys, a second document, tags, nesting deeper than 64 levels, aliases that would copy
+ * more than 100000 nodes in all, undefined or self-containing aliases, and out of memory. *ok is
+ * 0 when there was an error. Not thread-safe for one arena or d. */
 struct gp__ynode *gp__yaml_parse(struct gp__arena *a, const char *file, int src, const char *text,
                                  size_t len, struct gp_diags *d, int *ok);
 /* MAP lookup by key (NULL when absent or not a map). */

@@ -6,6 +6,7 @@
  * cases are in test_limits_perf.c (label perf).
  */
 #include "gp_pipeline.h"
+#include "gp_plugins.h"
 #include "gp_test.h"
 
 #include <sys/resource.h>
@@ -203,10 +204,34 @@ GP_TEST(diagnostics_escape_controls)
     gp_diags_destroy(d);
 }
 
+/* The declared-twice checks of a stage's tables name the second of a pair, as before. */
+GP_TEST(declared_twice_messages)
+{
+    struct gp_stage_desc d = *gp_plugins_find(reg, "test.toy");
+    struct gp_param_spec ps[4] = {
+        {"a", GP_PARAM_DOUBLE, 0, NULL, 0, 1, "", NULL, 0, ""},
+        {"b", GP_PARAM_DOUBLE, 0, NULL, 0, 1, "", NULL, 0, ""},
+        {"a", GP_PARAM_DOUBLE, 0, NULL, 0, 1, "", NULL, 0, ""},
+        {0},
+    };
+    d.params = ps;
+    d.presets = NULL;
+    char err[2048];
+    GP_ASSERT(gp_plugins_check_desc(&d, NULL, err, sizeof err) != GP_OK);
+    GP_ASSERT_CONTAINS(err, "parameter 'a' is declared twice");
+    ps[2].name = "c";
+    GP_ASSERT_MSG(gp_plugins_check_desc(&d, NULL, err, sizeof err) == GP_OK, "%s", err);
+    struct gp_port_spec ports[3] = {d.ports[0], d.ports[0], {0}};
+    d.ports = ports;
+    GP_ASSERT(gp_plugins_check_desc(&d, NULL, err, sizeof err) != GP_OK);
+    GP_ASSERT_CONTAINS(err, "is declared twice");
+}
+
 GP_TEST(close_registry)
 {
     gp_plugins_close(reg);
 }
 
 GP_TEST_MAIN(open_registry, alias_budget, depth_limit_while_reading, out_of_memory_reported,
-             unused_sweep_variable_warns, diagnostics_escape_controls, close_registry)
+             unused_sweep_variable_warns, diagnostics_escape_controls, declared_twice_messages,
+             close_registry)

@@ -2,10 +2,12 @@
  * test_limits_perf.c (label perf): the time bounds of the front end's limits. Each file is small
  * or plain, and each took from seconds to all of memory before: a 10-level alias bomb (10^10
  * nodes) under a 1 GB address-space limit, 100k levels of nesting, a 100k-value sweep list,
- * 100k parameters in one `with:` and a 20k-point zip sweep (the last three had quadratic
- * duplicate checks). Bounds are generous (a few times the measured time on a loaded machine).
+ * 100k parameters in one `with:`, a 20k-point zip sweep and a stage declaring 100k parameters
+ * (the last four had quadratic duplicate checks). Bounds are generous (a few times the measured
+ * time on a loaded machine).
  */
 #include "gp_pipeline.h"
+#include "gp_plugins.h"
 #include "gp_test.h"
 
 #include <sys/resource.h>
@@ -155,10 +157,43 @@ GP_TEST(long_zip_fast)
     GP_ASSERT_MSG(dt < 5.0, "a 20k-point zip took %.2f s", dt);
 }
 
+/* A stage declaring 100k parameters: the declared-twice check sorted, not pairwise. */
+GP_TEST(many_declared_parameters_fast)
+{
+    size_t n = 100000;
+    struct gp_stage_desc d = *gp_plugins_find(reg, "test.toy");
+    struct gp_param_spec *ps = calloc(n + 2, sizeof *ps);
+    char(*names)[16] = calloc(n + 1, sizeof *names);
+    GP_ASSERT(ps && names);
+    for (size_t i = 0; i < n; i++) {
+        snprintf(names[i], sizeof names[i], "p%zu", i);
+        ps[i] = (struct gp_param_spec){names[i], GP_PARAM_DOUBLE, 0, NULL, 0, 1, "", NULL, 0, ""};
+    }
+    d.params = ps;
+    d.presets = NULL;
+    char err[2048];
+    double t0 = now();
+    int st = gp_plugins_check_desc(&d, NULL, err, sizeof err);
+    double dt = now() - t0;
+    fprintf(stderr, "  %.3f s\n", dt);
+    GP_ASSERT_MSG(st == GP_OK, "%s", err);
+    GP_ASSERT_MSG(dt < 2.0, "checking 100k parameters took %.2f s", dt);
+    ps[n] = ps[5]; /* p5 again, last */
+    t0 = now();
+    st = gp_plugins_check_desc(&d, NULL, err, sizeof err);
+    dt = now() - t0;
+    fprintf(stderr, "  %.3f s\n", dt);
+    free(ps);
+    free(names);
+    GP_ASSERT(st != GP_OK);
+    GP_ASSERT_CONTAINS(err, "parameter 'p5' is declared twice");
+    GP_ASSERT_MSG(dt < 2.0, "checking 100k parameters took %.2f s", dt);
+}
+
 GP_TEST(close_registry)
 {
     gp_plugins_close(reg);
 }
 
 GP_TEST_MAIN(open_registry, alias_bomb_fast, deep_nesting_fast, long_sweep_list_fast,
-             many_parameters_fast, long_zip_fast, close_registry)
+             many_parameters_fast, long_zip_fast, many_declared_parameters_fast, close_registry)
