@@ -2,7 +2,7 @@
  * test_limits_perf.c (label perf): the time bounds of the front end's limits. Each file is small
  * or plain, and each took from seconds to all of memory before: a 10-level alias bomb (10^10
  * nodes) under a 1 GB address-space limit, 100k levels of nesting, a 100k-value sweep list,
- * 100k parameters in one `with:`, a 20k-point zip sweep and a stage declaring 100k parameters
+ * 100k parameters in one `with:`, a 50k-point zip sweep and a stage declaring 100k parameters
  * (the last four had quadratic duplicate checks). Bounds are generous (a few times the measured
  * time on a loaded machine).
  */
@@ -137,7 +137,7 @@ GP_TEST(many_parameters_fast)
 
 GP_TEST(long_zip_fast)
 {
-    size_t n = 20000;
+    size_t n = 50000;
     char *text = malloc(n * 8 + 256);
     size_t o = (size_t)sprintf(text, "name: z\nsweep:\n  mode: zip\n  k: 2\n  x: [");
     for (size_t i = 0; i < n; i++) o += (size_t)sprintf(text + o, "%s%zu", i ? "," : "", i);
@@ -154,7 +154,7 @@ GP_TEST(long_zip_fast)
     GP_ASSERT_EQ_INT(gp_plan_task_count(p), n);
     gp_plan_destroy(p);
     gp_diags_destroy(d);
-    GP_ASSERT_MSG(dt < 5.0, "a 20k-point zip took %.2f s", dt);
+    GP_ASSERT_MSG(dt < 10.0, "a 50k-point zip took %.2f s", dt);
 }
 
 /* A stage declaring 100k parameters: the declared-twice check sorted, not pairwise. */
