@@ -298,7 +298,9 @@ void gp__sweep_unused(struct gp__spec *s)
         const struct gp__svar *v = &s->vars[k];
         if (!used[k] && !v->bad)
             gp__warn(s, v->src, v->line, v->col,
-                     "reference it as ${name} in a node's `with:` values, or remove it",
+                     gp__sprintf(s->arena,
+                                 "reference it as ${%s} in a node's `with:` values, or remove it",
+                                 v->name),
                      "sweep variable '%s' is not used by any node", v->name);
     }
 }
