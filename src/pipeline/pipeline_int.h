@@ -22,6 +22,26 @@ char *gp__strndup(struct gp__arena *a, const char *s, size_t n);
 char *gp__sprintf(struct gp__arena *a, const char *fmt, ...) GP_PRINTF(2, 3);
 void gp__arena_release(struct gp__arena *a);
 
+/* ------------------------------------------------------------------ hash set (hset.c) */
+/* A set of indices into a caller's array, found by hash; the caller compares the items, so the
+ * set serves any key (strings, numbers, rows). Not thread-safe; a zeroed struct is empty. */
+struct gp__hset_slot {
+    uint64_t hash;
+    size_t idx1; /* index + 1; 0: empty */
+};
+struct gp__hset {
+    struct gp__hset_slot *slot;
+    size_t cap, n;
+};
+/* FNV-1a of n bytes continuing h (0: start); never 0. */
+uint64_t gp__hash_bytes(uint64_t h, const void *p, size_t n);
+/* The index of an item with this hash for which eq(ctx, index) is nonzero, or (size_t)-1. */
+size_t gp__hset_find(const struct gp__hset *h, uint64_t hash, int (*eq)(void *ctx, size_t idx),
+                     void *ctx);
+/* Add index idx under hash (no duplicate check). Returns 0 when out of memory. */
+int gp__hset_put(struct gp__hset *h, uint64_t hash, size_t idx);
+void gp__hset_free(struct gp__hset *h);
+
 /* ------------------------------------------------------------------ YAML tree */
 enum gp__ykind { GP__Y_SCALAR = 1, GP__Y_SEQ, GP__Y_MAP };
 
@@ -38,8 +58,10 @@ struct gp__ynode {
 };
 
 /* Parse one YAML document from text into a tree allocated in a (NULL when empty or on error;
- * syntax errors and duplicate keys are reported to d under file, nodes get src). *ok is 0 when
- * there was an error. */
+ * nodes get src). Reported to d under file, at their line:col: syntax and reader errors,
+ * duplicate keys, a second document, tags, nesting deeper than 64 levels, aliases that would copy
+ * more than 100000 nodes in all, undefined or self-containing aliases, and out of memory. *ok is
+ * 0 when there was an error. Not thread-safe for one arena or d. */
 struct gp__ynode *gp__yaml_parse(struct gp__arena *a, const char *file, int src, const char *text,
                                  size_t len, struct gp_diags *d, int *ok);
 /* MAP lookup by key (NULL when absent or not a map). */
@@ -126,6 +148,8 @@ struct gp__spec {
 /* Report an error at a node. */
 void gp__err(struct gp__spec *s, int src, int line, int col, const char *hint, const char *fmt, ...)
     GP_PRINTF(6, 7);
+void gp__warn(struct gp__spec *s, int src, int line, int col, const char *hint, const char *fmt,
+              ...) GP_PRINTF(6, 7);
 void gp__errn(struct gp__spec *s, const struct gp__ynode *at, const char *hint, const char *fmt,
               ...) GP_PRINTF(4, 5);
 void gp__warnn(struct gp__spec *s, const struct gp__ynode *at, const char *hint, const char *fmt,
@@ -143,6 +167,8 @@ const char *gp__value_label(struct gp__arena *a, const json_t *v);
 size_t gp__sweep_zip_len(struct gp__spec *s);
 /* Find ${var} references in a node's `with` and mark node->refs; reports undefined ones. */
 void gp__sweep_refs(struct gp__spec *s, struct gp__node *n);
+/* Warn at the declaration of each sweep variable that no node references (after gp__sweep_refs). */
+void gp__sweep_unused(struct gp__spec *s);
 /* Resolve edges, check ports, order topologically, detect cycles, compute variables. */
 void gp__dag_build(struct gp__spec *s);
 /* Index of sweep variable / node by name, or (size_t)-1. */
