@@ -2,14 +2,14 @@
  * cells.c: the cell grid and the neighbour-list rebuild. Cells are ranked in lexicographic
  * order, the outer axis the one whose slabs hold the fewest particles (order_choose) and of the
  * other two the one with fewer cells inner (a periodic outer axis folded, see fold()), so that
- * the cells around any cell lie within two slabs of the outer axis, four when folded (against a
- * Morton curve: equal at 3e3 particles, +4 % at 1.3e4, +18 % at 1e5 on one thread, and a split
- * between threads is a plane: +17 % at two threads); at every rebuild particles are wrapped
+ * the cells around any cell lie within two slabs of the outer axis, four when folded (so a row's
+ * partners are near it in memory, and a split between threads is a plane across that axis, not
+ * a staircase as along a Morton curve); at every rebuild particles are wrapped
  * into the periodic box, sorted by cell rank (counting sort, stable) so that neighbours are close
  * in memory, and a half neighbour list (partners j > i within r_i + r_j + skin) is built from the
  * 27 surrounding cells, searched as runs of consecutive particles (9 runs of 3 cells along the
- * innermost axis, once per cell: rebuild -15 to -24 % against a search cell by cell, and rows
- * come out with partners ascending).
+ * innermost axis, computed once per cell, so that a row's candidates stream and its partners come
+ * out ascending).
  * Tangential contact history survives the reordering: the old list is kept, and each new entry
  * finds its pair there through the sort's permutation. Also computes the per-thread work partition
  * used by the step.
@@ -62,9 +62,9 @@ void gp__order_set(struct gp_dem *sim, int outer, int pin)
  * up to two slabs away in the order, and a cut between threads is two planes). A row's partners
  * lie within two slabs of it, so this keeps them close in memory (the waves of steps trail by
  * that reach), and a split between threads is a plane across that axis, so it cuts the fewest
- * particles' contacts: their forces and positions cross between cores every step (the 3158
- * drum, gravity across the slabs of one of its two equal axes: 130 particles at the split
- * instead of 170, +2.4 % at two threads). The current axis stays unless another's count is 10 %
+ * particles' contacts: their forces and positions cross between cores every step (in a drum
+ * whose two cross-section axes have equally many cells, the cut then runs down through the bed,
+ * not across its widest chord). The current axis stays unless another's count is a tenth
  * lower (so equal ones do not alternate). The order changes no result (forces are summed
  * exactly and each pair's force is the same seen from either particle; test_threads), so it is
  * not state: a restarted run may start in another order. Lead thread, serial. */
@@ -499,7 +499,7 @@ int gp__rebuild_begin(struct gp_dem *sim, struct gp__rebuild_ctx *cx)
 }
 
 /* The calling thread's share [lo, hi) of n items, in thread order, in proportion to the pair
- * speed each thread of the team measured (gp__partition; equal shares until every thread has
+ * speed each thread of the team showed (gp__partition; equal shares until every thread has
  * one): the neighbour search is the same kind of work, and a slower core gets less of it. */
 static void speed_shares(const struct gp_dem *sim, int integ, double *share);
 
@@ -640,9 +640,9 @@ static void split(const uint32_t *w, size_t n, int T, const double *share, size_
 }
 
 /* The threads' shares of a pass (the pair pass or the integration) follow the speed each
- * measured on its share since the last partition (weight per second of time in the pass,
- * averaged with the earlier measurements): on a VM two cores need not be equally fast (measured
- * here: one 22-40 % slower for minutes). Forces are summed exactly (fixed point), so which
+ * showed on its share since the last partition (weight per second of time in the pass,
+ * averaged with the earlier values): on a virtual machine two cores need not be equally fast,
+ * and one may stay slower for minutes. Forces are summed exactly (fixed point), so which
  * thread computes a pair or integrates a particle changes no bit, and the split may follow
  * timing without results depending on it. */
 
@@ -672,7 +672,7 @@ static void meters_update(struct gp_dem *sim, int integ)
     }
 }
 
-/* The threads' shares of a pass from their measured speeds (equal until every thread has one). */
+/* The threads' shares of a pass from their metered speeds (equal until every thread has one). */
 static void speed_shares(const struct gp_dem *sim, int integ, double *share)
 {
     const int T = sim->nthreads;
@@ -686,7 +686,7 @@ static void speed_shares(const struct gp_dem *sim, int integ, double *share)
     for (int t = 0; t < T; t++) share[t] = measured ? share[t] / sum : 1.0 / T;
 }
 
-/* Split the prefix-summed weights w[0..n] of a pass by the threads' measured speeds, and start
+/* Split the prefix-summed weights w[0..n] of a pass by the threads' metered speeds, and start
  * their meters on the new shares. */
 static void split_by_speed(struct gp_dem *sim, const uint32_t *w, size_t n, int integ, size_t *cut)
 {
@@ -701,13 +701,13 @@ static void split_by_speed(struct gp_dem *sim, const uint32_t *w, size_t n, int 
     }
 }
 
-/* Split the work among threads by estimated cost (weights measured on the tumbler benchmark),
- * scaled by each thread's measured speed (split_by_speed).
- * Pair rows: 2 per entry + 5 per entry with a stored history (a touching pair costs about 2.5
+/* Split the work among threads by estimated cost (relative weights of the pair pass's and the
+ * integration's parts, docs/dem-engine.md), scaled by each thread's metered speed (split_by_speed).
+ * Pair rows: 2 per entry + 5 per entry with a stored history (a touching pair costs a few
  * separation tests; rows cost nothing of their own, the pair pass runs over the entries flat).
  * Particles (integration pass): 2 per mobile particle + 3 if it tests walls, 1 per driven one,
  * and GP__FOREIGN_COST more for each other thread's buffer that holds it (its buffer entries and
- * its position and velocities cross between cores every step; 32 against 0: +2 % at 2 threads).
+ * its position and velocities cross between cores every step, so it costs more to integrate).
  * The rows are split first, the particles once the buffer map is known. The cumulative weights
  * use the row_count and key scratch arrays (free after the rebuild). Called by every thread of a
  * team (the rebuild's, or gp__partition_run's). */

@@ -1,14 +1,14 @@
 /*
- * contact.c: the contact law (SCIENCE.md §4), as the const vtable gp__linear_model: linear
- * spring-dashpot normal force with per-unit-mass stiffness, Coulomb-capped tangential spring with
- * per-contact history, optional tangential dashpot and rolling friction. Owns the pair-force hot
- * loop over neighbour-list rows and the particle-wall force.
+ * contact.c: the contact law (docs/dem-engine.md, "Model"), as the const vtable gp__linear_model:
+ * linear spring-dashpot normal force with per-unit-mass stiffness, Coulomb-capped tangential spring
+ * with per-contact history, optional tangential dashpot and rolling friction. Owns the pair-force
+ * hot loop over neighbour-list rows and the particle-wall force.
  *
  * Sign conventions: n is the unit vector from b to a (for walls: from the wall to the particle),
  * the overlap delta = r_a + r_b - |x_a - x_b| > 0, the tangential spring xi is the accumulated
  * slip of a's surface relative to b's, F is the force on a. Torques use the physical form
- * tau_a = r_a (F_t x n), tau_b = r_b (F_t x n) (contact point at -r_a n from a's centre); see the
- * sign trap noted in SCIENCE.md §4.
+ * tau_a = r_a (F_t x n), tau_b = r_b (F_t x n) (contact point at -r_a n from a's centre; both
+ * torques have the same sign, which the sliding-sphere test of test_rolling checks).
  */
 #include "dem_int.h"
 
@@ -127,7 +127,7 @@ static void batch_gather(const struct gp_dem *sim, struct pair_batch *b, int m)
     }
 }
 
-/* The contact law of SCIENCE.md §4 over the batch; see tangential() for the same law, one pair at
+/* The contact law over the batch; see tangential() for the same law, one pair at
  * a time. Compiled for several instruction sets; the loader picks the widest the CPU runs. */
 GP__CLONES static void batch_law(const struct gp__law *L, const struct gp__fix *fx, double dt,
                                  struct pair_batch *restrict b, int m)
@@ -241,9 +241,9 @@ static inline void prefetch_partners(const struct gp_dem *sim, const uint64_t *b
 }
 
 /* Systems of at least this many particles have the pair pass prefetch every entry's partner:
- * measured on the tumbler drum (one vCPU, the state ~380 B a particle, the L3 32 MB and shared
- * with other VMs): 3158 particles -4.6 %, 25,264 -2 to -3 %, 50,528 within noise, 101,056 +7 to
- * +17 % (two threads +2 to +5 %). Results do not depend on it. */
+ * their state outgrows the cache before a partner's pairs come, while in smaller systems the
+ * extra prefetches cost more than they save (docs/dem-engine.md, "Pair pass"). Results do not
+ * depend on it. */
 #define GP__PREFETCH_EACH_N 50000
 
 static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i0, size_t i1)
@@ -255,13 +255,13 @@ static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i
     struct pair_batch b;
     int m = 0;
     /* Partners lie up to th->lead particles ahead of their row; their data is first touched there,
-     * far ahead of what the hardware prefetches on the rows' own stream (at 1e5 particles it has
+     * far ahead of what the hardware prefetches on the rows' own stream (in a large system it has
      * left the cache since the last step), so it is prefetched th->lead ahead, 8 particles at a
      * time: whole lines of the arrays the pair pass reads. In systems too large for the cache
      * (GP__PREFETCH_EACH_N) a partner's lines are gone again when its pair is computed: there the
      * lines of each entry's partner are also prefetched as the entry is tested, a batch before
      * the gather and the scatter use them (not in a wave's later steps, th->warm, which find
-     * them in the cache: +3 % at 1e5). */
+     * them in the cache). */
     const size_t lead = th->lead, n = sim->n;
     const int each = n >= GP__PREFETCH_EACH_N && !th->warm;
     size_t pf = i0 + lead;

@@ -91,13 +91,13 @@ struct gp__grid {
 /* Contact forces and torques are summed in fixed point: each pair's contribution is rounded to
  * an integer number of units (gp__fix), and integers add exactly, in any order. So a particle's
  * total does not depend on which thread computed which pair, or in what order: results are
- * bitwise the same for every thread count and split, and the split may follow measured speed.
+ * bitwise the same for every thread count and split, and the split may follow metered speed.
  * A contact's torque on particle i is r_i (F_t x n), so a buffer sums F_t x n (a force) and the
  * integration multiplies by r_i: forces and torques share one unit, a power of two chosen from
  * the species and the law (gp__fix_setup): a contribution of F_ref = m_max k_n d_max (the
  * heaviest particle pressed a whole diameter into another, far beyond any physical overlap) is
- * 2^55 to 2^56 units, so the resolution is about F_ref 2^-56 (1e-16 N for the tumbler benchmark,
- * 1e-11 of its lightest particle's weight); a contribution is clamped at 2^60 units (16-32
+ * 2^55 to 2^56 units, so the resolution is about F_ref 2^-56, far below any particle's weight
+ * (docs/dem-engine.md, "Fixed-point force sums"); a contribution is clamped at 2^60 units (16-32
  * F_ref). The sums wrap modulo 2^64 (unsigned: no overflow), so only a particle's total must fit
  * in 63 bits: eight contributions at the clamp. */
 struct gp__fix {
@@ -116,8 +116,8 @@ static inline int64_t gp__fix(double y)
 }
 
 /* How fast a thread works through its share of a pass (not state): the share's weight, the
- * thread's time in the pass when the share was set, and the measured speed (weight per second,
- * averaged over the partitions; 0 until measured). */
+ * thread's time in the pass when the share was set, and the metered speed (weight per second,
+ * averaged over the partitions; 0 until the first partition has metered it). */
 struct gp__meter {
     uint64_t w;
     double mark, speed;
@@ -136,7 +136,7 @@ struct gp__thread {
     size_t held_hi; /* its buffer holds particles below this (not state) */
     double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
     struct gp_dem_thread_time time; /* timers (not state) */
-    /* measured speeds of its pair rows and of its particle range (not state) */
+    /* metered speeds of its pair rows and of its particle range (not state) */
     struct gp__meter pair_m, integ_m;
     uint32_t *tmp_j; /* neighbour-build scratch: partners and image codes of this thread's rows */
     uint8_t *tmp_img;
@@ -312,7 +312,7 @@ static inline void gp__block(size_t n, size_t *lo, size_t *hi)
 /* ---- team.c ---- */
 /* Run fn(sim, th, arg) on every thread of a team of sim->nthreads, th its own gp__thread; with
  * one thread, called outside any parallel region, directly (a team of one would still pay a
- * region start and a futex call per OpenMP barrier in libgomp, ~1.2 us each on the benchmark VM).
+ * region start and a system call per OpenMP barrier in libgomp).
  * Inside a caller's parallel region it opens a nested team (of one thread unless the caller
  * enabled nesting). The functions below written for a team run only this way. */
 void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),

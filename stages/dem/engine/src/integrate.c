@@ -171,7 +171,7 @@ GP__PREFETCHW static void prefetch_write(const double *a, size_t lo, size_t hi)
 /* The positions and velocities of the particles th integrates that another thread's pair pass
  * read (its rows and their partners): the lines are shared with that thread's core, and the
  * kick's stores would wait for each to be taken over, one after the other; prefetched for
- * writing at the start, they come together (+1 % at two threads, 3158 drum). */
+ * writing at the start, they come together. */
 static void prefetch_shared(const struct gp_dem *sim, const struct gp__thread *th)
 {
     for (int t = 0; t < sim->nthreads; t++) {
@@ -189,7 +189,7 @@ static void prefetch_shared(const struct gp_dem *sim, const struct gp__thread *t
  * of the last step), the prescribed motion for driven particles, then the two largest
  * displacements since the rebuild. Symplectic Euler: fresh forces, kick = dt, kept in f, t only
  * when `store` (the last step of a run: gp_dem_forces; the scheme itself never reads them back,
- * and at 1e5 particles the 48 B a particle written every step cost memory traffic); velocity
+ * and in a large system storing 48 B a particle every step is memory traffic for nothing); velocity
  * Verlet's first half: stored, kick = dt/2. */
 static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double kick, int fresh,
                               int store)

@@ -92,14 +92,15 @@ static void overrun_note(struct gp_dem *sim, double approach)
  * skin closed at the first step it is, and the rebuilds come at the same steps as with a test
  * before every step. Every step of a wave is checked when it is done: one at which the skin was
  * closed after all (a particle sped up more than the margin) is counted in sim->skin_overruns
- * and ends the list's life at the wave's end. The steps of a wave run as a wavefront over
- * blocks of GP__WAVE_ROWS rows: step k computes the pair forces of a block and integrates it,
- * then step k + 1 does the same a lag behind (the farthest partner of a row, th->reach, plus a
- * block), while what it touches is still in the cache; the values computed are the same as step
- * by step (fixed-point force sums are exact in any order), only the order of the work changes.
- * Waves need the symplectic Euler scheme and no feeds or freezing rules (they act between any
- * two steps). Teams of several threads step one by one: waves without the wavefront, which
- * save the decision's barrier, measured 2-3 % slower at two threads (3158 drum). */
+ * and ends the list's life at the wave's end; from that step on the trajectory may differ from
+ * the step-by-step one of a team (docs/dem-engine.md, "Determinism"). The steps of a wave run as a
+ * wavefront over blocks of GP__WAVE_ROWS rows: step k computes the pair forces of a block and
+ * integrates it, then step k + 1 does the same a lag behind (the farthest partner of a row,
+ * th->reach, plus a block), while what it touches is still in the cache; the values computed are
+ * the same as step by step (fixed-point force sums are exact in any order), only the order of the
+ * work changes. Waves need the symplectic Euler scheme and no feeds or freezing rules (they act
+ * between any two steps). Teams of several threads step one by one: there, waves without the
+ * wavefront would save only the decision's barrier, and did not pay. */
 #define GP__WAVE_MAX    8
 #define GP__WAVE_ROWS   1024
 #define GP__WAVE_SAFETY 2.0
@@ -144,7 +145,7 @@ static uint64_t wave_length(const struct gp_dem *sim, uint64_t left, int rebuild
     if (left < 2 || sim->nthreads > 1 || sim->p.integrator != GP_DEM_SYMPLECTIC_EULER ||
         sim->nfeeds || sim->freeze.enabled || sim->need_rebuild)
         return 1;
-    double v2 = 0; /* the largest squared speed: one pass over v (~1 % of a wave's time) */
+    double v2 = 0; /* the largest squared speed: one pass over v per wave */
     const double *v = sim->v;
     for (size_t i = 0; i < 3 * sim->n; i += 3) {
         const double s = v[i] * v[i] + v[i + 1] * v[i + 1] + v[i + 2] * v[i + 2];

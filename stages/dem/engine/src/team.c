@@ -2,20 +2,15 @@
  * team.c: how the engine's threads work together: running a function on a team of
  * sim->nthreads threads (gp__team_run) and the barrier between its phases (gp__team_barrier).
  *
- * The barrier is written here rather than taken from OpenMP because libgomp's makes a futex
- * system call at every barrier, even when no thread sleeps: 1.2-1.6 us per barrier on the
- * benchmark VM (a team of one included), against 0.25 us for this one, and a step of the
- * 3158-particle benchmark drum takes ~120 us at two threads. It is a centralised
- * generation-counting barrier on C11 atomics: waiters spin on the generation with a pause, and
- * yield the CPU after a while (at once if the team has more threads than the process has CPUs)
- * so that a team with more threads than free cores still advances. A waiter still waiting after
- * ~1 ms of yields that ran nothing else sleeps on the generation (a futex on Linux), woken by the
- * last to arrive, which makes the system call only when someone sleeps. Such waits are the host's
- * doing: on the benchmark VM, while both vCPUs are busy, the host at times stops one of them for
- * 100 ms (up to 15 times in 10 s; never with one busy, nor with the other busy 90 % of the time),
- * and a partner that spins through those stops brings the next one on sooner: asleep, the
- * two-thread rate of the 3158 drum in such a spell was 30.15e6 (median of 16 interleaved
- * rounds, 27.7-30.5) against 27.77e6 (24.4-30.9) spinning.
+ * The barrier is the engine's own, not OpenMP's, because libgomp's makes a system call at every
+ * barrier even when no thread sleeps, a sizeable part of a short step (docs/dem-engine.md,
+ * "Threads and barriers"). It is a centralised generation-counting barrier on C11 atomics:
+ * waiters spin on the generation with a pause, then yield the CPU (at once if the team has more
+ * threads than the process has CPUs, so that such a team still advances). A waiter whose yields
+ * have long run nothing else sleeps on the generation (a futex on Linux), woken by the last to
+ * arrive, which makes the system call only when someone sleeps. A wait that long means the host
+ * has stopped a partner's CPU; spinning through it would keep the host's demand up and bring
+ * the next stop on sooner.
  */
 #include "dem_int.h"
 
@@ -26,16 +21,13 @@
 #include <unistd.h>
 #endif
 
-/* Pauses before a waiter starts yielding its CPU: ~20 us (a pause takes ~20 ns and a yield
- * 1.2 us on the benchmark VM; the threads' arrivals at a barrier differ by a few us). */
+/* Pauses before a waiter starts yielding its CPU: longer than the usual spread of the threads'
+ * arrivals at a barrier, short against the cost of a yield. */
 #define GP__SPINS 1024
-/* Idle yields before a waiter goes to sleep (~1 ms more): a yield is idle if it came back within
+/* Idle yields before a waiter goes to sleep: a yield is idle if it came back within
  * GP__IDLE_YIELD seconds, so no other thread ran on the CPU meanwhile. A waiter whose yields run
- * other threads (more threads than cores) keeps yielding instead: two 2-thread runs of 10,000
- * steps on 2 vCPUs at once took 2.80 s (mean of 7 interleaved rounds) when waiters went to sleep
- * after any 800 yields, 2.70 s with this rule (5 rounds) and 2.62 s without sleeping (7); in a
- * spell of host stops the rule keeps the gain (medians of 12 rounds, two threads on the 3158 drum:
- * 30.78e6 against 30.96e6 sleeping after any 800 yields and 29.48e6 never sleeping). */
+ * other threads (more threads than cores) keeps yielding instead: there the partner it waits for
+ * is queued, not stopped, and a sleep would only add the wake-up. */
 #define GP__YIELDS     800
 #define GP__IDLE_YIELD 10e-6
 
