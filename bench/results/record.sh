@@ -30,9 +30,11 @@ record_row() {
     echo "record: $file has other columns than this bench writes; not appended" >&2
     return 1
   fi
-  # the code measured: HEAD, marked -dirty if tracked files other than the results differ
+  # the code measured: HEAD, marked -dirty if tracked files differ from it (docs and the results
+  # themselves excepted: they are not what a bench measures)
   commit=$(git -C "$root" rev-parse --short=7 HEAD 2>/dev/null || echo unknown)
-  git -C "$root" diff --quiet HEAD -- . ':(exclude)bench/results' 2>/dev/null || commit="$commit-dirty"
+  git -C "$root" diff --quiet HEAD -- . ':(exclude)bench/results' ':(exclude)docs' ':(exclude)*.md' \
+    2>/dev/null || commit="$commit-dirty"
   row="$(date -u +%Y-%m-%dT%H:%M:%SZ),$commit,$(record_csv_field "$(uname -srm) nproc=$(nproc)")"
   row="$row,$(cut -d' ' -f1 /proc/loadavg 2>/dev/null)"
   for f in "$@"; do row="$row,$(record_csv_field "$f")"; done
