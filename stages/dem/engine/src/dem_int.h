@@ -3,8 +3,8 @@
  * (sub-model vtables, rebuild, insertion, freezing). Not installed; gp_dem.h is the public API.
  *
  * Layout: structure of arrays. Per-particle vectors are flat double arrays with 3 entries per
- * particle (x,y,z interleaved). Every configuration struct is plain old data (no pointers) so the
- * checkpoint can write it as bytes.
+ * particle (x, y, z side by side). Every configuration struct is plain old data (no pointers) so
+ * the checkpoint can write it as bytes.
  */
 #ifndef GP_DEM_INT_H
 #define GP_DEM_INT_H
