@@ -2,7 +2,8 @@
 # The stage plugin wrapper (below) links gp_contours.
 find_package(GSL REQUIRED)
 
-add_library(gp_contours STATIC core/contours_model.c core/contours_iso.c core/contours_design.c)
+add_library(gp_contours STATIC core/contours_model.c core/contours_iso.c core/contours_design.c
+                        core/contours_isofit.c)
 target_include_directories(gp_contours PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(gp_contours PUBLIC gp_fitflux GSL::gsl m PRIVATE gp_warnings)
 set_target_properties(gp_contours PROPERTIES POSITION_INDEPENDENT_CODE ON C_STANDARD 11

@@ -2,8 +2,10 @@
  * contours_stage.c: the `contours` stage. Reads every connected `fit` (fan-in over R_d, R_rho),
  * builds the A, B surfaces with both methods of the contours core (thin-plate spline and the
  * constrained cubic, when there are >= 9 points), fills a fine grid of c_eq, se(c_eq) and
- * Phibar^2, draws iso-c_eq lines and the minimum-segregation curve, and writes the `table`
- * artifact (docs/formats.md) that `granpipe design` rebuilds its model from.
+ * Phibar^2, draws iso-c_eq lines and the minimum-segregation curve, fits the paper's iso-cubics
+ * (each level's contour points of the TPS c_eq grid fitted by a cubic through (1, 1)), and
+ * writes the `table` artifact (docs/formats.md) that `granpipe design` rebuilds its model from.
+ * Every iso-line in the table names the method that drew it.
  */
 #include <granpipe/stage.h>
 
@@ -27,10 +29,14 @@ struct contours_state {
     const struct contours_cfg *cfg;
 };
 
+/* vertices of a tabulated iso-cubic, from (1, 1) to its farthest contour point */
+#define ISO_SAMPLES 41
+
 #define OFF(f) offsetof(struct contours_cfg, f)
 static const struct gp_param_spec contours_params[] = {
-    {"method", GP_PARAM_ENUM, 0, "tps", 0, 0, "", "tps|cubic", OFF(method),
-     "primary surface method (the design command uses it); both are tabulated"},
+    {"method", GP_PARAM_ENUM, 0, "tps", 0, 0, "", "tps|cubic|iso_cubic", OFF(method),
+     "primary method (the design command uses it): thin-plate spline or cubic surface of A, B, "
+     "or cubic iso-lines through (1, 1) fitted to the tps c_eq; all are tabulated"},
     {"smoothing", GP_PARAM_DOUBLE, 0, "0", 0, 1e3, "1", NULL, OFF(smoothing),
      "thin-plate-spline regularisation lambda (0 interpolates exactly)"},
     {"nx", GP_PARAM_INT, 0, "81", 2, 2001, "1", NULL, OFF(nx), "grid vertices along R_d"},
@@ -77,8 +83,11 @@ static json_t *arr(const double *v, size_t n)
     return a;
 }
 
+/* One surface method's entry of "methods". With keep non-NULL the filled grid is handed over
+   to *keep (the iso-cubics are fitted to it) instead of released. */
 static json_t *method_json(const struct contours_state *s, struct gp_contours_model *mod,
-                           const char *name, double *Rd0, double *Rd1, double *Rr0, double *Rr1)
+                           const char *name, double *Rd0, double *Rd1, double *Rr0, double *Rr1,
+                           struct gp_contours_grid *keep)
 {
     const struct contours_cfg *cfg = s->cfg;
     struct gp_contours_grid g;
@@ -104,12 +113,12 @@ static json_t *method_json(const struct contours_state *s, struct gp_contours_mo
             continue;
         json_t *lines = json_array();
         for (size_t k = 0; k < pl.n; k++)
-            json_array_append_new(lines, json_pack("{s:o, s:o, s:b}", "R_d",
+            json_array_append_new(lines, json_pack("{s:o, s:o, s:b, s:s}", "R_d",
                                                    arr(pl.lines[k].x, pl.lines[k].n), "R_rho",
                                                    arr(pl.lines[k].y, pl.lines[k].n), "closed",
-                                                   pl.lines[k].closed));
-        json_array_append_new(iso,
-                              json_pack("{s:f, s:o}", "level", cfg->levels.v[l], "lines", lines));
+                                                   pl.lines[k].closed, "method", name));
+        json_array_append_new(iso, json_pack("{s:f, s:s, s:o}", "level", cfg->levels.v[l], "method",
+                                             name, "lines", lines));
         gp_contours_polylines_release(&pl);
     }
     json_object_set_new(o, "isolines", iso);
@@ -123,7 +132,50 @@ static json_t *method_json(const struct contours_state *s, struct gp_contours_mo
     }
     json_object_set_new(o, "minseg",
                         json_pack("{s:o, s:o, s:o}", "R_rho", mr, "R_d", md, "Phibar2", mp));
-    gp_contours_grid_release(&g);
+    if (keep)
+        *keep = g;
+    else
+        gp_contours_grid_release(&g);
+    return o;
+}
+
+/* The iso_cubic entry of "methods": per level, the cubic through (1, 1) fitted to the contour
+   points of the tps c_eq grid g, tabulated as a line with its fit; the grid and the
+   minimum-segregation curve are those of the tps surface (shared with its entry). *rms_max is the
+   largest rms residual over the fitted levels. */
+static json_t *iso_cubic_json(const struct contours_state *s, const struct gp_contours_grid *g,
+                              json_t *tps, double *rms_max)
+{
+    const struct contours_cfg *cfg = s->cfg;
+    json_t *o = json_pack("{s:s, s:s, s:O, s:O}", "method", "iso_cubic", "surface", "tps", "grid",
+                          json_object_get(tps, "grid"), "minseg", json_object_get(tps, "minseg"));
+    json_t *iso = json_array();
+    *rms_max = 0.0;
+    for (size_t l = 0; l < cfg->levels.n; l++) {
+        double level = cfg->levels.v[l];
+        struct gp_contours_isofit fit;
+        json_t *lines = json_array(), *fj = json_null();
+        if (gp_contours_isofit_grid(g->ceq, g->nx, g->ny, g->Rd0, g->Rd1, g->Rrho0, g->Rrho1, level,
+                                    &fit) == GP_CONTOURS_OK) {
+            double x[ISO_SAMPLES], y[ISO_SAMPLES];
+            for (int k = 0; k < ISO_SAMPLES; k++)
+                gp_contours_isofit_point(&fit, fit.t_max * k / (ISO_SAMPLES - 1), &x[k], &y[k]);
+            json_array_append_new(
+                lines, json_pack("{s:o, s:o, s:b, s:s}", "R_d", arr(x, ISO_SAMPLES), "R_rho",
+                                 arr(y, ISO_SAMPLES), "closed", 0, "method", "iso_cubic"));
+            json_decref(fj);
+            fj = json_pack("{s:s, s:o, s:f, s:f, s:I, s:f, s:f, s:f, s:o, s:o}", "independent",
+                           fit.axis == GP_CONTOURS_ISO_RD ? "R_d" : "R_rho", "coefficients",
+                           arr(fit.a, 3), "t_min", fit.t_min, "t_max", fit.t_max, "n_points",
+                           (json_int_t)fit.n_points, "rms", fit.rms, "max_abs", fit.max_abs,
+                           "rms_rel", fit.rms_rel, "rms_dc_eq", num(fit.rms_dc_eq), "max_dc_eq",
+                           num(fit.max_dc_eq));
+            *rms_max = fmax(*rms_max, fit.rms);
+        }
+        json_array_append_new(iso, json_pack("{s:f, s:s, s:o, s:o}", "level", level, "method",
+                                             "iso_cubic", "lines", lines, "fit", fj));
+    }
+    json_object_set_new(o, "isolines", iso);
     return o;
 }
 
@@ -191,9 +243,23 @@ static int contours_run(void *state)
                      "R_rho_max", Rr1);
     rows = NULL;
     json_t *methods = json_array();
-    json_array_append_new(methods, method_json(s, tps, "tps", &Rd0, &Rd1, &Rr0, &Rr1));
-    if (cub) json_array_append_new(methods, method_json(s, cub, "cubic", &Rd0, &Rd1, &Rr0, &Rr1));
+    struct gp_contours_grid g;
+    memset(&g, 0, sizeof g);
+    json_t *tj = method_json(s, tps, "tps", &Rd0, &Rd1, &Rr0, &Rr1, &g);
+    if (!tj) {
+        rc = api->error(task, GP_ENOMEM, "cannot fill the %lld x %lld grid", (long long)s->cfg->nx,
+                        (long long)s->cfg->ny);
+        json_decref(methods);
+        goto done;
+    }
+    json_array_append_new(methods, tj);
+    if (cub)
+        json_array_append_new(methods, method_json(s, cub, "cubic", &Rd0, &Rd1, &Rr0, &Rr1, NULL));
+    double iso_rms = 0.0;
+    json_array_append_new(methods, iso_cubic_json(s, &g, tj, &iso_rms));
+    gp_contours_grid_release(&g);
     json_object_set_new(root, "methods", methods);
+    api->metric(task, "iso_cubic_max_rms", iso_rms, "1");
     /* disagreement of the two methods on the grid (interpolation-model uncertainty) */
     if (cub) {
         double dmax = 0;
@@ -230,7 +296,7 @@ static const struct gp_stage_desc contours_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "contours",
     .version = "1.0.0",
-    .cache_version = 1,
+    .cache_version = 2, /* 2: iso_cubic lines and a method field per iso-line in the table */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC,
     .summary =

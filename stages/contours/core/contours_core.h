@@ -9,7 +9,10 @@
  * the derived c_eq (labelled 0/1 in unidirectional regions, via gp_fitflux_ceq) and Phibar^2;
  * fine regular grids; marching-squares iso-lines; the minimum-segregation curve
  * dPhibar^2/dR_d = 0 at fixed R_rho; and design queries (R_rho, c) -> R_d and (R_d, R_rho) -> c
- * with propagated uncertainty. Both surfaces are linear in the data, A(p) = sum_i w_i(p) A_i, and
+ * with propagated uncertainty; and (c) iso-cubics: for one c_eq level, the contour points of an
+ * interpolated c_eq grid fitted by least squares with a cubic through (R_d, R_rho) = (1, 1), the
+ * point where every iso-line meets (the paper's "cubic fits ... forced to pass through (1,1)").
+ * Both surfaces are linear in the data, A(p) = sum_i w_i(p) A_i, and
  * uncertainties are propagated exactly through the weights: var A(p) = sum_i w_i^2 se_A,i^2
  * (points independent), then the delta method for c_eq and R_d (docs/numerics.md).
  *
@@ -168,6 +171,53 @@ int gp_contours_design_Rd(const struct gp_contours_model *m, double Rrho, double
  */
 int gp_contours_design_c(const struct gp_contours_model *m, double Rd, double Rrho, double *c,
                          double *se_c, enum gp_fitflux_ceq_kind *kind);
+
+/* The independent ratio of an iso-cubic: t = R_d - 1 (the line is R_rho(R_d)) or t = R_rho - 1. */
+enum gp_contours_iso_axis { GP_CONTOURS_ISO_RD = 0, GP_CONTOURS_ISO_RRHO = 1 };
+
+/*
+ * One iso-c_eq line fitted as a cubic through (1, 1): with t the independent ratio minus 1 and s
+ * the other ratio minus 1, s = a[0] t + a[1] t^2 + a[2] t^3 (no constant term: s = 0 at t = 0).
+ * The line is valid for 0 <= t <= t_max (from (1, 1) to the farthest contour point).
+ */
+struct gp_contours_isofit {
+    double level;
+    enum gp_contours_iso_axis axis;
+    double a[3];
+    double t_min, t_max; /* range of t over the fitted contour points */
+    size_t n_points;     /* contour points fitted */
+    double rms, max_abs; /* residuals s_point - s_fit, in the units of the dependent ratio */
+    double rms_rel;      /* rms / (extent of the grid in the dependent ratio): picks the axis */
+    double rms_dc_eq, max_dc_eq; /* |c_eq - level| on the fitted line at the points' t, c_eq
+                                    bilinear in the grid, over the points with t >= t_max/10
+                                    (c_eq is singular at (1, 1)) where the line stays on finite
+                                    vertices (NaN if none) */
+};
+
+/*
+ * Fits the iso-cubic of `level` to the marching-squares points (gp_contours_isolines) of the
+ * vertex field f[j*nx + i] over [x0, x1] x [y0, y1] (x = R_d, y = R_rho; non-finite vertices are
+ * skipped). Every contour point of the level, over all its polylines, enters one unweighted
+ * least-squares fit (gsl_multifit_linear). Both parametrisations are fitted and the one with the
+ * smaller rms_rel is kept: the iso-lines fan out of (1, 1) at every angle, and a line steeper
+ * than the grid's diagonal is ill-posed as R_rho(R_d) (its R_d range shrinks as it turns
+ * vertical) and well-posed as R_d(R_rho). Errors: EINVAL, ENOMEM, EOUTSIDE (fewer than 4 contour
+ * points: the level is not reached in the grid), ESINGULAR, EGSL. Not thread-safe (GSL).
+ */
+int gp_contours_isofit_grid(const double *f, size_t nx, size_t ny, double x0, double x1, double y0,
+                            double y1, double level, struct gp_contours_isofit *fit);
+
+/* The point of the fitted line at parameter t (any t; valid for 0 <= t <= t_max). Thread-safe. */
+void gp_contours_isofit_point(const struct gp_contours_isofit *fit, double t, double *Rd,
+                              double *Rrho);
+
+/*
+ * R_d where the fitted line crosses the row R_rho, for 0 <= t <= t_max (a small tolerance
+ * allowed); if it crosses several times, the smallest R_d, and *n_roots (may be NULL) says how
+ * many. Errors: EINVAL, EOUTSIDE (the line does not reach R_rho). Thread-safe.
+ */
+int gp_contours_isofit_Rd(const struct gp_contours_isofit *fit, double Rrho, double *Rd,
+                          int *n_roots);
 
 #ifdef __cplusplus
 }

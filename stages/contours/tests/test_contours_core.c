@@ -328,7 +328,133 @@ GP_TEST(out_of_range_and_errors)
     GP_ASSERT_EQ_INT(st, GP_CONTOURS_EINVAL);
 }
 
+/* Fields whose iso-lines are known: c = p(t) / (p(t) + s) has the iso-line s = (1/c - 1) p(t) at
+   level c, through (1, 1), with t, s the ratios minus 1 (t = R_d - 1 unless swapped). With p the
+   cubic t - 0.3 t^2 + 0.08 t^3 (monotone on [0, 4]) the iso-lines are cubics through (1, 1) with
+   coefficients (1/c - 1) (1, -0.3, 0.08); with p = t (1 + 0.4 sin 4t) they are not cubics. */
+enum { IF_CUBIC, IF_SWAPPED, IF_WAVY };
+
+static double if_p(int kind, double t)
+{
+    return kind == IF_WAVY ? t * (1 + 0.4 * sin(4 * t)) : t * (1 + t * (-0.3 + 0.08 * t));
+}
+
+static double if_field(int kind, double Rd, double Rr)
+{
+    double t = Rd - 1, s = Rr - 1;
+    if (kind == IF_SWAPPED) t = Rr - 1, s = Rd - 1;
+    double p = if_p(kind, t);
+    return p + s > 0 ? p / (p + s) : NAN; /* undefined at (1, 1) */
+}
+
+static double *if_grid(int kind, size_t nx, size_t ny)
+{
+    double *f = malloc(nx * ny * sizeof *f);
+    for (size_t j = 0; j < ny; j++)
+        for (size_t i = 0; i < nx; i++)
+            f[j * nx + i] = if_field(kind, 1 + 2.0 * i / (nx - 1), 1 + 4.0 * j / (ny - 1));
+    return f;
+}
+
+/* Tolerances: marching squares places contour points with an O(h^2) error (h the grid step);
+   largest in the cells next to (1, 1), where the field is singular. On the 201 x 201 grid over
+   [1, 3] x [1, 5] the coefficient errors measure <= 1.0e-3, the rms residual <= 7.3e-4 and the rms
+   |c_eq - level| along the line <= 4.2e-4; the tolerances are 3e-3, 1e-3 and 2e-3. */
+GP_TEST(isocubic_recovers_cubic_isolines)
+{
+    const size_t nx = 201, ny = 201;
+    for (int kind = IF_CUBIC; kind <= IF_SWAPPED; kind++) {
+        double *f = if_grid(kind, nx, ny);
+        for (int l = 2; l <= 8; l++) {
+            double c = 0.1 * l, k = 1 / c - 1, ref[3] = {k, -0.3 * k, 0.08 * k};
+            struct gp_contours_isofit fit;
+            int st = gp_contours_isofit_grid(f, nx, ny, 1, 3, 1, 5, c, &fit);
+            GP_ASSERT_MSG(st == 0, "kind %d level %g: %s", kind, c, gp_contours_strerror(st));
+            double e = 0;
+            for (int q = 0; q < 3; q++) e = fmax(e, fabs(fit.a[q] - ref[q]));
+            printf("  kind %d level %.1f: axis %d, a %.5f %.5f %.5f (max err %.1e), %zu points, "
+                   "rms %.1e, rms |dc_eq| %.1e\n",
+                   kind, c, fit.axis, fit.a[0], fit.a[1], fit.a[2], e, fit.n_points, fit.rms,
+                   fit.rms_dc_eq);
+            /* R_rho(R_d) must be chosen for the cubic field's lines and R_d(R_rho) for the
+               swapped field's steep ones (c >= 0.4); its shallow lines (c <= 0.3, R_rho < 1.7
+               inside the grid) are fitted as well by either, and either may win on residuals */
+            if (kind == IF_CUBIC || c > 0.35)
+                GP_ASSERT_EQ_INT(fit.axis,
+                                 (kind == IF_CUBIC ? GP_CONTOURS_ISO_RD : GP_CONTOURS_ISO_RRHO));
+            if (fit.axis == (kind == IF_CUBIC ? GP_CONTOURS_ISO_RD : GP_CONTOURS_ISO_RRHO))
+                GP_ASSERT(e < 3e-3);
+            GP_ASSERT(fit.rms < 1e-3 && fit.n_points > 50);
+            GP_ASSERT(fit.rms_dc_eq < 2e-3);
+            GP_ASSERT(fit.t_max > 0.5 && fit.t_min < 0.05);
+            /* the line's points are on the exact iso-line */
+            double Rd, Rr;
+            gp_contours_isofit_point(&fit, 0.5 * fit.t_max, &Rd, &Rr);
+            GP_ASSERT_ABS(if_field(kind, Rd, Rr), c, 1e-3);
+            gp_contours_isofit_point(&fit, 0.0, &Rd, &Rr);
+            GP_ASSERT(Rd == 1.0 && Rr == 1.0);
+        }
+        free(f);
+    }
+}
+
+/* Iso-lines that are not cubics: the fit must say so through its residuals (measured 0.028 to
+   0.13 in R_rho, 60 to 300 times the cubic case; asserted > 0.01, ten times the cubic case's
+   tolerance; and the rms |c_eq - level| along the line, measured 0.019 to 0.028, > 0.01, five
+   times the cubic case's tolerance). */
+GP_TEST(isocubic_residuals_flag_non_cubic_isolines)
+{
+    const size_t nx = 201, ny = 201;
+    double *f = if_grid(IF_WAVY, nx, ny);
+    for (int l = 4; l <= 8; l += 2) {
+        double c = 0.1 * l;
+        struct gp_contours_isofit fit;
+        GP_ASSERT_EQ_INT(gp_contours_isofit_grid(f, nx, ny, 1, 3, 1, 5, c, &fit), 0);
+        printf("  wavy level %.1f: axis %d, rms %.3f, max %.3f, rms |dc_eq| %.3f, max %.3f\n", c,
+               fit.axis, fit.rms, fit.max_abs, fit.rms_dc_eq, fit.max_dc_eq);
+        GP_ASSERT(fit.rms > 0.01 && fit.max_abs > fit.rms);
+        GP_ASSERT(fit.rms_dc_eq > 0.01 && fit.max_dc_eq > fit.rms_dc_eq);
+    }
+    free(f);
+}
+
+GP_TEST(isocubic_row_crossing_and_errors)
+{
+    const size_t nx = 201, ny = 201;
+    double *f = if_grid(IF_CUBIC, nx, ny), *g = if_grid(IF_SWAPPED, nx, ny);
+    struct gp_contours_isofit fit;
+    GP_ASSERT_EQ_INT(gp_contours_isofit_grid(f, nx, ny, 1, 3, 1, 5, 0.5, &fit), 0);
+    /* exact: t - 0.3 t^2 + 0.08 t^3 = 1.2 (R_rho = 2.2), by bisection */
+    double a = 0, b = 2;
+    for (int it = 0; it < 100; it++) {
+        double m = 0.5 * (a + b);
+        if (if_p(IF_CUBIC, m) < 1.2)
+            a = m;
+        else
+            b = m;
+    }
+    double Rd;
+    int nr;
+    GP_ASSERT_EQ_INT(gp_contours_isofit_Rd(&fit, 2.2, &Rd, &nr), 0);
+    GP_ASSERT_EQ_INT(nr, 1);
+    GP_ASSERT_ABS(Rd, 1 + 0.5 * (a + b), 2e-3);
+    double Rd_top, Rr_top;
+    gp_contours_isofit_point(&fit, fit.t_max, &Rd_top, &Rr_top);
+    GP_ASSERT_EQ_INT(gp_contours_isofit_Rd(&fit, Rr_top + 0.1, &Rd, NULL), GP_CONTOURS_EOUTSIDE);
+    GP_ASSERT_EQ_INT(gp_contours_isofit_grid(g, nx, ny, 1, 3, 1, 5, 0.5, &fit), 0);
+    GP_ASSERT_EQ_INT(gp_contours_isofit_Rd(&fit, 2.2, &Rd, &nr), 0); /* R_d = 1 + p(1.2) */
+    GP_ASSERT_ABS(Rd, 1 + if_p(IF_CUBIC, 1.2), 2e-3);
+    GP_ASSERT_EQ_INT(gp_contours_isofit_Rd(&fit, 0.5, &Rd, NULL), GP_CONTOURS_EOUTSIDE);
+    /* a level the field does not reach, and bad arguments */
+    GP_ASSERT_EQ_INT(gp_contours_isofit_grid(f, nx, ny, 1, 3, 1, 5, 1.5, &fit),
+                     GP_CONTOURS_EOUTSIDE);
+    GP_ASSERT_EQ_INT(gp_contours_isofit_grid(f, 1, ny, 1, 3, 1, 5, 0.5, &fit), GP_CONTOURS_EINVAL);
+    free(f);
+    free(g);
+}
+
 GP_TEST_MAIN(tps_interpolation_error, cubic_interpolation_error, cubic_exact_on_cubic_and_anchor,
              tps_exact_at_nodes_and_error_propagation, marching_squares_circle_and_line,
              ceq_isolines_on_grid, design_round_trip_and_reference, minseg_curve,
-             out_of_range_and_errors)
+             out_of_range_and_errors, isocubic_recovers_cubic_isolines,
+             isocubic_residuals_flag_non_cubic_isolines, isocubic_row_crossing_and_errors)
