@@ -109,8 +109,7 @@ static json_t *method_json(const struct contours_state *s, struct gp_contours_mo
     for (size_t l = 0; l < cfg->levels.n; l++) {
         struct gp_contours_polylines pl;
         memset(&pl, 0, sizeof pl);
-        if (gp_contours_isolines(g.ceq, nx, ny, *Rd0, *Rd1, *Rr0, *Rr1, cfg->levels.v[l], &pl))
-            continue;
+        if (gp_contours_grid_isolines(&g, cfg->levels.v[l], &pl)) continue;
         json_t *lines = json_array();
         for (size_t k = 0; k < pl.n; k++)
             json_array_append_new(lines, json_pack("{s:o, s:o, s:b, s:s}", "R_d",
@@ -140,9 +139,9 @@ static json_t *method_json(const struct contours_state *s, struct gp_contours_mo
 }
 
 /* The iso_cubic entry of "methods": per level, the cubic through (1, 1) fitted to the contour
-   points of the tps c_eq grid g, tabulated as a line with its fit; the grid and the
-   minimum-segregation curve are those of the tps surface (shared with its entry). *rms_max is the
-   largest rms residual over the fitted levels. */
+   points of the tps grid g (the zero contour of A + B (1 - level), i.e. c_eq = level), tabulated as
+   a line with its fit; the grid and the minimum-segregation curve are those of the tps surface
+   (shared with its entry). *rms_max is the largest rms residual over the fitted levels. */
 static json_t *iso_cubic_json(const struct contours_state *s, const struct gp_contours_grid *g,
                               json_t *tps, double *rms_max)
 {
@@ -155,8 +154,7 @@ static json_t *iso_cubic_json(const struct contours_state *s, const struct gp_co
         double level = cfg->levels.v[l];
         struct gp_contours_isofit fit;
         json_t *lines = json_array(), *fj = json_null();
-        if (gp_contours_isofit_grid(g->ceq, g->nx, g->ny, g->Rd0, g->Rd1, g->Rrho0, g->Rrho1, level,
-                                    &fit) == GP_CONTOURS_OK) {
+        if (gp_contours_isofit_surface(g, level, &fit) == GP_CONTOURS_OK) {
             double x[ISO_SAMPLES], y[ISO_SAMPLES];
             for (int k = 0; k < ISO_SAMPLES; k++)
                 gp_contours_isofit_point(&fit, fit.t_max * k / (ISO_SAMPLES - 1), &x[k], &y[k]);

@@ -207,6 +207,28 @@ struct gp_contours_isofit {
 int gp_contours_isofit_grid(const double *f, size_t nx, size_t ny, double x0, double x1, double y0,
                             double y1, double level, struct gp_contours_isofit *fit);
 
+/*
+ * The iso-c_eq line at level c in (0, 1) is the zero set of the flux-sign field
+ * h_c = A + B (1 - c) (the flux at concentration c vanishes), wherever B != 0: there
+ * A/B = c - 1, so c_eq = c and is interior. Unlike the labelled c_eq, h_c is as smooth as the A, B
+ * surfaces: it has no jumps where c_eq switches between an interior value and a 0/1 label (at
+ * A = 0 with B > 0, c_eq jumps from 1 to the label 0; at A = -B with B > 0, from 0 to 1), and
+ * its zero set passes through (1, 1), where A = B = 0. Contouring h_c rather than c_eq keeps such
+ * jumps from being drawn as iso-lines.
+ *
+ * gp_contours_flux_field writes h_c at every vertex of g (NaN where g is masked) into h
+ * (nx*ny, caller-allocated). gp_contours_grid_isolines draws the level-c iso-lines of g as the
+ * zero contour of h_c (marching squares). gp_contours_isofit_surface fits the level-c iso-cubic
+ * (as gp_contours_isofit_grid) to that contour, with the dc_eq diagnostics from g->ceq.
+ * Errors: EINVAL (c outside (0, 1)), ENOMEM; isofit_surface also as gp_contours_isofit_grid.
+ * flux_field and grid_isolines are thread-safe; isofit_surface is not (GSL).
+ */
+int gp_contours_flux_field(const struct gp_contours_grid *g, double level, double *h);
+int gp_contours_grid_isolines(const struct gp_contours_grid *g, double level,
+                              struct gp_contours_polylines *out);
+int gp_contours_isofit_surface(const struct gp_contours_grid *g, double level,
+                               struct gp_contours_isofit *fit);
+
 /* The point of the fitted line at parameter t (any t; valid for 0 <= t <= t_max). Thread-safe. */
 void gp_contours_isofit_point(const struct gp_contours_isofit *fit, double t, double *Rd,
                               double *Rrho);

@@ -14,7 +14,7 @@
 struct row_fn {
     const struct gp_contours_model *m;
     double Rrho, target;
-    int mode; /* 0: dPhibar^2/dRd, 1: c_eq - target */
+    int mode; /* 0: dPhibar^2/dRd, 1: A + B (1 - target) */
 };
 
 static double row_eval(double Rd, void *p)
@@ -23,7 +23,9 @@ static double row_eval(double Rd, void *p)
     struct gp_contours_value v;
     int st = gp_contours_eval(r->m, Rd, r->Rrho, &v);
     if (st && st != GP_CONTOURS_EOUTSIDE) return NAN;
-    return r->mode == 0 ? v.dphibar2_dRd : v.ceq.c_eq - r->target;
+    /* mode 1: the flux-sign field A + B (1 - c), zero exactly where c_eq = c (B != 0), and
+       continuous where the labelled c_eq jumps (contours_core.h) */
+    return r->mode == 0 ? v.dphibar2_dRd : v.A + v.B * (1.0 - r->target);
 }
 
 static int brent(struct row_fn *rf, double a, double b, double *root)

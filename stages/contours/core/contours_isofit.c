@@ -95,14 +95,18 @@ out:
     return st;
 }
 
-int gp_contours_isofit_grid(const double *f, size_t nx, size_t ny, double x0, double x1, double y0,
-                            double y1, double level, struct gp_contours_isofit *fit)
+/* Fits the contour of f at f_level; level and the c_eq grid ceq (bilinear) give the dc_eq
+   diagnostics. */
+static int isofit(const double *f, double f_level, const double *ceq, size_t nx, size_t ny,
+                  double x0, double x1, double y0, double y1, double level,
+                  struct gp_contours_isofit *fit)
 {
-    if (!f || !fit || nx < 2 || ny < 2 || !isfinite(level) || !(x1 > x0) || !(y1 > y0))
+    if (!f || !ceq || !fit || nx < 2 || ny < 2 || !isfinite(level) || !isfinite(f_level) ||
+        !(x1 > x0) || !(y1 > y0))
         return GP_CONTOURS_EINVAL;
     memset(fit, 0, sizeof *fit);
     struct gp_contours_polylines pl;
-    int st = gp_contours_isolines(f, nx, ny, x0, x1, y0, y1, level, &pl);
+    int st = gp_contours_isolines(f, nx, ny, x0, x1, y0, y1, f_level, &pl);
     if (st) return st;
     size_t n = 0;
     for (size_t k = 0; k < pl.n; k++) n += pl.lines[k].n;
@@ -142,7 +146,7 @@ int gp_contours_isofit_grid(const double *f, size_t nx, size_t ny, double x0, do
         double Rd, Rr, t = fit->axis == GP_CONTOURS_ISO_RD ? u[k] : v[k];
         if (t < 0.1 * fit->t_max) continue;
         gp_contours_isofit_point(fit, t, &Rd, &Rr);
-        double c = bilinear(f, nx, ny, x0, x1, y0, y1, Rd, Rr);
+        double c = bilinear(ceq, nx, ny, x0, x1, y0, y1, Rd, Rr);
         if (!isfinite(c)) continue;
         ss += (c - level) * (c - level), m++;
         mx = fmax(mx, fabs(c - level));
@@ -151,6 +155,45 @@ int gp_contours_isofit_grid(const double *f, size_t nx, size_t ny, double x0, do
     fit->max_dc_eq = m ? mx : NAN;
     free(u);
     return GP_CONTOURS_OK;
+}
+
+int gp_contours_isofit_grid(const double *f, size_t nx, size_t ny, double x0, double x1, double y0,
+                            double y1, double level, struct gp_contours_isofit *fit)
+{
+    return isofit(f, level, f, nx, ny, x0, x1, y0, y1, level, fit);
+}
+
+int gp_contours_flux_field(const struct gp_contours_grid *g, double level, double *h)
+{
+    if (!g || !h || !g->A || !g->B || !(level > 0.0 && level < 1.0)) return GP_CONTOURS_EINVAL;
+    for (size_t k = 0; k < g->nx * g->ny; k++) h[k] = g->A[k] + g->B[k] * (1.0 - level);
+    return GP_CONTOURS_OK;
+}
+
+int gp_contours_grid_isolines(const struct gp_contours_grid *g, double level,
+                              struct gp_contours_polylines *out)
+{
+    if (!g || !out) return GP_CONTOURS_EINVAL;
+    double *h = malloc(g->nx * g->ny * sizeof *h);
+    if (!h) return GP_CONTOURS_ENOMEM;
+    int st = gp_contours_flux_field(g, level, h);
+    if (!st)
+        st = gp_contours_isolines(h, g->nx, g->ny, g->Rd0, g->Rd1, g->Rrho0, g->Rrho1, 0.0, out);
+    free(h);
+    return st;
+}
+
+int gp_contours_isofit_surface(const struct gp_contours_grid *g, double level,
+                               struct gp_contours_isofit *fit)
+{
+    if (!g || !fit || !g->ceq) return GP_CONTOURS_EINVAL;
+    double *h = malloc(g->nx * g->ny * sizeof *h);
+    if (!h) return GP_CONTOURS_ENOMEM;
+    int st = gp_contours_flux_field(g, level, h);
+    if (!st)
+        st = isofit(h, 0.0, g->ceq, g->nx, g->ny, g->Rd0, g->Rd1, g->Rrho0, g->Rrho1, level, fit);
+    free(h);
+    return st;
 }
 
 int gp_contours_isofit_Rd(const struct gp_contours_isofit *fit, double Rrho, double *Rd,

@@ -453,8 +453,71 @@ GP_TEST(isocubic_row_crossing_and_errors)
     free(g);
 }
 
+/* Where the labelled c_eq jumps (A = 0 with B > 0: from 1 to the label 0), contouring c_eq itself
+   draws the jump as an iso-line; the iso-lines of the grid are the zero set of A + B (1 - c),
+   which has no jump. Field: A = R_d - 1.5, B = 1, so c_eq = R_d - 0.5 for R_d < 1.5 and 0 above. */
+GP_TEST(isolines_skip_label_jumps)
+{
+    enum { NX = 81, NY = 41 };
+    static double A[NX * NY], B[NX * NY], C[NX * NY];
+    for (int j = 0; j < NY; j++)
+        for (int i = 0; i < NX; i++) {
+            double x = 1 + 2.0 * i / (NX - 1);
+            A[j * NX + i] = x - 1.5, B[j * NX + i] = 1;
+            C[j * NX + i] = x < 1.5 ? x - 0.5 : 0.0;
+        }
+    struct gp_contours_grid g = {NX, NY, 1, 3, 1, 5, A, B, C, NULL, NULL, NULL};
+    struct gp_contours_polylines pl;
+    GP_ASSERT_EQ_INT(gp_contours_isolines(C, NX, NY, 1, 3, 1, 5, 0.7, &pl), 0);
+    GP_ASSERT_EQ_INT(pl.n, 2); /* R_d = 1.2 and the jump at 1.5 */
+    gp_contours_polylines_release(&pl);
+    GP_ASSERT_EQ_INT(gp_contours_grid_isolines(&g, 0.7, &pl), 0);
+    GP_ASSERT_EQ_INT(pl.n, 1);
+    for (size_t q = 0; q < pl.lines[0].n; q++) GP_ASSERT_ABS(pl.lines[0].x[q], 1.2, 1e-12);
+    gp_contours_polylines_release(&pl);
+    GP_ASSERT_EQ_INT(gp_contours_grid_isolines(&g, 0.3, &pl), 0);
+    GP_ASSERT_EQ_INT(pl.n, 0); /* c_eq = 0.3 is nowhere: only the jump crosses it */
+    gp_contours_polylines_release(&pl);
+    struct gp_contours_isofit fit;
+    GP_ASSERT_EQ_INT(gp_contours_isofit_surface(&g, 0.3, &fit), GP_CONTOURS_EOUTSIDE);
+    GP_ASSERT_EQ_INT(gp_contours_grid_isolines(&g, 1.0, &pl), GP_CONTOURS_EINVAL);
+}
+
+/* The design query on a row through both jumps of c_eq: A = ln R_d - 0.5 ln R_rho,
+   B = 0.3 ln R_rho (linear, so the tps reproduces them exactly). On R_rho = 3, c_eq is the label
+   1, jumps to 0 at R_d = 3^0.2, rises to 1 at 3^0.5 and jumps to the label 0: the only R_d with
+   c_eq = 0.5 is 3^0.35. */
+static double jump_A(double Rd, double Rr)
+{
+    return log(Rd) - 0.5 * log(Rr);
+}
+
+static double jump_B(double Rd, double Rr)
+{
+    (void)Rd;
+    return 0.3 * log(Rr);
+}
+
+GP_TEST(design_ignores_label_jumps)
+{
+    struct gp_contours_point pts[99];
+    size_t n = make_points(pts, jump_A, jump_B);
+    struct gp_contours_model *m = gp_contours_model_create(pts, n, GP_CONTOURS_TPS, 0, NULL);
+    GP_ASSERT(m);
+    double Rd, se;
+    int nr;
+    GP_ASSERT_EQ_INT(gp_contours_design_Rd(m, 3.0, 0.5, &Rd, &se, &nr), 0);
+    GP_ASSERT_EQ_INT(nr, 1);
+    GP_ASSERT_ABS(Rd, pow(3.0, 0.35), 1e-9);
+    double c;
+    GP_ASSERT_EQ_INT(gp_contours_design_c(m, Rd, 3.0, &c, NULL, NULL), 0);
+    GP_ASSERT_ABS(c, 0.5, 1e-9);
+    gp_contours_model_destroy(m);
+}
+
 GP_TEST_MAIN(tps_interpolation_error, cubic_interpolation_error, cubic_exact_on_cubic_and_anchor,
              tps_exact_at_nodes_and_error_propagation, marching_squares_circle_and_line,
              ceq_isolines_on_grid, design_round_trip_and_reference, minseg_curve,
              out_of_range_and_errors, isocubic_recovers_cubic_isolines,
-             isocubic_residuals_flag_non_cubic_isolines, isocubic_row_crossing_and_errors)
+             isocubic_residuals_flag_non_cubic_isolines, isocubic_row_crossing_and_errors,
+             isolines_skip_label_jumps, design_ignores_label_jumps)

@@ -146,11 +146,11 @@ static json_t *run_iso(int wavy, struct gp_mock **mp)
 
 /* The table's iso-cubics from fits on a 9 x 9 grid over [1, 3] x [1, 5]. The tps surface is not
    exact between the points (A, B are smooth but not linear in ln R), and its interpolation error
-   moves the contour points: the fitted lines are measured within 0.024 in R_rho of the exact
+   moves the contour points: the fitted lines are measured within 0.025 in R_rho of the exact
    iso-lines (tolerance 0.05), rms residuals <= 0.0063 (tolerance 0.01). The three coefficients
-   trade off against one another along such a line (measured errors up to 0.18 with the line
-   within 0.024), so they are checked on exact fields in test_contours_core, not here. The
-   non-cubic surface's rms residual at each level is measured 7 to 30 times the cubic one's and
+   trade off against one another along such a line (measured errors up to 0.19 with the line
+   within 0.025), so they are checked on exact fields in test_contours_core, not here. The
+   non-cubic surface's rms residual at each level is measured 12 to 30 times the cubic one's and
    must be at least 4 times it. */
 GP_TEST(contours_iso_cubic)
 {
