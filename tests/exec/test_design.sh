@@ -2,7 +2,9 @@
 # sampled from an analytic A, B surface (tests/stages/test_fit.c) fans in to a contours stage;
 # the design queries (R_d for (R_rho, c), c_eq for (R_d, R_rho), the minimum-segregation R_d) are
 # checked against the roots of the analytic surface itself, queries outside the data must fail
-# with a message and exit status 2, and --from picks the table of the pipeline it names.
+# with a message and exit status 2, and --from picks the table of the pipeline it names. Every
+# answer names its method; with an iso_cubic table, R_d comes from the level's cubic through
+# (1, 1); with no table at all, design names the pipeline to run.
 . "$GP_TEST_SRC/lib.sh"
 # The analytic surface of test.fit (same formula) and its reference roots, in POSIX awk.
 AN='
@@ -32,6 +34,12 @@ within() { awk -v v="$1" -v r="$2" -v t="$3" 'BEGIN { d = v - r; if (d < 0) d = 
 # (answers are printed to 1e-4); the tolerances allow about ten times that. Separately, the stated
 # uncertainty must cover the error (|error| <= 2 se; se ~ 0.02-0.08 from se_A = se_B = 0.01).
 TOL_RD=0.005 TOL_C=0.005 TOL_MIN=0.005
+
+# no table yet: the message names a pipeline that makes one
+"$GP" design --R-rho 2.5 --c 0.2 >o.txt 2>e.txt; [ $? = 2 ] || fail "design without a table should exit 2"
+grep -qF "granpipe run pipelines/phase-diagram-demo.yaml" e.txt || fail "no-table message names no pipeline: $(cat e.txt)"
+[ -f "$GP_TEST_SRC/../../pipelines/phase-diagram-demo.yaml" ] || fail "the pipeline the message names does not exist"
+ok "design without a contours table names pipelines/phase-diagram-demo.yaml"
 
 cat > d.yaml <<'Y'
 name: design-analytic
@@ -63,6 +71,7 @@ for rc in "3 0.5" "2.5 0.3" "4 0.4"; do
   set -- $rc
   "$GP" design --R-rho "$1" --c "$2" --from d.yaml >o.txt 2>e.txt || fail "design --R-rho $1 --c $2: $(cat e.txt)"
   grep -q "^model: tps over R_d 1..3, R_rho 1..5 (contours task ${MAPKEY:0:12})" o.txt || fail "model line: $(cat o.txt)"
+  grep -q "^method: tps (c_eq = 1 + A/B of the tps surfaces" o.txt || fail "no method line: $(cat o.txt)"
   read -r Rd se <<<"$(sed -n 's/^R_d = \([0-9.]*\) +- \([0-9.]*\)  for c_eq = .*/\1 \2/p' o.txt)"
   [ -n "${se:-}" ] || fail "no R_d answer: $(cat o.txt)"
   ref=$(an "root(1, $1, $2, 1.0001, 3)")
@@ -76,6 +85,26 @@ for rc in "3 0.5" "2.5 0.3" "4 0.4"; do
   within "${c:-x}" "$2" 0.0006 || fail "round trip R_rho $1: c $2 -> R_d $Rd -> c_eq '$c': $(cat o2.txt)"
 done
 ok "R_d for (R_rho, c) matches the analytic surface within $TOL_RD and 2 se; the inverse returns c"
+
+# the same fits with iso_cubic as the primary method: R_d from the level's cubic through (1, 1)
+# fitted to the tps c_eq contour. The fitted line differs from the tps contour by its residuals:
+# measured within 5e-4 of the analytic root; the tolerance is 0.01.
+sed -e 's/design-analytic/design-iso/' -e 's/over: \[R_d, R_rho\]/over: [R_d, R_rho]\n    with: { method: iso_cubic }/' d.yaml > iso.yaml
+"$GP" run iso.yaml -j 2 >run3.log 2>&1 || fail "iso_cubic run failed: $(cat run3.log)"
+for rc in "3 0.5" "2.5 0.3"; do
+  set -- $rc
+  "$GP" design --R-rho "$1" --c "$2" --from iso.yaml >o.txt 2>e.txt || fail "iso_cubic design --R-rho $1 --c $2: $(cat e.txt)"
+  grep -q "^model: iso_cubic over R_d 1..3, R_rho 1..5" o.txt || fail "iso_cubic model line: $(cat o.txt)"
+  grep -q "^method: iso_cubic (R_rho - 1 cubic in R_d - 1 through (1, 1), fitted to [0-9]* contour points" o.txt \
+    || fail "iso_cubic method line: $(cat o.txt)"
+  Rd=$(sed -n 's/^R_d = \([0-9.]*\) +- .*/\1/p' o.txt)
+  ref=$(an "root(1, $1, $2, 1.0001, 3)")
+  within "${Rd:-x}" "$ref" 0.01 || fail "iso_cubic R_rho $1, c $2: R_d '$Rd', analytic $ref (tolerance 0.01)"
+  echo "     iso_cubic R_rho $1, c $2: R_d $Rd, analytic $ref"
+done
+"$GP" design --R-d 2 --R-rho 3 --from iso.yaml >o.txt 2>e.txt || fail "iso_cubic --R-d: $(cat e.txt)"
+grep -q "^method: tps (c_eq = 1 + A/B of the tps surfaces of A and B, the surface the iso_cubic" o.txt || fail "iso_cubic --R-d method: $(cat o.txt)"
+ok "iso_cubic tables: R_d from the fitted cubic within 0.01 of the analytic root; answers name their method"
 
 # c_eq for (R_d, R_rho) at points off the grid
 for p in "2 3" "1.7 4.2" "2.3 2.6"; do
