@@ -1,4 +1,4 @@
-# flux-fit: the segregation-flux fit (SCIENCE.md §2.3) for one (R_d, R_rho): paper-size heaps at
+# flux-fit: the segregation-flux fit for one (R_d, R_rho): paper-size heaps at
 # several feed concentrations, pooled by fitflux into A, B and c_eq = 1 + A/B; the continuum
 # model driven by the fit at each c_bar; one report. Cost: see README.md (pipelines).
 name: flux-fit

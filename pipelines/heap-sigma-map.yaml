@@ -1,10 +1,12 @@
-# heap-sigma-map: the signed scaled deviation sigma_hat of the deposit (SCIENCE.md eq. 3) over
-# (R_d, R_rho) at c_bar = 0.1 and 0.6 (the paper's Fig. 7 maps): one paper-size heap per point,
-# binned for the deposit profile; sigma_hat is the bin metric (granpipe results).
+# heap-sigma-map: the signed scaled deviation sigma_hat of the deposit over (R_d, R_rho) at
+# c_bar = 0.1 and 0.6 (the paper's Fig. 7 maps): one paper-size heap per point, binned for the
+# deposit profile; sigma_hat is the bin metric (granpipe results). The grid holds the paper's
+# points R_d = 1.5 with R_rho = 2 and 4, and is the (R_d, R_rho) grid of
+# pipelines/phase-diagram.yaml, so the c_bar = 0.1 heaps are shared with it. Cost: see README.md.
 name: heap-sigma-map
 sweep:
-  R_d: [1.0, 1.33, 1.67, 2.0, 2.33, 2.67, 3.0]
-  R_rho: [1.0, 1.67, 2.33, 3.0, 3.67, 4.33, 5.0]
+  R_d: [1.0, 1.5, 2.0, 2.5, 3.0]
+  R_rho: [1, 2, 3, 4, 5]
   c_bar: [0.1, 0.6]
 stages:
   mix:

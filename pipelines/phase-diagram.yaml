@@ -1,4 +1,4 @@
-# phase-diagram: c_eq over 1 <= R_d <= 3, 1 <= R_rho <= 5 (SCIENCE.md §1-2): a grid of
+# phase-diagram: c_eq over 1 <= R_d <= 3, 1 <= R_rho <= 5: a grid of
 # (R_d, R_rho), at each point paper-size heaps at five feed concentrations, a flux fit per
 # point, then iso-c_eq contours and the minimum-segregation curve. The most expensive study.
 name: phase-diagram

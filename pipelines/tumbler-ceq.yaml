@@ -1,4 +1,4 @@
-# tumbler-ceq: measuring c_eq in the tumbler and retesting it (SCIENCE.md §3, Fig. 16 protocol):
+# tumbler-ceq: measuring c_eq in the tumbler and retesting it (the paper's Fig. 16 protocol):
 # paper-size tumblers at overall concentrations on both sides of the equilibrium and between
 # them; the core concentration saturates towards c_eq from either side (bin: c_core). The heap
 # flux fit at the same (R_d, R_rho) gives c_eq independently; validate compares each tumbler's
