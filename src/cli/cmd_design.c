@@ -104,6 +104,18 @@ static int design_iso_Rd(const struct gp_contours_model *m, size_t nx, size_t ny
     return GP_CONTOURS_OK;
 }
 
+/* optarg as a finite number, else NaN after a message (the mode check then prints the usage). */
+static double design_num(const char *text, const char *opt)
+{
+    char *end;
+    double v = strtod(text, &end);
+    if (end == text || *end || !isfinite(v)) {
+        fprintf(stderr, "granpipe: error: design: %s '%s' is not a number\n", opt, text);
+        return NAN;
+    }
+    return v;
+}
+
 static const char *design_kind(enum gp_fitflux_ceq_kind k)
 {
     return k == GP_FITFLUX_CEQ_INTERIOR ? "interior"
@@ -157,11 +169,11 @@ int cmd_design(int argc, char **argv)
     optind = 1;
     while ((o = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (o == 'r')
-            Rr = atof(optarg);
+            Rr = design_num(optarg, "--R-rho");
         else if (o == 'd')
-            Rd = atof(optarg);
+            Rd = design_num(optarg, "--R-d");
         else if (o == 'c')
-            c = atof(optarg);
+            c = design_num(optarg, "--c");
         else if (o == 'm')
             minseg = 1;
         else if (o == 'S')
