@@ -8,3 +8,10 @@ if(BUILD_TESTING)
   gp_add_test(test_stage_report tests/test_stage_report.c LIBS gp_mock_host gp_stageio
               LABELS analysis TIMEOUT 120)
 endif()
+if(BUILD_TESTING)
+  add_test(NAME test_report_render
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_report_render.sh
+                   $<TARGET_FILE:test_stage_report>)
+  set_tests_properties(test_report_render PROPERTIES LABELS analysis TIMEOUT 300
+    ENVIRONMENT "GRANPIPE_STAGE_PATH=${GP_STAGE_BUILD_DIR}")
+endif()

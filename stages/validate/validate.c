@@ -8,8 +8,9 @@
  *   continuum_dep  rms(c_dep,continuum - c_dep,DEM) <= deposit_tol for matching heap cases;
  *   continuum_core |c_core,continuum - c_core,DEM| <= core_tol for matching tumbler cases;
  *   reference      |c_eq,fit - c_eq,ref| <= ref_tol (+ 2 se_c_eq) for fits matching a CSV row.
- * Output `table` (json) with one row per check and metrics n_checks, n_passed, n_failed, passed
- * and the largest deviation per kind.
+ * Output `table` (json) with one row per check, the checks that did not run with the reason
+ * ("skipped": [{check, subject, reason}]), and metrics n_checks, n_passed, n_failed, n_skipped,
+ * passed and the largest deviation per kind.
  */
 #include <granpipe/stage.h>
 
@@ -38,6 +39,7 @@ struct validate_state {
     struct gp_task *task;
     const struct validate_cfg *cfg;
     json_t *rows;
+    json_t *skipped; /* [{check, subject, reason}] of the checks that did not run */
     int n, passed;
     double dev_max[5];
 };
@@ -103,6 +105,20 @@ static void add(struct validate_state *s, int kind, const char *subject, double 
     s->n++;
     s->passed += ok;
     if (isfinite(dev) && dev > s->dev_max[kind]) s->dev_max[kind] = dev;
+}
+
+static void skip(struct validate_state *s, int kind, const char *subject, const char *fmt, ...)
+    GP_PRINTF(4, 5);
+static void skip(struct validate_state *s, int kind, const char *subject, const char *fmt, ...)
+{
+    char reason[256];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(reason, sizeof reason, fmt, ap);
+    va_end(ap);
+    if (s->skipped)
+        json_array_append_new(s->skipped, json_pack("{s:s, s:s, s:s}", "check", kind_names[kind],
+                                                    "subject", subject, "reason", reason));
 }
 
 static const struct vfit *find_fit(const struct vfit *f, size_t n, double Rd, double Rr, double tol)
@@ -208,6 +224,7 @@ static int validate_run(void *state)
     int rc = load_fits(s, &fits, &nf);
     if (rc != GP_OK) return rc;
     s->rows = json_array();
+    s->skipped = json_array();
     struct gp_fields_file *dem = calloc(nd + 1, sizeof *dem), *con = calloc(nc + 1, sizeof *con);
     char err[512];
     size_t ld = 0, lc = 0;
@@ -234,14 +251,28 @@ static int validate_run(void *state)
         const struct vfit *fit = find_fit(fits, nf, d->R_d, d->R_rho, cfg->match_tol);
         char subj[128];
         snprintf(subj, sizeof subj, "R_d=%g R_rho=%g c_bar=%g", d->R_d, d->R_rho, d->c_bar);
-        if (fit && isfinite(fit->c_eq) && !strcmp(d->frame, "heap") && isfinite(d->sigma_hat)) {
+        int heap = !strcmp(d->frame, "heap"), tumbler = !strcmp(d->frame, "tumbler");
+        int kind = heap ? K_SIGN : K_CORE;
+        if (!fit && (heap || tumbler))
+            skip(s, kind, subj, "no fit at R_d = %g, R_rho = %g among the inputs", d->R_d,
+                 d->R_rho);
+        else if (heap && !isfinite(fit->c_eq))
+            skip(s, kind, subj, "the fit has no c_eq");
+        else if (heap && !isfinite(d->sigma_hat))
+            skip(s, kind, subj, "no deposit profile, so no sigma_hat");
+        else if (heap && fabs(d->c_bar - fit->c_eq) <= cfg->sign_band)
+            skip(s, kind, subj, "|c_bar - c_eq| = %.3g is within sign_band = %g",
+                 fabs(d->c_bar - fit->c_eq), cfg->sign_band);
+        else if (heap) {
             double gap = d->c_bar - fit->c_eq;
-            if (fabs(gap) > cfg->sign_band) {
-                int ok = (gap > 0) == (d->sigma_hat > 0) && d->sigma_hat != 0;
-                add(s, K_SIGN, subj, d->sigma_hat, gap > 0 ? 1 : -1, ok ? 0 : 1, 0, ok);
-            }
+            int ok = (gap > 0) == (d->sigma_hat > 0) && d->sigma_hat != 0;
+            add(s, K_SIGN, subj, d->sigma_hat, gap > 0 ? 1 : -1, ok ? 0 : 1, 0, ok);
         }
-        if (fit && fit->kind == 0 && !strcmp(d->frame, "tumbler") && isfinite(d->c_core)) {
+        if (fit && tumbler && fit->kind != 0)
+            skip(s, kind, subj, "the fit has no interior c_eq to compare the core with");
+        else if (fit && tumbler && !isfinite(d->c_core))
+            skip(s, kind, subj, "no core concentration in the fields");
+        else if (fit && tumbler) {
             double dev = fabs(d->c_core - fit->c_eq);
             add(s, K_CORE, subj, d->c_core, fit->c_eq, dev, cfg->core_tol, dev <= cfg->core_tol);
         }
@@ -263,12 +294,13 @@ static int validate_run(void *state)
     }
     rc = check_reference(s, fits, nf);
     if (rc != GP_OK) goto done;
-    json_t *root =
-        json_pack("{s:s, s:s, s:[s,s,s,s,s,s,s], s:o, s:i, s:i, s:b}", "schema",
-                  "granpipe.validate/1", "task_key", api->task_key(s->task), "columns", "check",
-                  "subject", "value", "expected", "deviation", "tolerance", "passed", "rows",
-                  s->rows, "n_checks", s->n, "n_passed", s->passed, "passed", s->passed == s->n);
-    s->rows = NULL;
+    json_t *root = json_pack(
+        "{s:s, s:s, s:[s,s,s,s,s,s,s], s:o, s:i, s:i, s:b, s:o}", "schema", "granpipe.validate/1",
+        "task_key", api->task_key(s->task), "columns", "check", "subject", "value", "expected",
+        "deviation", "tolerance", "passed", "rows", s->rows, "n_checks", s->n, "n_passed",
+        s->passed, "passed", s->passed == s->n, "skipped", s->skipped ? s->skipped : json_array());
+    size_t n_skipped = json_array_size(s->skipped);
+    s->rows = NULL, s->skipped = NULL;
     const char *out = api->output_path(s->task, "table");
     int bad = !root || !out || json_dump_file(root, out, JSON_INDENT(1));
     json_decref(root);
@@ -280,6 +312,7 @@ static int validate_run(void *state)
     api->metric(s->task, "n_passed", s->passed, "1");
     api->metric(s->task, "n_failed", s->n - s->passed, "1");
     api->metric(s->task, "passed", s->passed == s->n, "1");
+    api->metric(s->task, "n_skipped", (double)n_skipped, "1");
     for (int k = 0; k < 5; k++) {
         char name[64];
         snprintf(name, sizeof name, "dev_%s", kind_names[k]);
@@ -293,6 +326,7 @@ done:
     for (size_t i = 0; i < lc; i++) gp_fields_release(&con[i]);
     free(dem), free(con), free(fits);
     json_decref(s->rows);
+    json_decref(s->skipped);
     s->rows = NULL;
     return rc;
 }
@@ -301,7 +335,7 @@ static const struct gp_stage_desc validate_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "validate",
     .version = "1.0.0",
-    .cache_version = 1,
+    .cache_version = 2, /* 2: the table lists skipped checks and why ("skipped") */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC,
     .summary = "self-consistency and reference checks of a segregation study",

@@ -1,8 +1,11 @@
 /*
- * test_stage_report.c: the `report` stage produces a non-empty self-contained HTML page with
- * embedded PNG figures from a fit (with per-species bins), two DEM heap fields files and a
- * continuum one with deposits (one figure, every curve named in its legend and alt text) and a
- * tumbler fields file with a core series; no inputs still gives a valid page.
+ * test_stage_report.c: the `report` stage produces a self-contained HTML page whose figures are
+ * embedded twice, as SVG (the image) and PNG (a download link), each marked with its data-file
+ * name, from a fit (with per-species bins), two DEM heap fields files and a continuum one with
+ * deposits (one figure, every curve named in its legend and alt text) and a tumbler fields file
+ * with a core series; a fit with c_eq_wide and a validation table with skipped checks give
+ * warnings in the header; no inputs still gives a valid page. GP_REPORT_KEEP=FILE keeps the
+ * first page (test_report_render.sh renders it in Chromium).
  */
 #include "gp_mock_fields.h"
 #include "gp_mock_host.h"
@@ -72,9 +75,17 @@ GP_TEST(report_figures)
     size_t n = 0;
     char *html = slurp(gp_mock_output(m, "report"), &n);
     GP_ASSERT(html && n > 1000);
-    size_t imgs = count(html, "src=\"data:image/png;base64,iVBORw0KGgo");
-    printf("  %zu bytes, %zu embedded PNGs\n", n, imgs);
-    GP_ASSERT_EQ_INT(imgs, 3);
+    size_t svgs = count(html, "src=\"data:image/svg+xml;base64,PD94bWwg");
+    size_t pngs = count(html, "href=\"data:image/png;base64,iVBORw0KGgo");
+    printf("  %zu bytes, %zu embedded SVGs, %zu PNGs\n", n, svgs, pngs);
+    GP_ASSERT_EQ_INT(svgs, 3); /* flux fit, deposits, tumbler core (no sigma_hat in the files) */
+    GP_ASSERT_EQ_INT(pngs, 3);
+    GP_ASSERT_EQ_INT(count(html, "data-file=\""), 6);
+    GP_ASSERT_CONTAINS(html, "data-file=\"flux-fit-1.svg\"");
+    GP_ASSERT_CONTAINS(html, "data-file=\"deposit.png\"");
+    GP_ASSERT_CONTAINS(html, "<!--granpipe:run-->");
+    GP_ASSERT_CONTAINS(html, "No warnings"); /* se_c_eq 0.01 is well determined */
+    GP_ASSERT(strstr(html, "<th>c<sub>eq</sub> of the fit</th>"));
     /* one deposit figure naming its three curves, in input order (fields, then continuum) */
     GP_ASSERT_EQ_INT(count(html, "alt=\"deposit profiles:"), 1);
     GP_ASSERT_CONTAINS(html, "alt=\"deposit profiles: DEM c\u0304_l = 0.2; DEM c\u0304_l = 0.4; "
@@ -91,6 +102,50 @@ GP_TEST(report_figures)
     gp_mock_free(m);
 }
 
+GP_TEST(report_warnings)
+{
+    struct gp_mock *m = gp_mock_new("reportw");
+    const char *fp = gp_mock_path(m, "fit.json", 0), *vp = gp_mock_path(m, "val.json", 1);
+    FILE *f = fopen(fp, "w");
+    /* se_c_eq alone is small: the fit's own c_eq_wide flag decides */
+    fputs("{\"R_d\":1.5,\"R_rho\":4,\"A\":0.1,\"B\":-0.15,\"se_A\":0.09,\"se_B\":0.17,"
+          "\"c_eq\":0.276,\"se_c_eq\":0.05,\"c_eq_lo\":0.01,\"c_eq_hi\":0.9,\"c_eq_wide\":true,"
+          "\"c_eq_kind\":\"interior\",\"Phibar2\":6e-5,\"n_samples\":100}",
+          f);
+    fclose(f);
+    f = fopen(vp, "w");
+    fputs(
+        "{\"columns\":[\"check\",\"subject\",\"passed\"],\"rows\":[[\"tumbler_core\",\"x\",true]],"
+        "\"n_checks\":1,\"n_passed\":1,\"skipped\":[{\"check\":\"heap_sign\",\"subject\":"
+        "\"c_bar=0.25\",\"reason\":\"|c_bar - c_eq| = 0.026 within sign_band 0.05\"}]}",
+        f);
+    fclose(f);
+    gp_mock_input(m, "fit", fp, NULL, 0);
+    gp_mock_input(m, "validation", vp, NULL, 0);
+    GP_ASSERT_EQ_INT(gp_mock_run(m, "report", NULL), GP_OK);
+    size_t n = 0;
+    char *html = slurp(gp_mock_output(m, "report"), &n);
+    GP_ASSERT(html);
+    GP_ASSERT_CONTAINS(html, "ill-determined fit at R<sub>d</sub> = 1.5");
+    GP_ASSERT_CONTAINS(html, "(interval 0.01 &ndash; 0.9)");
+    GP_ASSERT_CONTAINS(html, "check skipped: <b>heap_sign</b> c_bar=0.25: |c_bar - c_eq| = 0.026");
+    GP_ASSERT_CONTAINS(html, "1 of 1 checks passed, 1 skipped");
+    GP_ASSERT(gp_mock_metric(m, "n_warnings") == 2);
+    free(html);
+    /* without c_eq_wide, se_c_eq above ceq_se_max flags the fit; below, it does not */
+    const char *over[] = {"ceq_se_max=0.01", NULL};
+    f = fopen(fp, "w");
+    fputs("{\"R_d\":2,\"R_rho\":1,\"A\":0.1,\"B\":-0.2,\"c_eq\":0.5,\"se_c_eq\":0.05,"
+          "\"c_eq_kind\":\"interior\"}",
+          f);
+    fclose(f);
+    GP_ASSERT_EQ_INT(gp_mock_run(m, "report", over), GP_OK);
+    GP_ASSERT(gp_mock_metric(m, "n_warnings") == 2); /* the fit and the skipped check */
+    GP_ASSERT_EQ_INT(gp_mock_run(m, "report", NULL), GP_OK);
+    GP_ASSERT(gp_mock_metric(m, "n_warnings") == 1); /* 0.05 <= 0.1: only the skipped check */
+    gp_mock_free(m);
+}
+
 GP_TEST(report_empty)
 {
     struct gp_mock *m = gp_mock_new("report0");
@@ -102,4 +157,4 @@ GP_TEST(report_empty)
     gp_mock_free(m);
 }
 
-GP_TEST_MAIN(report_figures, report_empty)
+GP_TEST_MAIN(report_figures, report_warnings, report_empty)

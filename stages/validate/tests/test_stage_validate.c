@@ -62,6 +62,20 @@ GP_TEST(validate_constructed)
     json_t *j = json_load_file(gp_mock_output(m, "table"), 0, &je);
     GP_ASSERT(j);
     GP_ASSERT_EQ_INT(json_array_size(json_object_get(j, "rows")), 6);
+    GP_ASSERT_EQ_INT(json_array_size(json_object_get(j, "skipped")), 0);
+    GP_ASSERT_EQ_INT(gp_mock_metric(m, "n_skipped"), 0);
+    json_decref(j);
+    /* a band wider than both heaps' |c_bar - c_eq|: their sign checks are skipped and listed */
+    const char *ov2[] = {opt, "sign_band=0.4", NULL};
+    GP_ASSERT_EQ_INT(gp_mock_run(m, "validate", ov2), GP_OK);
+    GP_ASSERT_EQ_INT(gp_mock_metric(m, "n_checks"), 4);
+    GP_ASSERT_EQ_INT(gp_mock_metric(m, "n_skipped"), 2);
+    j = json_load_file(gp_mock_output(m, "table"), 0, &je);
+    GP_ASSERT(j);
+    json_t *sk = json_array_get(json_object_get(j, "skipped"), 0);
+    GP_ASSERT_STREQ(json_string_value(json_object_get(sk, "check")), "heap_sign");
+    GP_ASSERT_STREQ(json_string_value(json_object_get(sk, "subject")), "R_d=2 R_rho=3 c_bar=0.2");
+    GP_ASSERT_CONTAINS(json_string_value(json_object_get(sk, "reason")), "within sign_band = 0.4");
     json_decref(j);
     gp_mock_free(m);
 }
