@@ -163,7 +163,7 @@ int report_plot_xy(const char *base, const struct report_axes *ax, const struct 
         plvsta();
         plgvpd(&vx0, &vx1, &vy0, &vy1);
         if (L.n) /* leave the right part for the legend */
-            vx1 = vx0 + (vx1 - vx0) * (L.maxlen > 26 ? 0.60 : 0.70);
+            vx1 = vx0 + (vx1 - vx0) * (L.maxlen > 26 ? 0.56 : 0.66);
         plvpor(vx0, vx1, vy0, vy1);
         plwind(x0, x1, y0, y1);
         plbox("bcnst", 0.0, 0, "bcnstv", 0.0, 0);
@@ -194,8 +194,8 @@ static void colour_bar(double fmn, double fmx, const char *fname)
     PLFLT ticks[1] = {0.0};
     const char *labels[1] = {fname}, *axis_opts[1] = {"bcvtm"};
     plcol0(15);
-    plcolorbar(&w, &h, PL_COLORBAR_GRADIENT, PL_POSITION_RIGHT | PL_POSITION_OUTSIDE, 0.03, 0.0,
-               0.03, 0.8, 0, 15, 1, 0.0, 0.0, 15, 1.0, 1, label_opts, labels, 1, axis_opts, ticks,
+    plcolorbar(&w, &h, PL_COLORBAR_GRADIENT, PL_POSITION_RIGHT | PL_POSITION_OUTSIDE, 0.03, 0.22,
+               0.03, 0.5, 0, 15, 1, 0.0, 0.0, 15, 1.0, 1, label_opts, labels, 1, axis_opts, ticks,
                sub_ticks, n_values, values);
 }
 
@@ -223,6 +223,9 @@ int report_plot_map(const char *base, const char *title, const char *fname, cons
     double hx = (x1 - x0) / (double)(nx - 1), hy = (y1 - y0) / (double)(ny - 1);
     for (int d = 0; d < 2; d++) {
         start(base, d);
+        PLFLT pos[3] = {0, 0.5, 1}, r[3] = {0.23, 1.0, 0.84}, g[3] = {0.45, 0.97, 0.19},
+              b[3] = {0.80, 0.75, 0.15};
+        plscmap1l(1, 3, pos, r, g, b, NULL); /* blue - pale yellow - red */
         PLFLT vx0, vx1, vy0, vy1;
         pladv(0);
         plvsta();
@@ -275,9 +278,9 @@ int report_plot_map(const char *base, const char *title, const char *fname, cons
             PLFLT w, h;
             plcol0(15);
             pllegend(&w, &h, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX,
-                     PL_POSITION_OUTSIDE | PL_POSITION_RIGHT | PL_POSITION_BOTTOM, 0.02, 0.0, 0.06,
-                     0, 15, 1, 0, 0, (PLINT)L.n, L.opt, 0.8, 0.75, 2.0, 0.0, L.tcol, L.text, NULL,
-                     NULL, NULL, NULL, L.lcol, L.lsty, L.lwid, L.scol, L.sscl, L.snum, L.sym);
+                     PL_POSITION_OUTSIDE | PL_POSITION_RIGHT, 0.02, -0.36, 0.06, 0, 15, 1, 0, 0,
+                     (PLINT)L.n, L.opt, 0.8, 0.75, 2.0, 0.0, L.tcol, L.text, NULL, NULL, NULL, NULL,
+                     L.lcol, L.lsty, L.lwid, L.scol, L.sscl, L.snum, L.sym);
         }
         plend();
     }

@@ -70,6 +70,20 @@ GP_TEST(report_figures)
     gp_mock_input(m, "fields", ph2, NULL, 0);
     gp_mock_input(m, "fields", pt, NULL, 0);
     gp_mock_input(m, "continuum", phc, NULL, 0);
+    /* a contours table: c_eq = 0.2 + 0.1 i over a 4x3 grid, one iso-line of the primary method
+     * and one of another (dashed), a minimum-segregation curve */
+    const char *cp = gp_mock_path(m, "contours.json", 2);
+    f = fopen(cp, "w");
+    fputs("{\"method\":\"tps\",\"rows\":[[1.5,2],[2.5,4]],\"methods\":[{\"method\":\"tps\","
+          "\"grid\":{\"nx\":4,\"ny\":3,\"R_d0\":1,\"R_d1\":3,\"R_rho0\":1,\"R_rho1\":5,"
+          "\"c_eq\":[0.2,0.3,0.4,0.5,0.2,0.3,0.4,0.5,0.2,0.3,0.4,null],"
+          "\"Phibar2\":[1,2,3,4,1,2,3,4,1,2,3,4]},\"isolines\":[{\"level\":0.3,\"lines\":"
+          "[{\"R_d\":[1.67,1.67],\"R_rho\":[1,5],\"closed\":false}]},{\"level\":0.4,"
+          "\"method\":\"cubic\",\"lines\":[{\"R_d\":[2.3,2.4],\"R_rho\":[1,5]}]}],"
+          "\"minseg\":{\"R_d\":[1.2,1.3,1.4],\"R_rho\":[1,3,5],\"Phibar2\":[1,1,1]}}]}",
+          f);
+    fclose(f);
+    gp_mock_input(m, "contours", cp, NULL, 0);
     int rc = gp_mock_run(m, "report", NULL);
     GP_ASSERT_MSG(rc == GP_OK, "report: %s", gp_mock_error(m));
     size_t n = 0;
@@ -78,9 +92,11 @@ GP_TEST(report_figures)
     size_t svgs = count(html, "src=\"data:image/svg+xml;base64,PD94bWwg");
     size_t pngs = count(html, "href=\"data:image/png;base64,iVBORw0KGgo");
     printf("  %zu bytes, %zu embedded SVGs, %zu PNGs\n", n, svgs, pngs);
-    GP_ASSERT_EQ_INT(svgs, 3); /* flux fit, deposits, tumbler core (no sigma_hat in the files) */
-    GP_ASSERT_EQ_INT(pngs, 3);
-    GP_ASSERT_EQ_INT(count(html, "data-file=\""), 6);
+    /* flux fit, deposits, tumbler core (no sigma_hat in the files), the c_eq and Phibar2 maps */
+    GP_ASSERT_EQ_INT(svgs, 5);
+    GP_ASSERT_EQ_INT(pngs, 5);
+    GP_ASSERT_EQ_INT(count(html, "data-file=\""), 10);
+    GP_ASSERT(strstr(html, "data-file=\"map-ceq-1-1.svg\"") && strstr(html, "map-phibar2-1-1"));
     GP_ASSERT_CONTAINS(html, "data-file=\"flux-fit-1.svg\"");
     GP_ASSERT_CONTAINS(html, "data-file=\"deposit.png\"");
     GP_ASSERT_CONTAINS(html, "<!--granpipe:run-->");
