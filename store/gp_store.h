@@ -57,9 +57,10 @@ struct gp_store_err {
  * ------------------------------------------------------------------------------------------- */
 
 /* Mode bits for gp_store_open(). */
-#define GP_STORE_READ_ONLY 0x0u /* SQLITE_OPEN_READONLY; works while a writer runs */
-#define GP_STORE_WRITE     0x1u /* create dirs and db, migrate, take the exclusive lock */
-#define GP_STORE_WAIT      0x2u /* with WRITE: block until the lock is free instead of failing */
+#define GP_STORE_READ_ONLY  0x0u /* SQLITE_OPEN_READONLY; works while a writer runs */
+#define GP_STORE_WRITE      0x1u /* create dirs and db, migrate, take the exclusive lock */
+#define GP_STORE_WAIT       0x2u /* with WRITE: block until the lock is free instead of failing */
+#define GP_STORE_INIT_EMPTY 0x4u /* with WRITE: replace a 0-byte store.db by a new empty store */
 
 /* The directory to use when the user gave none: $GRANPIPE_STORE if set and not empty, else
  * ".granpipe". Returns a static or environment string; do not free. Thread-safe. */
@@ -82,6 +83,14 @@ const char *gp_store_default_dir(void);
  * it applies pending schema migrations (PRAGMA user_version) in one transaction, and empties
  * DIR/tmp/ (partial outputs of a crashed run). On NFS, Lustre or GPFS (statfs) the journal is
  * DELETE instead of WAL; gp_store_is_wal() tells.
+ *
+ * Refused (GP_ESTORE, the message names the path and says what to do), in both modes: a symbolic
+ * link in place of store.db, store.db-wal, -shm, -journal, lock, objects/, logs/, tmp/ or
+ * scratch/ ("store: PATH is a symbolic link; a store never follows links out of itself (remove
+ * it)"), or another file type there; the default ".granpipe" (no dir, no GRANPIPE_STORE) being
+ * a link (a named directory may be one); a 0-byte store.db (SQLite would silently start a new
+ * history in it), unless WRITE | GP_STORE_INIT_EMPTY, which creates a new store in its place.
+ * WRITE only: a store directory whose owner is not the effective uid (root included).
  */
 enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **out,
                              struct gp_store_err *err);
@@ -102,6 +111,34 @@ enum gp_status gp_store_tmp_path(const struct gp_store *s, const char *name, cha
                                  size_t size);
 enum gp_status gp_store_log_path(const struct gp_store *s, const char *name, char *buf,
                                  size_t size);
+
+/*
+ * Paths inside the store that never follow a symbolic link (store_fs.c). `path` is relative to
+ * the store's directory ("scratch/<key>") or absolute under gp_store_dir(); ".." and empty
+ * components are refused (GP_EINVAL). Every component is opened from the store's directory
+ * descriptor with O_NOFOLLOW, so nothing outside the store is ever created, written or removed
+ * through them. A symbolic link where a directory or file is expected is refused (GP_ESTORE)
+ * with "store: PATH is a symbolic link; a store never follows links out of itself (remove it)";
+ * anything else of the wrong type is refused the same way ("... is not a directory"). Messages
+ * go to err. Not thread-safe (as the handle).
+ *
+ * gp_store_mkdir: create the directory and any missing parent (mode 0755), or accept an existing
+ * real directory; its absolute path goes to abs (size bytes; abs may be NULL). WRITE handles only.
+ * This is how directories handed to stage processes (tmp/<key>-N, scratch/<key>) are made.
+ *
+ * gp_store_open_file: openat() with flags | O_NOFOLLOW | O_CLOEXEC (and mode with O_CREAT) of an
+ * existing parent directory; refuses anything but a regular file (a FIFO does not block). Returns
+ * a descriptor the caller closes, or -1.
+ *
+ * gp_store_remove: remove a file, a link (the link, never its target) or a whole directory tree
+ * whose subdirectories are entered only through O_NOFOLLOW opens, so a link a stage planted in
+ * its scratch directory loses no file outside. A missing path is GP_OK. WRITE handles only.
+ */
+enum gp_status gp_store_mkdir(struct gp_store *s, const char *path, char *abs, size_t size,
+                              struct gp_store_err *err);
+int gp_store_open_file(struct gp_store *s, const char *path, int flags, unsigned mode,
+                       struct gp_store_err *err);
+enum gp_status gp_store_remove(struct gp_store *s, const char *path, struct gp_store_err *err);
 
 /* ---------------------------------------------------------------------------------------------
  * Events and transactions (store_events.c; projections in store_project.c)

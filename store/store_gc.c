@@ -5,6 +5,7 @@
 #include "store_internal.h"
 
 #include <dirent.h>
+#include <fcntl.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -68,22 +69,25 @@ static enum gp_status scan_files(struct gp_store *s, struct gp_store_err *err)
     sqlite3_stmt *q = NULL;
     enum gp_status st = prep(s, "INSERT OR IGNORE INTO gc_files VALUES(?1, ?2)", &q, err);
     if (st != GP_OK) return st;
-    char path[4200];
-    snprintf(path, sizeof path, "%s/objects", s->dir);
-    DIR *d = opendir(path);
+    /* objects/ and objects/xx/ are entered without following links: gc never lists or removes
+     * files outside the store (a link in place of xx/ is left alone; open refuses links) */
+    int ofd = s->objects_fd >= 0 ? openat(s->objects_fd, ".", O_RDONLY | O_DIRECTORY | O_CLOEXEC)
+                                 : -1; /* its own offset: readdir from the start */
+    DIR *d = ofd >= 0 ? fdopendir(ofd) : NULL;
+    if (!d && ofd >= 0) close(ofd);
     struct dirent *e;
     while (d && st == GP_OK && (e = readdir(d))) {
         if (strlen(e->d_name) != 2 || e->d_name[0] == '.') continue;
-        char sub[4300];
-        snprintf(sub, sizeof sub, "%s/%s", path, e->d_name);
-        DIR *d2 = opendir(sub);
+        int sfd = openat(s->objects_fd, e->d_name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+        DIR *d2 = sfd >= 0 ? fdopendir(sfd) : NULL;
+        if (!d2 && sfd >= 0) close(sfd);
         struct dirent *f;
         while (d2 && st == GP_OK && (f = readdir(d2))) {
             if (strlen(f->d_name) != 64 || f->d_name[0] == '.') continue;
-            char file[4608];
             struct stat sb;
-            snprintf(file, sizeof file, "%s/%s", sub, f->d_name);
-            if (lstat(file, &sb) != 0 || !S_ISREG(sb.st_mode)) continue;
+            if (fstatat(dirfd(d2), f->d_name, &sb, AT_SYMLINK_NOFOLLOW) != 0 ||
+                !S_ISREG(sb.st_mode))
+                continue;
             sqlite3_bind_text(q, 1, f->d_name, -1, SQLITE_TRANSIENT);
             sqlite3_bind_int64(q, 2, (sqlite3_int64)sb.st_size);
             st = step_all(s, q, err);
@@ -197,12 +201,12 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
     /* the events are durable: now the files may go (a crash here leaves orphans for next time) */
     for (size_t i = 0; i < nv; i++) {
         if (!v[i].on_disk) continue;
-        char path[4200];
-        if (gp_store_object_path(s, v[i].sha, path, sizeof path) != GP_OK) continue;
-        unlink(path);
-        char *slash = strrchr(path, '/');
-        *slash = '\0';
-        if (rmdir(path) != 0) gp_store_fsync_dir_(path); /* keep non-empty xx/ dirs */
+        char xx[3] = {v[i].sha[0], v[i].sha[1], '\0'};
+        int sfd = openat(s->objects_fd, xx, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+        if (sfd < 0) continue; /* gone, or a link: nothing of ours to remove there */
+        unlinkat(sfd, v[i].sha, 0);
+        if (unlinkat(s->objects_fd, xx, AT_REMOVEDIR) != 0) fsync(sfd); /* keep non-empty xx/ */
+        close(sfd);
     }
     free(v);
     gp_store_exec_(s,

@@ -58,6 +58,7 @@ struct gp_store {
     sqlite3 *db;
     int writable;
     int wal;
+    int root_fd;       /* dir itself (O_DIRECTORY|O_NOFOLLOW): every path inside starts here */
     int lock_fd;       /* -1 if none */
     int objects_fd;    /* objects/, -1 if none: object lookups start from it */
     int in_txn;        /* inside gp_store_begin() */
@@ -131,5 +132,23 @@ int gp_store_bind_json_(sqlite3_stmt *st, int i, const json_t *v);
 /* Compact JSON text with sorted keys and reals in the shortest exact form (malloc'd; NULL if
  * out of memory). */
 char *gp_store_json_text_(const json_t *v);
+
+/*
+ * Paths without links (store_fs.c). Each sets err (naming `shown`, the path for messages) and
+ * errno on failure. A symbolic link where a directory or file is expected is refused with
+ * gp__store_link_refused()'s message: "store: PATH is a symbolic link; a store never follows
+ * links out of itself (remove it)".
+ */
+enum gp_status gp__store_link_refused(struct gp_store_err *err, const char *path);
+/* openat(dirfd, name, O_DIRECTORY|O_NOFOLLOW): a descriptor the caller closes, or -1. */
+int gp__store_opendir_at(int dirfd, const char *name, const char *shown, struct gp_store_err *err);
+/* openat(dirfd, name, flags|O_NOFOLLOW), refusing anything but a regular file: a descriptor the
+ * caller closes, or -1. */
+int gp__store_openfile_at(int dirfd, const char *name, int flags, unsigned mode, const char *shown,
+                          struct gp_store_err *err);
+/* Remove every entry of the directory open at fd (not fd itself), never following a link (a link
+ * is removed, its target is not touched). depth: 0 at the top. Returns 0, or -1 if something
+ * could not be removed. */
+int gp__store_empty_fd(int fd, int depth);
 
 #endif /* GP_STORE_INTERNAL_H */

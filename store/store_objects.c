@@ -61,12 +61,12 @@ static enum gp_status check_format(int fd, const char *path, const char *format,
     return GP_OK;
 }
 
-/* Does the object file at dst hold exactly the content `hex` of `size` bytes? Re-hashed (a
- * fingerprint is not enough: this is the one chance to replace a damaged file with good bytes);
- * *sb receives its stat from before the read. */
-static int holds_content(const char *dst, const char *hex, uint64_t size, struct stat *sb)
+/* Does the object file `hex` in dir_fd (objects/xx) hold exactly the content `hex` of `size`
+ * bytes? Re-hashed (a fingerprint is not enough: this is the one chance to replace a damaged
+ * file with good bytes); *sb receives its stat from before the read. */
+static int holds_content(int dir_fd, const char *hex, uint64_t size, struct stat *sb)
 {
-    int fd = open(dst, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+    int fd = openat(dir_fd, hex, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
     if (fd < 0) return 0;
     char got[GP_SHA256_HEX_LEN + 1];
     uint64_t n = 0;
@@ -80,10 +80,11 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
                                    char out_hex[65], uint64_t *out_size, struct gp_store_err *err)
 {
     out_hex[0] = '\0';
-    int fd = open(tmp_path, O_RDONLY | O_CLOEXEC);
+    int fd = open(tmp_path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW); /* a link is not an artifact */
     if (fd < 0)
         return gp_store_fail_(err, GP_EIO, "store: cannot open %s: %s", tmp_path, strerror(errno));
     enum gp_status st = GP_OK;
+    int dir_fd = -1; /* objects/xx */
     char hex[GP_SHA256_HEX_LEN + 1];
     uint64_t size = 0;
     struct stat sb;
@@ -102,18 +103,22 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
         st = gp_store_fail_(err, GP_EIO, "store: cannot read %s: %s", tmp_path, strerror(errno));
         goto out;
     }
-    char dir[4096], dst[4200];
+    char dir[4096], dst[4200], xx[3] = {hex[0], hex[1], '\0'};
     snprintf(dir, sizeof dir, "%s/objects/%.2s", s->dir, hex);
     snprintf(dst, sizeof dst, "%s/%s", dir, hex);
     int made_dir = 0;
-    if (mkdir(dir, 0755) == 0)
+    if (mkdirat(s->objects_fd, xx, 0755) == 0)
         made_dir = 1;
     else if (errno != EEXIST) {
         st = gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
         goto out;
     }
-    struct stat ob;
-    if (holds_content(dst, hex, size, &ob)) {
+    if ((dir_fd = gp__store_opendir_at(s->objects_fd, xx, dir, err)) < 0) { /* not a link */
+        st = GP_ESTORE;
+        goto out;
+    }
+    struct stat ob; /* a link named like the object is replaced by the rename below */
+    if (holds_content(dir_fd, hex, size, &ob)) {
         /* dedup: the same content is already stored (anything else there is replaced below) */
         unlink(tmp_path);
     } else {
@@ -121,7 +126,7 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
             st = gp_store_fail_(err, GP_EIO, "store: chmod %s: %s", tmp_path, strerror(errno));
             goto out;
         }
-        if (rename(tmp_path, dst) != 0) {
+        if (renameat(AT_FDCWD, tmp_path, dir_fd, hex) != 0) {
             int e = errno;
             st = gp_store_fail_(
                 err, GP_EIO, "store: cannot move %s to %s: %s%s", tmp_path, dst, strerror(e),
@@ -133,15 +138,14 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
             goto out;
         }
     }
-    if (!s->group_sync && gp_store_fsync_dir_(dir) != 0) {
+    if (!s->group_sync && fsync(dir_fd) != 0) {
         st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", dir, strerror(errno));
         goto out;
     }
     if (made_dir && !s->group_sync) {
-        char objects[4200];
-        snprintf(objects, sizeof objects, "%s/objects", s->dir);
-        if (gp_store_fsync_dir_(objects) != 0) {
-            st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", objects, strerror(errno));
+        if (fsync(s->objects_fd) != 0) {
+            st =
+                gp_store_fail_(err, GP_EIO, "store: fsync %s/objects: %s", s->dir, strerror(errno));
             goto out;
         }
     }
@@ -149,27 +153,27 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
     memcpy(out_hex, hex, sizeof hex);
     if (out_size) *out_size = size;
 out:
+    if (dir_fd >= 0) close(dir_fd);
     close(fd);
     return st;
 }
 
-/* gp_store_object_check() with the fingerprint `snap` loaded with the record (NULL: none). */
-static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t size,
+/* check_object() on the object `hex` (at path) in dir_fd, its objects/xx (-1: none). */
+static enum gp_status check_in_dir(struct gp_store *s, int dir_fd, const char *hex,
+                                   const char *path, uint64_t size,
                                    const struct gp_store_fingerprint *snap, int deep,
                                    struct gp_store_err *err)
 {
-    char path[4200];
-    if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
-        return gp_store_fail_(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
     struct stat sb;
-    char rel[GP_SHA256_HEX_LEN + 4]; /* "xx/<hex>" under objects/: a short path walk (sweeps
-                                        check thousands of objects) */
-    snprintf(rel, sizeof rel, "%.2s/%s", hex, hex);
-    if (s->objects_fd >= 0 ? fstatat(s->objects_fd, rel, &sb, 0) != 0 : stat(path, &sb) != 0) {
-        if (errno == ENOENT)
+    if (dir_fd < 0 || fstatat(dir_fd, hex, &sb, AT_SYMLINK_NOFOLLOW) != 0) {
+        int e = dir_fd < 0 ? ENOENT : errno;
+        if (e == ENOENT)
             return gp_store_fail_(err, GP_ENOTFOUND, "store: object %s is missing", hex);
-        return gp_store_fail_(err, GP_EIO, "store: object %s: %s", hex, strerror(errno));
+        return gp_store_fail_(err, GP_EIO, "store: object %s: %s", hex, strerror(e));
     }
+    if (S_ISLNK(sb.st_mode)) return gp__store_link_refused(err, path);
+    if (!S_ISREG(sb.st_mode))
+        return gp_store_fail_(err, GP_EFORMAT, "store: %s is not a regular file", path);
     if ((uint64_t)sb.st_size != size)
         return gp_store_fail_(err, GP_EFORMAT,
                               "store: object %s has %llu bytes, %llu were recorded", hex,
@@ -184,7 +188,7 @@ static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t
         holds = gp_store_fp_holds_(&rec, &sb);
     }
     if (!deep && holds) return GP_OK;
-    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+    int fd = openat(dir_fd, hex, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
     struct stat fb;
     char got[GP_SHA256_HEX_LEN + 1];
     uint64_t n = 0;
@@ -203,6 +207,29 @@ static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t
     }
     if (gp_store_fp_holds_(&rec, &fb) || gp_store_fp_holds_(snap, &fb)) return GP_OK;
     return gp_store_fp_put_(s, hex, &fb, err); /* the fingerprint of what was just read */
+}
+
+/* gp_store_object_check() with the fingerprint `snap` loaded with the record (NULL: none).
+ * objects/xx and the object are looked at without following links: a link planted there is
+ * never reused (the task runs again, and storing its output refuses or replaces it). */
+static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t size,
+                                   const struct gp_store_fingerprint *snap, int deep,
+                                   struct gp_store_err *err)
+{
+    char path[4200];
+    if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
+        return gp_store_fail_(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
+    char xx[3] = {hex[0], hex[1], '\0'}, dir[4200];
+    snprintf(dir, sizeof dir, "%s/objects/%s", s->dir, xx);
+    struct gp_store_err e2;
+    int dir_fd = s->objects_fd >= 0 ? gp__store_opendir_at(s->objects_fd, xx, dir, &e2) : -1;
+    if (dir_fd < 0 && s->objects_fd >= 0 && errno != ENOENT) {
+        if (err) *err = e2;
+        return GP_ESTORE;
+    }
+    enum gp_status st = check_in_dir(s, dir_fd, hex, path, size, snap, deep, err);
+    if (dir_fd >= 0) close(dir_fd);
+    return st;
 }
 
 enum gp_status gp_store_object_check(struct gp_store *s, const char *hex, uint64_t size, int deep,

@@ -1,7 +1,8 @@
 /*
  * store_open.c: opening and closing a store: the workspace directories, the writer's lock file,
- * the SQLite connection settings (WAL, synchronous=FULL, busy timeout, defensive mode) and the
- * cleanup of tmp/ after a crash.
+ * the SQLite connection settings (WAL, synchronous=FULL, busy timeout, defensive mode), the
+ * cleanup of tmp/ after a crash, and the refusals of an open: links in place of the store's
+ * files and directories, an empty store.db, a store directory owned by another user.
  */
 #include "store_internal.h"
 
@@ -54,28 +55,6 @@ static int mkdirs(const char *path)
     return 0;
 }
 
-/* Remove everything below dir (not dir itself). Best effort. */
-static void empty_dir(const char *dir)
-{
-    DIR *d = opendir(dir);
-    if (!d) return;
-    struct dirent *e;
-    while ((e = readdir(d))) {
-        if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
-        char *p = join(dir, e->d_name);
-        if (!p) break;
-        struct stat sb;
-        if (lstat(p, &sb) == 0 && S_ISDIR(sb.st_mode)) {
-            empty_dir(p);
-            rmdir(p);
-        } else {
-            unlink(p);
-        }
-        free(p);
-    }
-    closedir(d);
-}
-
 /* WAL needs shared memory that network file systems do not provide (ECOSYSTEM.md R4). */
 static int is_network_fs(const char *dir)
 {
@@ -117,15 +96,10 @@ static void describe_holder(int fd, char *out, size_t size)
 
 static enum gp_status take_lock(struct gp_store *s, int wait, struct gp_store_err *err)
 {
-    char *path = join(s->dir, "lock");
-    if (!path) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
-    int fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0) {
-        int e = errno;
-        free(path);
-        return gp_store_fail_(err, GP_EIO, "store: cannot open %s/lock: %s", s->dir, strerror(e));
-    }
-    free(path);
+    char shown[PATH_MAX + 8];
+    snprintf(shown, sizeof shown, "%s/lock", s->dir);
+    int fd = gp__store_openfile_at(s->root_fd, "lock", O_RDWR | O_CREAT, 0644, shown, err);
+    if (fd < 0) return GP_ESTORE;
     int rc;
     while ((rc = flock(fd, LOCK_EX | (wait ? 0 : LOCK_NB))) != 0 && errno == EINTR) {
     }
@@ -162,27 +136,91 @@ static enum gp_status take_lock(struct gp_store *s, int wait, struct gp_store_er
     return GP_OK;
 }
 
+static const char *const store_subdirs[] = {"objects", "logs", "tmp", "scratch"};
+
+/* WRITE: create objects/, logs/, tmp/, scratch/ (each must be a real directory, not a link) and
+ * keep objects/ open. READ_ONLY: refuse a link among them; open objects/ if it exists. */
 static enum gp_status make_dirs(struct gp_store *s, struct gp_store_err *err)
 {
-    static const char *const sub[] = {"objects", "logs", "tmp", "scratch"};
-    for (size_t i = 0; i < sizeof sub / sizeof sub[0]; i++) {
-        char *p = join(s->dir, sub[i]);
-        if (!p) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
-        int rc = mkdirs(p);
-        int e = errno;
-        free(p);
-        if (rc != 0)
-            return gp_store_fail_(err, GP_EIO, "store: cannot create %s/%s: %s", s->dir, sub[i],
-                                  strerror(e));
+    for (size_t i = 0; i < sizeof store_subdirs / sizeof store_subdirs[0]; i++) {
+        const char *sub = store_subdirs[i];
+        char shown[PATH_MAX + 16];
+        snprintf(shown, sizeof shown, "%s/%s", s->dir, sub);
+        if (s->writable && mkdirat(s->root_fd, sub, 0755) != 0 && errno != EEXIST)
+            return gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", shown,
+                                  strerror(errno));
+        struct stat sb;
+        if (!s->writable && fstatat(s->root_fd, sub, &sb, AT_SYMLINK_NOFOLLOW) != 0) continue;
+        int fd = gp__store_opendir_at(s->root_fd, sub, shown, err);
+        if (fd < 0) return GP_ESTORE;
+        if (!strcmp(sub, "objects"))
+            s->objects_fd = fd;
+        else
+            close(fd);
     }
     return GP_OK;
+}
+
+/* Empty tmp/ (partial outputs of a crashed run) without following any link in it. */
+static enum gp_status empty_tmp(struct gp_store *s, struct gp_store_err *err)
+{
+    char shown[PATH_MAX + 8];
+    snprintf(shown, sizeof shown, "%s/tmp", s->dir);
+    int fd = gp__store_opendir_at(s->root_fd, "tmp", shown, err);
+    if (fd < 0) return GP_ESTORE;
+    gp__store_empty_fd(fd, 0); /* best effort: what stays is emptied by the next open */
+    close(fd);
+    return GP_OK;
+}
+
+/*
+ * store.db and its -wal, -shm and -journal files must not be links (SQLite opens them by path),
+ * and store.db must be a regular file. *size receives store.db's size, -1 if it does not exist.
+ */
+static enum gp_status check_db_files(struct gp_store *s, long long *size, struct gp_store_err *err)
+{
+    static const char *const names[] = {"store.db", "store.db-wal", "store.db-shm",
+                                        "store.db-journal"};
+    *size = -1;
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        struct stat sb;
+        char shown[PATH_MAX + 32];
+        snprintf(shown, sizeof shown, "%s/%s", s->dir, names[i]);
+        if (fstatat(s->root_fd, names[i], &sb, AT_SYMLINK_NOFOLLOW) != 0) {
+            if (errno == ENOENT) continue;
+            return gp_store_fail_(err, GP_EIO, "store: %s: %s", shown, strerror(errno));
+        }
+        if (S_ISLNK(sb.st_mode)) return gp__store_link_refused(err, shown);
+        if (!S_ISREG(sb.st_mode))
+            return gp_store_fail_(err, GP_ESTORE, "store: %s is not a regular file (remove it)",
+                                  shown);
+        if (i == 0) *size = (long long)sb.st_size;
+    }
+    return GP_OK;
+}
+
+/* A WRITE open of a store directory owned by another user is refused: what a run creates there
+ * would belong to us, and the store's owner could neither change nor remove it. */
+static enum gp_status check_owner(struct gp_store *s, struct gp_store_err *err)
+{
+    struct stat sb;
+    if (fstat(s->root_fd, &sb) != 0)
+        return gp_store_fail_(err, GP_EIO, "store: %s: %s", s->dir, strerror(errno));
+    if (sb.st_uid == geteuid()) return GP_OK;
+    return gp_store_fail_(err, GP_ESTORE,
+                          "store: %s belongs to uid %ld, not to this user (uid %ld): files a run "
+                          "created there could not be changed by its owner; run as uid %ld or "
+                          "use another --store DIR",
+                          s->dir, (long)sb.st_uid, (long)geteuid(), (long)sb.st_uid);
 }
 
 /* Open path on s->db with the settings every connection gets. */
 static enum gp_status connect_db(struct gp_store *s, const char *path, int flags,
                                  struct gp_store_err *err)
 {
-    int rc = sqlite3_open_v2(path, &s->db, flags | SQLITE_OPEN_NOMUTEX, NULL);
+    /* NOFOLLOW: SQLite refuses a link as the database file (check_db_files already did) */
+    int rc =
+        sqlite3_open_v2(path, &s->db, flags | SQLITE_OPEN_NOMUTEX | SQLITE_OPEN_NOFOLLOW, NULL);
     if (rc != SQLITE_OK) return gp_store_dbfail_(s, err, rc, "opening store.db");
     sqlite3_extended_result_codes(s->db, 1);
     sqlite3_busy_timeout(s->db, GP_BUSY_TIMEOUT_MS);
@@ -200,12 +238,16 @@ static enum gp_status connect_db(struct gp_store *s, const char *path, int flags
 static enum gp_status create_db(struct gp_store *s, struct gp_store_err *err)
 {
     static const char *const leftovers[] = {"", "-journal", "-wal", "-shm"};
-    char init[PATH_MAX], stale[PATH_MAX + 16];
+    char init[PATH_MAX], tmp_dir[PATH_MAX];
     if (snprintf(init, sizeof init, "%s/tmp/store-init.db", s->dir) >= (int)sizeof init)
         return gp_store_fail_(err, GP_EINVAL, "store: path too long: %s", s->dir);
+    snprintf(tmp_dir, sizeof tmp_dir, "%s/tmp", s->dir);
+    int tmp_fd = gp__store_opendir_at(s->root_fd, "tmp", tmp_dir, err);
+    if (tmp_fd < 0) return GP_ESTORE;
     for (size_t i = 0; i < sizeof leftovers / sizeof leftovers[0]; i++) {
-        snprintf(stale, sizeof stale, "%s%s", init, leftovers[i]);
-        unlink(stale); /* an earlier creation that was stopped */
+        char stale[64];
+        snprintf(stale, sizeof stale, "store-init.db%s", leftovers[i]);
+        unlinkat(tmp_fd, stale, 0); /* an earlier creation that was stopped */
     }
     enum gp_status st = connect_db(s, init, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, err);
     if (st == GP_OK) st = gp_store_exec_(s, "PRAGMA synchronous=FULL", err);
@@ -213,26 +255,31 @@ static enum gp_status create_db(struct gp_store *s, struct gp_store_err *err)
     int rc = sqlite3_close_v2(s->db);
     s->db = NULL;
     if (st == GP_OK && rc != SQLITE_OK) st = gp_store_dbfail_(s, err, rc, "creating store.db");
-    if (st == GP_OK && rename(init, s->db_path) != 0)
+    if (st == GP_OK && renameat(tmp_fd, "store-init.db", s->root_fd, "store.db") != 0)
         st = gp_store_fail_(err, GP_EIO, "store: cannot rename %s to %s: %s", init, s->db_path,
                             strerror(errno));
-    if (st == GP_OK && gp_store_fsync_dir_(s->dir) != 0)
+    if (st == GP_OK && fsync(s->root_fd) != 0)
         st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", s->dir, strerror(errno));
-    if (st != GP_OK) unlink(init);
+    if (st != GP_OK) unlinkat(tmp_fd, "store-init.db", 0);
+    close(tmp_fd);
     return st;
 }
 
-static enum gp_status open_db(struct gp_store *s, struct gp_store_err *err)
+static enum gp_status open_db(struct gp_store *s, unsigned mode, struct gp_store_err *err)
 {
-    struct stat sb;
-    if (s->writable && stat(s->db_path, &sb) != 0) {
-        if (errno != ENOENT)
-            return gp_store_fail_(err, GP_EIO, "store: %s: %s", s->db_path, strerror(errno));
-        enum gp_status st = create_db(s, err);
-        if (st != GP_OK) return st;
-    }
+    long long size = -1;
+    enum gp_status st = check_db_files(s, &size, err);
+    if (st != GP_OK) return st;
+    if (size == 0 && !(s->writable && (mode & GP_STORE_INIT_EMPTY)))
+        /* SQLite would take an empty file for a new database: the history is silently gone */
+        return gp_store_fail_(err, GP_ESTORE,
+                              "store: %s is empty (0 bytes): the history it held is lost; restore "
+                              "it from a backup, or start an empty store there with 'granpipe "
+                              "store init --force'",
+                              s->db_path);
+    if (s->writable && size <= 0 && (st = create_db(s, err)) != GP_OK) return st;
     int flags = s->writable ? SQLITE_OPEN_READWRITE : SQLITE_OPEN_READONLY;
-    enum gp_status st = connect_db(s, s->db_path, flags, err);
+    st = connect_db(s, s->db_path, flags, err);
     if (st != GP_OK) return st;
     if (s->writable) {
         s->wal = !is_network_fs(s->dir);
@@ -257,17 +304,33 @@ static enum gp_status open_db(struct gp_store *s, struct gp_store_err *err)
     return gp_store_schema_apply_(s, err);
 }
 
+/* The default ".granpipe" (no --store, no GRANPIPE_STORE) must not be a link: a repository
+ * could ship one pointing anywhere. A directory the user named is taken as named. */
+static enum gp_status check_default_dir(const char *dir, struct gp_store_err *err)
+{
+    const char *e = getenv("GRANPIPE_STORE");
+    if (dir || (e && *e)) return GP_OK;
+    struct stat sb;
+    if (lstat(GP_STORE_DEFAULT_DIR, &sb) != 0 || !S_ISLNK(sb.st_mode)) return GP_OK;
+    return gp_store_fail_(err, GP_ESTORE,
+                          "store: %s is a symbolic link; a store never follows links out of "
+                          "itself (remove it, or name the store with --store DIR to use it)",
+                          GP_STORE_DEFAULT_DIR);
+}
+
 enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **out,
                              struct gp_store_err *err)
 {
     *out = NULL;
+    enum gp_status st = check_default_dir(dir, err);
+    if (st != GP_OK) return st;
     if (!dir) dir = gp_store_default_dir();
     if (!*dir) return gp_store_fail_(err, GP_EINVAL, "store: empty store directory name");
     int writable = (mode & GP_STORE_WRITE) != 0;
     struct stat sb;
     if (!writable) {
         char *db = join(dir, "store.db");
-        int rc = db ? stat(db, &sb) : -1;
+        int rc = db ? lstat(db, &sb) : -1;
         free(db);
         if (rc != 0)
             return gp_store_fail_(err, GP_ENOTFOUND,
@@ -280,6 +343,7 @@ enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **o
 
     struct gp_store *s = calloc(1, sizeof *s);
     if (!s) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+    s->root_fd = -1;
     s->lock_fd = -1;
     s->objects_fd = -1;
     s->writable = writable;
@@ -291,24 +355,20 @@ enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **o
     }
     s->dir = strdup(abs);
     s->db_path = join(abs, "store.db");
-    enum gp_status st = GP_OK;
     if (!s->dir || !s->db_path) {
         st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
         goto fail;
     }
-    if (writable) {
-        if ((st = make_dirs(s, err)) != GP_OK) goto fail;
-        if ((st = take_lock(s, (mode & GP_STORE_WAIT) != 0, err)) != GP_OK) goto fail;
+    if ((s->root_fd = gp__store_opendir_at(AT_FDCWD, abs, abs, err)) < 0) {
+        st = GP_ESTORE;
+        goto fail;
     }
-    if ((st = open_db(s, err)) != GP_OK) goto fail;
-    char *objects = join(s->dir, "objects");
-    if (objects)
-        s->objects_fd = open(objects, O_RDONLY | O_DIRECTORY | O_CLOEXEC); /* -1: none yet */
-    free(objects);
+    if (writable && (st = check_owner(s, err)) != GP_OK) goto fail;
+    if ((st = make_dirs(s, err)) != GP_OK) goto fail;
+    if (writable && (st = take_lock(s, (mode & GP_STORE_WAIT) != 0, err)) != GP_OK) goto fail;
+    if ((st = open_db(s, mode, err)) != GP_OK) goto fail;
     if (writable) {
-        char *tmp = join(s->dir, "tmp");
-        if (tmp) empty_dir(tmp);
-        free(tmp);
+        if ((st = empty_tmp(s, err)) != GP_OK) goto fail;
     } else {
         gp_store_authorizer_install_(s->db, &s->auth);
         s->authorizer_on = 1;
@@ -330,6 +390,7 @@ void gp_store_close(struct gp_store *s)
     }
     if (s->lock_fd >= 0) close(s->lock_fd); /* releases the flock */
     if (s->objects_fd >= 0) close(s->objects_fd);
+    if (s->root_fd >= 0) close(s->root_fd);
     free(s->dir);
     free(s->db_path);
     free(s);
