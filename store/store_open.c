@@ -277,6 +277,11 @@ static enum gp_status open_db(struct gp_store *s, unsigned mode, struct gp_store
                               "it from a backup, or start an empty store there with 'granpipe "
                               "store init --force'",
                               s->db_path);
+    if (size == 0) { /* INIT_EMPTY: a journal left next to it belongs to the lost database */
+        unlinkat(s->root_fd, "store.db-wal", 0);
+        unlinkat(s->root_fd, "store.db-shm", 0);
+        unlinkat(s->root_fd, "store.db-journal", 0);
+    }
     if (s->writable && size <= 0 && (st = create_db(s, err)) != GP_OK) return st;
     int flags = s->writable ? SQLITE_OPEN_READWRITE : SQLITE_OPEN_READONLY;
     st = connect_db(s, s->db_path, flags, err);

@@ -1,4 +1,5 @@
-/* cmd_store.c: `granpipe verify`, `granpipe gc` and `granpipe store rebuild`. */
+/* cmd_store.c: `granpipe verify`, `granpipe gc`, `granpipe store rebuild` and `granpipe store
+ * init`. */
 #include "cli.h"
 
 #include <getopt.h>
@@ -148,37 +149,21 @@ out:
 
 static const char store_text[] =
     "rebuild: drop the projection tables and replay every event into them (they must come out\n"
-    "identical; the digest before and after is printed).\n\n";
+    "identical; the digest before and after is printed).\n"
+    "init: create the store if there is none (a run creates it too). An empty (0-byte) store.db\n"
+    "is refused by every command, since its history is lost; `init --force` replaces it by a\n"
+    "new empty store. A store that holds events is never replaced.\n\n"
+    "options:\n"
+    "  --force         with init: replace a 0-byte store.db\n";
 
-int cmd_store(int argc, char **argv)
+static int store_rebuild(struct gp_store *s)
 {
-    static const struct option opts[] = {
-        {"store", required_argument, NULL, 'S'},
-        {"help", no_argument, NULL, 'h'},
-        {NULL, 0, NULL, 0},
-    };
-    const char *dir = NULL;
-    optind = 0;
-    int c;
-    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        if (c == 'S')
-            dir = optarg;
-        else if (c == 'h')
-            return gp_cli_usage(stdout, "store", store_text), 0;
-        else
-            return gp_cli_usage(stderr, "store", store_text), 2;
-    }
-    if (optind != argc - 1 || strcmp(argv[optind], "rebuild"))
-        return gp_cli_usage(stderr, "store", store_text), 2;
-    struct gp_store *s = gp_cli_store(dir, GP_STORE_WRITE);
-    if (!s) return 2;
     char before[65], after[65];
     int64_t n = 0;
     struct gp_store_err err = {{0}};
     int rc = gp_store_projection_digest(s, before, &err);
     if (rc == GP_OK) rc = gp_store_rebuild(s, &n, &err);
     if (rc == GP_OK) rc = gp_store_projection_digest(s, after, &err);
-    gp_store_close(s);
     if (rc != GP_OK) return gp_cli_fail("%s", err.msg);
     printf("store rebuild: replayed %lld events\n  projections before %s\n  projections after  "
            "%s\n%s\n",
@@ -187,4 +172,54 @@ int cmd_store(int argc, char **argv)
                                    "are now rebuilt from the log"
                                  : "identical");
     return 0;
+}
+
+static int count_row(void *ctx, const struct gp_store_row *row)
+{
+    if (row->n == 1) *(long long *)ctx = (long long)row->ival[0];
+    return 0;
+}
+
+static int store_init(struct gp_store *s)
+{
+    long long n = 0;
+    struct gp_store_err err = {{0}};
+    if (gp_store_query_rows(s, "SELECT count(*) FROM events", NULL, count_row, &n, &err) != GP_OK)
+        return gp_cli_fail("%s", err.msg);
+    printf("store init: %s (schema version %d, %lld event%s)\n", gp_store_dir(s),
+           gp_store_schema_version(s), n, n == 1 ? "" : "s");
+    return 0;
+}
+
+int cmd_store(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"force", no_argument, NULL, 'f'},
+        {"store", required_argument, NULL, 'S'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    const char *dir = NULL;
+    int force = 0;
+    optind = 0;
+    int c;
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
+        if (c == 'S')
+            dir = optarg;
+        else if (c == 'f')
+            force = 1;
+        else if (c == 'h')
+            return gp_cli_usage(stdout, "store", store_text), 0;
+        else
+            return gp_cli_usage(stderr, "store", store_text), 2;
+    }
+    if (optind != argc - 1) return gp_cli_usage(stderr, "store", store_text), 2;
+    int init = !strcmp(argv[optind], "init");
+    if ((!init && strcmp(argv[optind], "rebuild")) || (force && !init))
+        return gp_cli_usage(stderr, "store", store_text), 2;
+    struct gp_store *s = gp_cli_store(dir, GP_STORE_WRITE | (force ? GP_STORE_INIT_EMPTY : 0));
+    if (!s) return 2;
+    int rc = init ? store_init(s) : store_rebuild(s);
+    gp_store_close(s);
+    return rc;
 }

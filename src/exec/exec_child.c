@@ -19,7 +19,9 @@ _Noreturn void gp_exec_child_main(const struct gp_exec_task_spec *spec, const ch
     signal(SIGINT, SIG_IGN);
     signal(SIGHUP, SIG_IGN);
 
-    int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    /* the coordinator created the log inside the store (gp_store_open_file); O_NOFOLLOW: a
+     * link put there since is not appended to */
+    int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | O_NOFOLLOW, 0644);
     if (fd >= 0) {
         dup2(fd, STDOUT_FILENO);
         dup2(fd, STDERR_FILENO);

@@ -75,7 +75,7 @@ json_t *gp_coord_planned_payload(const struct gp_plan *plan, const struct gp_pla
 
 char *gp_coord_log_tail(const char *path, size_t max_lines)
 {
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
     if (fd < 0) return strdup("");
     char buf[4096];
     off_t end = lseek(fd, 0, SEEK_END);
@@ -96,20 +96,11 @@ char *gp_coord_log_tail(const char *path, size_t max_lines)
     return strdup(p);
 }
 
-void gp_coord_rm_tree_shallow(const char *dir)
+void gp_coord_remove(struct gp_coord *c, const char *path)
 {
-    char path[4200];
-    DIR *d = opendir(dir);
-    if (d) {
-        struct dirent *e;
-        while ((e = readdir(d)))
-            if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) {
-                snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-                unlink(path);
-            }
-        closedir(d);
-    }
-    rmdir(dir);
+    struct gp_store_err err = {{0}};
+    if (gp_store_remove(c->store, path, &err) != GP_OK)
+        gp_progress_note(c->progress, "granpipe: warning: %s", err.msg);
 }
 
 const char *gp_coord_signal_name(int sig)
@@ -164,10 +155,19 @@ int gp_coord_collect_outputs(struct gp_store *store, const struct gp_stage_desc 
         if (p->dir != GP_PORT_OUT) continue;
         char *path = gp_coord_path_join(attempt_dir, p->name, p->format);
         struct stat st;
-        if (!path || stat(path, &st) != 0) {
+        if (!path || lstat(path, &st) != 0) {
             free(path);
             if (p->flags & GP_PORT_OPTIONAL) continue;
             snprintf(msg, msg_size, "the stage did not write its output '%s'", p->name);
+            *status = "EFORMAT";
+            goto fail;
+        }
+        if (S_ISLNK(st.st_mode)) { /* storing it would follow it out of the store */
+            snprintf(msg, msg_size,
+                     "output '%s': %s is a symbolic link; a stage writes its outputs as files "
+                     "(a store never follows links out of itself)",
+                     p->name, path);
+            free(path);
             *status = "EFORMAT";
             goto fail;
         }
@@ -195,11 +195,6 @@ fail:
     free(arts);
     json_decref(list);
     return -1;
-}
-
-int gp_coord_mkdir1(const char *path)
-{
-    return mkdir(path, 0755) == 0 || errno == EEXIST ? 0 : -1;
 }
 
 /* --- the coordinator core ------------------------------------------------------------------ */
@@ -426,7 +421,7 @@ int gp_coord_succeed(struct gp_coord *c, size_t i, size_t slot, const char *atte
     gp_progress_finished(c->progress, slot, d->name, j->t->label, GP_PROGRESS_RAN, wall, NULL);
     char scratch[4096];
     gp_coord_scratch_path(c, j->t->key, scratch, sizeof scratch);
-    gp_coord_rm_tree_shallow(scratch);
+    gp_coord_remove(c, scratch);
     return 0;
 }
 

@@ -227,9 +227,6 @@ void gp_coord_restore_signals(const struct gp_coord_signals *old);
 
 /* --- helpers ------------------------------------------------------------------------------- */
 
-/* mkdir(path, 0755), an existing directory is fine. Returns 0 or -1 (errno). */
-int gp_coord_mkdir1(const char *path);
-
 /* Monotonic clock in seconds. */
 double gp_coord_mono(void);
 
@@ -249,8 +246,10 @@ json_t *gp_coord_planned_payload(const struct gp_plan *plan, const struct gp_pla
  * Caller frees; NULL only when out of memory. */
 char *gp_coord_log_tail(const char *path, size_t max_lines);
 
-/* Remove a directory that holds only files (attempt and scratch directories). Errors ignored. */
-void gp_coord_rm_tree_shallow(const char *dir);
+/* Remove path (an attempt or scratch directory, a file) inside the store with gp_store_remove():
+ * no link in it is followed, so a link a stage planted loses no file outside. A failure is a
+ * warning on the progress display. */
+void gp_coord_remove(struct gp_coord *c, const char *path);
 
 /* "SIGSEGV", "SIGKILL", ... or "signal". Static string. */
 const char *gp_coord_signal_name(int sig);

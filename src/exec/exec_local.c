@@ -54,6 +54,7 @@ struct coord {
     size_t n_slots;
     int cores_busy;
     size_t n_running;
+    char why[600]; /* the message of a launch that failed */
 };
 
 const char *gp_exec_version(void)
@@ -119,13 +120,25 @@ static const char *launch_prepare(struct coord *c, size_t i, struct gp_spawn_req
     char name[128];
     snprintf(name, sizeof name, "%s-%d", t->key, j->attempt);
     struct slot *sl = &c->slots[c->lj[i].slot];
-    if (gp_store_tmp_path(store, name, sl->attempt_dir, sizeof sl->attempt_dir) != GP_OK ||
-        gp_coord_mkdir1(sl->attempt_dir) != 0)
-        return "cannot create the task's temporary directory";
+    /* the directories and the log a stage process gets are real ones inside the store */
+    char rel[160];
+    struct gp_store_err err = {{0}};
+    snprintf(rel, sizeof rel, "tmp/%s", name);
+    if (gp_store_mkdir(store, rel, sl->attempt_dir, sizeof sl->attempt_dir, &err) != GP_OK)
+        return snprintf(c->why, sizeof c->why, "cannot create the task's temporary directory: %s",
+                        err.msg),
+               c->why;
     gp_coord_scratch_path(&c->base, t->key, scratch, 4096);
-    if (gp_coord_mkdir1(scratch) != 0) return "cannot create the task's scratch directory";
+    if (gp_store_mkdir(store, scratch, NULL, 0, &err) != GP_OK)
+        return snprintf(c->why, sizeof c->why, "cannot create the task's scratch directory: %s",
+                        err.msg),
+               c->why;
     if (gp_store_log_path(store, t->key, log_path, 4096) != GP_OK)
         return "cannot name the task's log file";
+    int log_fd = gp_store_open_file(store, log_path, O_WRONLY | O_CREAT | O_APPEND, 0644, &err);
+    if (log_fd < 0)
+        return snprintf(c->why, sizeof c->why, "cannot open the task's log: %s", err.msg), c->why;
+    close(log_fd);
     r->task = t->index;
     r->attempt = j->attempt;
     r->attempt_dir = sl->attempt_dir;
@@ -264,7 +277,7 @@ static void ingest(struct coord *c, size_t i, int wstatus)
         fail_ended(c, i, wstatus, outcome, status, log_path, wall);
     }
     json_decref(outcome);
-    gp_coord_rm_tree_shallow(attempt_dir);
+    gp_coord_remove(&c->base, attempt_dir);
     release_running(c, i);
 }
 

@@ -16,6 +16,7 @@
 #include "gp_exec.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <limits.h>
 #include <math.h>
 #include <pwd.h>
@@ -48,6 +49,8 @@ struct scoord {
     int sacct_ok, squeue_failing;
     char user[64], exe[PATH_MAX];
     size_t n_arrays;
+    char why[600];                 /* the message of a task whose preparation failed */
+    struct gp_store_err mkdir_err; /* why slurm/ could not be made */
 };
 
 #define NO_SLOT ((size_t)-1) /* Slurm tasks have no progress slot */
@@ -66,7 +69,7 @@ static void unqueue(struct scoord *c, size_t i, int remove_dir)
     struct sjob *j = &c->sj[i];
     if (j->queued) c->n_queued--;
     j->queued = 0;
-    if (remove_dir && j->dir) gp_coord_rm_tree_shallow(j->dir);
+    if (remove_dir && j->dir) gp_coord_remove(&c->base, j->dir);
     free(j->dir);
     j->dir = NULL;
 }
@@ -161,7 +164,7 @@ static void ingest(struct scoord *c, size_t i, json_t *outcome, json_t *ex)
                          json_pack("{s:s}", "slurm_job", j->job_id)) != 0)
         return; /* recorded as failed; on_fail unqueued it */
     out_path(c, j, log_path, sizeof log_path);
-    unlink(log_path); /* Slurm's own output of a job that succeeded */
+    gp_coord_remove(&c->base, log_path); /* Slurm's own output of a job that succeeded */
     unqueue(c, i, 1);
 }
 
@@ -181,11 +184,22 @@ static const char *prepare(struct scoord *c, size_t i, char *spec_path, size_t s
     b->attempt++;
     snprintf(dir, sizeof dir, "%s/slurm/%s-%d", gp_store_dir(c->base.store), t->key, b->attempt);
     gp_coord_scratch_path(&c->base, t->key, scratch, sizeof scratch);
-    gp_coord_rm_tree_shallow(dir); /* a stale attempt of an older store */
-    if (gp_coord_mkdir1(dir) != 0 || gp_coord_mkdir1(scratch) != 0)
-        problem = "cannot create the task's directories";
+    gp_coord_remove(&c->base, dir); /* a stale attempt of an older store */
+    struct gp_store_err err = {{0}};
+    if (gp_store_mkdir(c->base.store, dir, NULL, 0, &err) != GP_OK ||
+        gp_store_mkdir(c->base.store, scratch, NULL, 0, &err) != GP_OK)
+        problem =
+            (snprintf(c->why, sizeof c->why, "cannot create the task's directories: %s", err.msg),
+             c->why);
     else if (gp_store_log_path(c->base.store, t->key, log_path, sizeof log_path) != GP_OK)
         problem = "cannot name the task's log file";
+    int log_fd = problem ? -1
+                         : gp_store_open_file(c->base.store, log_path,
+                                              O_WRONLY | O_CREAT | O_APPEND, 0644, &err);
+    if (!problem && log_fd < 0)
+        problem =
+            (snprintf(c->why, sizeof c->why, "cannot open the task's log: %s", err.msg), c->why);
+    if (log_fd >= 0) close(log_fd);
     if (!problem) {
         snprintf(spec_path, size, "%s/spec.json", dir);
         if (gp_slurm_spec_write(c->base.plan, t, spec_path, dir, scratch, log_path, ptrs,
@@ -205,6 +219,19 @@ static void fmt_time(double seconds, char *buf, size_t size)
     snprintf(buf, size, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
 }
 
+/* fopen(path, "w") of a file inside the store, never through a link (gp_store_open_file). */
+static FILE *store_fopen(struct scoord *c, const char *path)
+{
+    struct gp_store_err err = {{0}};
+    int fd = gp_store_open_file(c->base.store, path, O_WRONLY | O_CREAT | O_TRUNC, 0644, &err);
+    FILE *f = fd >= 0 ? fdopen(fd, "w") : NULL;
+    if (fd < 0)
+        gp_progress_note(c->base.progress, "granpipe: error: %s", err.msg);
+    else if (!f)
+        close(fd);
+    return f;
+}
+
 /* Submit jobs idx[0..n) (all of one node, so of one resource set) as one array. */
 static void submit_array(struct scoord *c, const size_t *idx, size_t n)
 {
@@ -214,7 +241,7 @@ static void submit_array(struct scoord *c, const size_t *idx, size_t n)
     snprintf(base, sizeof base, "%s/slurm/arrays/%s-%zu", sd, c->base.run_id, ++c->n_arrays);
     snprintf(list, sizeof list, "%s.list", base);
     snprintf(script, sizeof script, "%s.sh", base);
-    FILE *lf = fopen(list, "w");
+    FILE *lf = store_fopen(c, list);
     size_t *ok = calloc(n, sizeof *ok), n_ok = 0;
     for (size_t i = 0; lf && ok && i < n; i++) {
         char spec[4300];
@@ -233,7 +260,7 @@ static void submit_array(struct scoord *c, const size_t *idx, size_t n)
     if (!bad && (gp_slurm_shell_quote(list, qlist, sizeof qlist) ||
                  gp_slurm_shell_quote(c->exe, qexe, sizeof qexe)))
         bad = 1;
-    FILE *sf = bad ? NULL : fopen(script, "w");
+    FILE *sf = bad ? NULL : store_fopen(c, script);
     if (sf) {
         fprintf(sf,
                 "#!/bin/sh\n# granpipe job array: element i runs the task spec on line i+1 of\n"
@@ -603,13 +630,9 @@ static void defaults(struct scoord *c)
 
 static int make_dirs(struct scoord *c)
 {
-    char p[4200];
-    const char *sd = gp_store_dir(c->base.store);
     const char *subs[] = {"slurm", "slurm/arrays", "slurm/out"};
-    for (size_t i = 0; i < 3; i++) {
-        snprintf(p, sizeof p, "%s/%s", sd, subs[i]);
-        if (gp_coord_mkdir1(p) != 0) return -1;
-    }
+    for (size_t i = 0; i < 3; i++)
+        if (gp_store_mkdir(c->base.store, subs[i], NULL, 0, &c->mkdir_err) != GP_OK) return -1;
     return 0;
 }
 
@@ -624,8 +647,7 @@ int gp_exec_run_slurm(const struct gp_plan *plan, struct gp_store *store,
     int rc = 2;
     if (!ok || !c.sj) goto out;
     if (make_dirs(&c) != 0) {
-        fprintf(opt->out, "granpipe: error: cannot create %s/slurm: %s\n", gp_store_dir(store),
-                strerror(errno));
+        fprintf(opt->out, "granpipe: error: %s\n", c.mkdir_err.msg);
         goto out;
     }
     char *probe[] = {"sbatch", "--version", NULL};

@@ -302,7 +302,7 @@ static int write_outcome(const struct gp_task *t, int status, double wall)
 
     char tmp[4096];
     snprintf(tmp, sizeof tmp, "%s.tmp", spec->outcome_path);
-    int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0644);
     int rc = -1;
     if (fd >= 0) {
         char *text = json_dumps(root, JSON_INDENT(1) | JSON_REAL_PRECISION(17));
