@@ -14,7 +14,7 @@ target_link_libraries(gp_store PUBLIC gp_util gp_stage_api SQLite::SQLite3 PkgCo
 
 if(BUILD_TESTING)
   set(GP_STORE_TESTS store_schema store_events store_rebuild store_query store_lock
-      store_objects store_fingerprint store_perf)
+      store_objects store_fingerprint store_links store_perf)
   foreach(t ${GP_STORE_TESTS})
     gp_add_test(test_${t} tests/test_${t}.c tests/store_test_util.c
                 LIBS gp_store LABELS store)

@@ -7,6 +7,9 @@
  *   test.sleep         run() sleeps `seconds`, reporting progress, polling should_stop.
  *   test.fail_nth      run() fails on the n-th call counted across processes in a counter
  *                      directory (param `dir`, else GRANPIPE_TEST_COUNTER_DIR).
+ *   test.plant_link    run() plants symbolic links to `target` in its scratch directory (one at
+ *                      the top, one in a subdirectory); with `link_output` its output `out` is
+ *                      a link to `target` too (the store's refusal of links, tests/exec).
  * Each writes its output `out` (type table, json) when it succeeds.
  */
 #include "test_stage_util.h"
@@ -16,6 +19,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -186,9 +190,46 @@ static int nth_run(void *state)
 FAULT_DESC(fail_nth, "test.fail_nth", "test stage that fails on its n-th call", nth_params,
            sizeof(struct nth_cfg), ts_create, nth_run);
 
+/* ---------------------------------------------------------------- test.plant_link */
+struct plant_cfg {
+    const char *target;
+    int64_t link_output;
+};
+static const struct gp_param_spec plant_params[] = {
+    {"target", GP_PARAM_PATH, GP_PARAM_RESOURCE | GP_PARAM_PATH_ESCAPE, "", 0, 0, "", NULL,
+     offsetof(struct plant_cfg, target), "where the planted links point; not in the key"},
+    {"link_output", GP_PARAM_INT, 0, "0", 0, 1, "", NULL, offsetof(struct plant_cfg, link_output),
+     "1: the output is a link to target instead of a file"},
+    {0},
+};
+static int plant_run(void *state)
+{
+    struct ts_state *s = state;
+    const struct plant_cfg *c = s->cfg;
+    const char *scratch = s->api->scratch_dir(s->task);
+    char path[4096];
+    snprintf(path, sizeof path, "%s/outside", scratch);
+    if (symlink(c->target, path) != 0)
+        return s->api->error(s->task, GP_EIO, "test.plant_link: cannot link %s", path);
+    snprintf(path, sizeof path, "%s/sub", scratch);
+    mkdir(path, 0755);
+    snprintf(path, sizeof path, "%s/sub/outside", scratch);
+    if (symlink(c->target, path) != 0)
+        return s->api->error(s->task, GP_EIO, "test.plant_link: cannot link %s", path);
+    if (c->link_output) {
+        const char *out = s->api->output_path(s->task, "out");
+        if (!out || symlink(c->target, out) != 0)
+            return s->api->error(s->task, GP_EIO, "test.plant_link: cannot link the output");
+        return GP_OK;
+    }
+    return write_out(s, "test.plant_link");
+}
+FAULT_DESC(plant_link, "test.plant_link", "test stage that plants links to a target", plant_params,
+           sizeof(struct plant_cfg), ts_create, plant_run);
+
 GP_EXPORT const struct gp_stage_desc *gp_stage_descriptor(uint32_t index)
 {
-    static const struct gp_stage_desc *const all[] = {&create_fails, &segfault, &endless,
-                                                      &garbage,      &sleeper,  &fail_nth};
+    static const struct gp_stage_desc *const all[] = {
+        &create_fails, &segfault, &endless, &garbage, &sleeper, &fail_nth, &plant_link};
     return index < sizeof all / sizeof all[0] ? all[index] : NULL;
 }
