@@ -49,6 +49,10 @@ struct gp_plan *gp_cli_plan(const char *path, const struct gp_plugins *reg,
 /* Open the store (READ_ONLY or WRITE|WAIT flags); on failure print the message, return NULL. */
 struct gp_store *gp_cli_store(const char *dir, unsigned mode);
 
+/* 0 if `rel` (an artifact path such as objects/xx/<hex>) is a regular file reached inside the
+ * store without following a link; else prints the store's message and returns -1. */
+int gp_cli_object_ok(struct gp_store *s, const char *rel);
+
 /* Resolve a task argument: a full key, a unique key prefix (>= 4 hex digits) or a task label.
  * Writes the key to out (65 bytes). Prints a message and returns -1 when not found/ambiguous. */
 int gp_cli_resolve_task(struct gp_store *s, const char *arg, char out[65]);

@@ -2,6 +2,7 @@
 #include "cli.h"
 
 #include <ctype.h>
+#include <fcntl.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -78,6 +79,15 @@ struct gp_store *gp_cli_store(const char *dir, unsigned mode)
         return NULL;
     }
     return s;
+}
+
+int gp_cli_object_ok(struct gp_store *s, const char *rel)
+{
+    struct gp_store_err err = {{0}};
+    int fd = gp_store_open_file(s, rel, O_RDONLY, 0, &err);
+    if (fd < 0) return gp_cli_fail("%s", err.msg), -1;
+    close(fd);
+    return 0;
 }
 
 struct resolve_ctx {

@@ -214,7 +214,9 @@ int cmd_design(int argc, char **argv)
     enum gp_status st = gp_store_query_rows(s, sql, NULL, design_row, &pick, &err);
     char file[2048];
     snprintf(file, sizeof file, "%s/%s", gp_store_dir(s), pick.path);
+    int linked = pick.path[0] && gp_cli_object_ok(s, pick.path) != 0;
     gp_store_close(s);
+    if (linked) return 2;
     if (st != GP_OK && st != GP_ECANCELED) return gp_cli_fail("%s", err.msg);
     if (!pick.path[0])
         return from ? gp_cli_fail("design: pipeline '%s' has no contours result in the store "

@@ -115,6 +115,7 @@ int cmd_export(int argc, char **argv)
                         key, key);
         goto done;
     }
+    if (gp_cli_object_ok(s, a.path) != 0) goto done;
     char h5[PATH_MAX + 512];
     snprintf(h5, sizeof h5, "%s/%s", gp_store_dir(s), a.path);
     char def[64];

@@ -418,6 +418,7 @@ int cmd_report(int argc, char **argv)
                     file);
             continue;
         }
+        if (gp_cli_object_ok(s, a.path) != 0) goto done;
         char path[PATH_MAX + 512];
         snprintf(path, sizeof path, "%s/%s", gp_store_dir(s), a.path);
         if (out && n_found == 0) {
