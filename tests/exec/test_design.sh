@@ -184,4 +184,11 @@ sed -e 's/design-analytic/design-later/' -e 's/2.5, 3.0]/2.5, 3.0, 3.5]/' d.yaml
 grep -qF "has no contours result in the store yet; run it first (granpipe run later.yaml)" e.txt || fail "not-run message: $(cat e.txt)"
 ok "--from picks the named pipeline's table; the latest is the default; clear errors otherwise"
 check_store "after the design queries"
+# a contours table behind a link in the store is not read (tests/exec/test_links.sh for the rest)
+P=$(q "SELECT a.path FROM artifacts a WHERE a.stage = 'contours' AND a.key = '$MAPKEY'")
+XX=$(dirname "$P"); mv ".granpipe/$XX" outside-xx && ln -s "$PWD/outside-xx" ".granpipe/$XX"
+"$GP" design --R-d 2.5 --R-rho 3 --from d.yaml >o.txt 2>e.txt; [ $? = 2 ] || fail "design read a table through a link: $(cat o.txt)"
+grep -qF "$XX is a symbolic link; a store never follows links out of itself" e.txt || fail "link message: $(cat e.txt)"
+rm ".granpipe/$XX" && mv outside-xx ".granpipe/$XX"
+ok "design refuses a contours table behind a link in the store"
 done_tests
