@@ -214,10 +214,8 @@ static enum gp_status objects(struct gp_store *s, unsigned flags, struct verify 
         if (!msgs[i]) continue;
         if (st == GP_OK) { /* committed: the file goes (a crash first leaves an orphan) */
             char path[4200];
-            if (gp_store_object_path(s, r[i].sha, path, sizeof path) == GP_OK &&
-                unlink(path) != 0 && errno != ENOENT)
-                st = gp_store_fail_(err, GP_EIO, "store: cannot remove %s: %s", path,
-                                    strerror(errno));
+            if (gp_store_object_path(s, r[i].sha, path, sizeof path) == GP_OK)
+                st = gp_store_remove(s, path, err); /* never through a link */
             report_repaired(v, kinds[i], r[i].key, r[i].sha, msgs[i], 1);
         }
         free(msgs[i]);
@@ -239,10 +237,13 @@ static void orphans(struct gp_store *s, struct verify *v, char **refs, size_t n_
     struct dirent *e;
     while ((e = readdir(d))) {
         if (strlen(e->d_name) != 2 || e->d_name[0] == '.') continue;
-        char sub[4300];
-        snprintf(sub, sizeof sub, "%s/%s", path, e->d_name);
-        DIR *d2 = opendir(sub);
-        if (!d2) continue;
+        /* objects/xx is entered without following a link (open refuses one in objects/) */
+        int sfd = openat(dirfd(d), e->d_name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+        DIR *d2 = sfd >= 0 ? fdopendir(sfd) : NULL;
+        if (!d2) {
+            if (sfd >= 0) close(sfd);
+            continue;
+        }
         struct dirent *f;
         while ((f = readdir(d2))) {
             if (strlen(f->d_name) != 64 || f->d_name[0] == '.') continue;
