@@ -192,10 +192,17 @@ int rename(const char *a, const char *b)
     return real_rename(a, b);
 }
 
+/* A name relative to directory descriptor d matches when the name or the directory does. */
+static int at_matches(int d, const char *name)
+{
+    if (!pattern || (name && strstr(name, pattern))) return 1;
+    return name && name[0] != '/' && d != AT_FDCWD && fd_matches(d);
+}
+
 int renameat(int da, const char *a, int db, const char *b)
 {
     REAL(int, renameat, (int, const char *, int, const char *));
-    int m = !pattern || (a && strstr(a, pattern)) || (b && strstr(b, pattern));
+    int m = at_matches(da, a) || at_matches(db, b);
     if (should_fail_path(OP_RENAME, m)) return -1;
     return real_renameat(da, a, db, b);
 }
