@@ -3,7 +3,7 @@
 # mock host used by their tests.
 find_package(HDF5 REQUIRED COMPONENTS C)
 
-add_library(gp_stageio STATIC io/stageio_h5.c io/stageio_fields.c)
+add_library(gp_stageio STATIC io/stageio_h5.c io/stageio_fields.c io/stageio_derive.c)
 target_include_directories(gp_stageio PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/io ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(gp_stageio PUBLIC ${HDF5_DEFINITIONS})
 target_link_libraries(gp_stageio PUBLIC ${HDF5_C_LIBRARIES} m PRIVATE gp_warnings)

@@ -38,7 +38,14 @@ static const struct gp_param_spec bin_params[] = {
      "end of the averaging window; 0 means the last frame"},
     {"stride", GP_PARAM_INT, 0, "1", 1, 1e6, "1", NULL, OFF(stride), "use every stride-th frame"},
     {"volume", GP_PARAM_ENUM, 0, "centre", 0, 0, "", "centre|overlap", OFF(volume),
-     "particle volume goes to the cell of its centre, or is split by sphere-cell overlap"},
+     "estimator cells: particle volume goes to the cell of its centre, or is split by "
+     "sphere-cell overlap"},
+    {"estimator", GP_PARAM_ENUM, 0, "cells", 0, 0, "", "cells|lucy|gauss", OFF(estimator),
+     "cells (see volume), or coarse-graining with a Lucy or Gaussian kernel of width cg_width"},
+    {"cg_width", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "1", 0, 100, "1", NULL, OFF(cg_width),
+     "coarse-graining kernel standard deviation in units of d_s (estimator lucy|gauss)"},
+    {"blocks", GP_PARAM_INT, 0, "20", 1, 1000, "1", NULL, OFF(blocks),
+     "time blocks of consecutive frames whose sums are written for fitflux's bootstrap"},
     {"phi_min", GP_PARAM_DOUBLE, 0, "0.3", 0, 1, "1", NULL, OFF(phi_min),
      "selection: minimum solid fraction of a cell"},
     {"shear_min", GP_PARAM_DOUBLE, 0, "0.5", 0, HUGE_VAL, "s-1", NULL, OFF(shear_min),
@@ -118,12 +125,17 @@ static int bin_loop(struct bin_state *b, struct bin_traj *tr, struct bin_grid *g
     double ta = cfg->t_start, tb = cfg->t_end > 0 ? cfg->t_end : HUGE_VAL;
     double hw = cfg->profile_halfwidth * tr->r0, sum_angle = 0;
     *t0 = HUGE_VAL, *t1 = -HUGE_VAL;
+    /* the window's frames are cut into g->nblocks blocks of (nearly) equal frame counts */
+    size_t nwin = 0, iwin = 0;
+    for (size_t t = 0; t < tr->nt; t += (size_t)cfg->stride)
+        nwin += tr->time[t] >= ta - 1e-12 && tr->time[t] <= tb + 1e-12;
     for (size_t t = 0; t < tr->nt; t += (size_t)cfg->stride) {
         double time = tr->time[t];
         int in_window = time >= ta - 1e-12 && time <= tb + 1e-12;
         if (!in_window && !tr->tumbler) continue;
         if (b->api->should_stop(b->task))
             return b->api->error(b->task, GP_ECANCELED, "bin stopped on request");
+        if (in_window) g->block = iwin * g->nblocks / (nwin ? nwin : 1);
         if (bin_traj_read(tr, t, err, sizeof err))
             return b->api->error(b->task, GP_EFORMAT, "%s", err);
         struct bin_frame fr;
@@ -153,7 +165,8 @@ static int bin_loop(struct bin_state *b, struct bin_traj *tr, struct bin_grid *g
             st->core_c[st->ncore++] = vl + vs > 0 ? vl / (vl + vs) : NAN;
         }
         if (in_window) {
-            g->nframes++;
+            bin_grid_frame_done(g, time);
+            iwin++;
             sum_angle += fr.angle;
             if (time < *t0) *t0 = time;
             if (time > *t1) *t1 = time;
@@ -205,7 +218,24 @@ static int bin_run(void *state)
         rc = api->error(b->task, GP_EINVAL, "grid of %zu x %zu cells is unusable (dx, dz)", nx, nz);
         goto done;
     }
-    if (bin_grid_init(&g, nx, nz, x0, z0, dx, dz, cellv, !strcmp(cfg->volume, "overlap"))) {
+    enum bin_spread spread = !strcmp(cfg->estimator, "lucy")    ? BIN_LUCY
+                             : !strcmp(cfg->estimator, "gauss") ? BIN_GAUSS
+                             : !strcmp(cfg->volume, "overlap")  ? BIN_OVERLAP
+                                                                : BIN_CENTRE;
+    double sigma = cfg->cg_width * d_s;
+    if ((spread == BIN_LUCY || spread == BIN_GAUSS) &&
+        2 * gp_cg_support(GP_CG_LUCY, sigma) / fmin(dx, dz) + 2 > 512) {
+        rc = api->error(b->task, GP_EINVAL, "cg_width %g d_s spans more than 512 cells of %g d_s",
+                        cfg->cg_width, fmin(cfg->dx, cfg->dz));
+        goto done;
+    }
+    if ((double)cfg->blocks * 2 * (double)(nx * nz) * 32 > 1e9) {
+        rc = api->error(b->task, GP_EINVAL,
+                        "%lld blocks of a %zu x %zu grid need over 1 GB; lower blocks",
+                        (long long)cfg->blocks, nx, nz);
+        goto done;
+    }
+    if (bin_grid_init(&g, nx, nz, x0, z0, dx, dz, cellv, spread, sigma, (size_t)cfg->blocks)) {
         rc = api->error(b->task, GP_ENOMEM, "cannot allocate the %zu x %zu grid", nx, nz);
         goto done;
     }
@@ -220,7 +250,10 @@ static int bin_run(void *state)
     double t0 = 0, t1 = 0, angle = 0;
     rc = bin_loop(b, &tr, &g, &st, &t0, &t1, &angle);
     if (rc != GP_OK) goto done;
-    if (bin_fields_derive(&g, cfg, tr.tumbler, L, tr.r0, d_s, &out.f)) {
+    bin_grid_finish(&g);
+    struct gp_fields_accum acc = bin_grid_accum(&g);
+    struct gp_fields_select sel = bin_cfg_select(cfg);
+    if (gp_fields_derive(&acc, &sel, tr.tumbler, L, tr.r0, d_s, &out.f)) {
         rc = api->error(b->task, GP_ENOMEM, "cannot allocate the derived fields");
         goto done;
     }
@@ -250,7 +283,9 @@ static const struct gp_stage_desc bin_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "bin",
     .version = "1.0.0",
-    .cache_version = 2, /* 2: the deposit is binned by lab column */
+    /* 2: the deposit is binned by lab column; 3: /blocks for the bootstrap, totals summed over
+     * blocks (round-off), cell_volume and estimator attributes */
+    .cache_version = 3,
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC,
     .summary = "Eulerian fields, flux samples and deposit/core statistics from a DEM trajectory",

@@ -18,7 +18,7 @@
 
 void bin_out_release(struct bin_out *o)
 {
-    bin_fields_release(&o->f);
+    gp_fields_derived_release(&o->f);
     free(o->prof_z);
     free(o->prof_c);
     free(o->core_t);

@@ -18,7 +18,10 @@ struct bin_cfg {
     double depth, above;
     double t_start, t_end;
     int64_t stride;
-    const char *volume; /* centre|overlap */
+    const char *volume;    /* centre|overlap (estimator cells) */
+    const char *estimator; /* cells|lucy|gauss */
+    double cg_width;       /* kernel standard deviation in units of d_s */
+    int64_t blocks;        /* time blocks written for fitflux's bootstrap */
     double phi_min, shear_min, layer_u_frac, feed_margin, end_margin;
     int64_t min_count;
     double profile_halfwidth, core_z, core_halfwidth, core_tail;
@@ -60,38 +63,37 @@ int bin_frame_at(const struct bin_traj *tr, double t, struct bin_frame *fr);
 void bin_frame_apply(const struct bin_frame *fr, const float p[3], const float v[3], double *x,
                      double *z, double *vx, double *vz);
 
-/* The Eulerian accumulator over nx x nz cells: index [j*nx + i], species s at [s][...]. */
+/* The Eulerian accumulator over nx x nz cells: index [j*nx + i], species s at [s][...]. Particles
+ * are added to the current time block's slab; bin_grid_finish sums the blocks into the totals. */
+enum bin_spread { BIN_CENTRE = 0, BIN_OVERLAP = 1, BIN_LUCY = 2, BIN_GAUSS = 3 };
+
 struct bin_grid {
     size_t nx, nz;
     double x0, z0, dx, dz, cell_volume;
-    int overlap;
+    enum bin_spread spread;
+    double cg_sigma; /* kernel standard deviation (m) for BIN_LUCY, BIN_GAUSS */
     size_t nframes;
-    int64_t *count;          /* 2 * nz * nx */
+    int64_t *count;          /* 2 * nz * nx: totals after bin_grid_finish */
     double *vol, *vvx, *vvz; /* 2 * nz * nx */
+    size_t nblocks, block;   /* time blocks, the one being filled */
+    int64_t *b_nframes;      /* nblocks */
+    double *b_t0, *b_t1;     /* nblocks: first and last frame time */
+    int64_t *b_count;        /* nblocks * 2 * nz * nx */
+    double *b_vol, *b_vvx, *b_vvz;
 };
 
 int bin_grid_init(struct bin_grid *g, size_t nx, size_t nz, double x0, double z0, double dx,
-                  double dz, double cell_volume, int overlap);
+                  double dz, double cell_volume, enum bin_spread spread, double cg_sigma,
+                  size_t nblocks);
 void bin_grid_release(struct bin_grid *g);
 void bin_grid_add(struct bin_grid *g, int species, double d, double x, double z, double vx,
                   double vz);
-
-/* Derived fields (docs/formats.md `fields`), all nz*nx unless stated. */
-struct bin_fields {
-    double *volume;         /* 2*nz*nx species solid fraction */
-    double *solid_fraction; /* nz*nx */
-    double *c, *u, *shear;
-    double *w_species, *w, *flux; /* 2*nz*nx */
-    unsigned char *selected;
-    size_t n_samples;
-    double *s_c, *s_phi, *s_x, *s_z, *s_shear;
-    int *s_species;
-    double delta, k; /* heap: measured layer thickness and decay constant (NaN if unknown) */
-    double delta0;   /* tumbler: depth of u_x = 0 at x = 0 */
-};
-
-int bin_fields_derive(const struct bin_grid *g, const struct bin_cfg *cfg, int tumbler, double L,
-                      double r0, double d_s, struct bin_fields *out);
-void bin_fields_release(struct bin_fields *f);
+/* Close a frame of the current block at `time`. */
+void bin_grid_frame_done(struct bin_grid *g, double time);
+/* Sum the blocks into the totals; drops trailing empty blocks. */
+void bin_grid_finish(struct bin_grid *g);
+/* The totals as window sums for gp_fields_derive. */
+struct gp_fields_accum bin_grid_accum(const struct bin_grid *g);
+struct gp_fields_select bin_cfg_select(const struct bin_cfg *cfg);
 
 #endif /* GP_BIN_INT_H */

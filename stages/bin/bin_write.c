@@ -32,7 +32,7 @@ int bin_write(const struct gp_host_api *api, struct gp_task *task, struct bin_ou
     const struct bin_grid *g = o->g;
     const struct bin_traj *tr = o->tr;
     const struct bin_cfg *cfg = o->cfg;
-    const struct bin_fields *F = &o->f;
+    const struct gp_fields_derived *F = &o->f;
     const char *path = api->output_path(task, "fields");
     hid_t f = gp_h5_create(path);
     if (f < 0) return api->error(task, GP_EIO, "cannot create the fields file '%s'", path);
@@ -61,6 +61,17 @@ int bin_write(const struct gp_host_api *api, struct gp_task *task, struct bin_ou
     e |= gp_h5_write_1d(f, "/samples/x", ns, F->s_x, "m");
     e |= gp_h5_write_1d(f, "/samples/z", ns, F->s_z, "m");
     e |= gp_h5_write_1d(f, "/samples/shear", ns, F->s_shear, "s-1");
+    if (g->nblocks) {
+        size_t nb = g->nblocks;
+        hsize_t d4[4] = {nb, 2, nz, nx}, d1 = nb;
+        e |= gp_h5_write(f, "/blocks/nframes", H5T_NATIVE_INT64, 1, &d1, g->b_nframes, "1");
+        e |= gp_h5_write_1d(f, "/blocks/t0", nb, g->b_t0, "s");
+        e |= gp_h5_write_1d(f, "/blocks/t1", nb, g->b_t1, "s");
+        e |= gp_h5_write(f, "/blocks/count", H5T_NATIVE_INT64, 4, d4, g->b_count, "1");
+        e |= gp_h5_write(f, "/blocks/volume_sum", H5T_NATIVE_DOUBLE, 4, d4, g->b_vol, "m3");
+        e |= gp_h5_write(f, "/blocks/vx_sum", H5T_NATIVE_DOUBLE, 4, d4, g->b_vvx, "m4 s-1");
+        e |= gp_h5_write(f, "/blocks/vz_sum", H5T_NATIVE_DOUBLE, 4, d4, g->b_vvz, "m4 s-1");
+    }
     if (o->has_dep) {
         e |= gp_h5_write_1d(f, "/deposit/x_edges", GP_FITFLUX_SIGMA_NBINS + 1, o->dep_x, "m");
         e |= gp_h5_write_1d(f, "/deposit/c", GP_FITFLUX_SIGMA_NBINS, o->dep_c, "1");
@@ -76,6 +87,7 @@ int bin_write(const struct gp_host_api *api, struct gp_task *task, struct bin_ou
     e |= gp_h5_set_attr_string(f, a, "frame", tr->tumbler ? "tumbler" : "heap");
     e |= gp_h5_set_attr_string(f, a, "source", "dem");
     e |= gp_h5_set_attr_string(f, a, "volume", cfg->volume);
+    e |= gp_h5_set_attr_string(f, a, "estimator", cfg->estimator);
     struct {
         const char *name;
         double v;
@@ -91,6 +103,9 @@ int bin_write(const struct gp_host_api *api, struct gp_task *task, struct bin_ou
         {"nframes", (double)g->nframes},
         {"dx", g->dx},
         {"dz", g->dz},
+        {"cell_volume", g->cell_volume},
+        {"cg_width", strcmp(cfg->estimator, "cells") ? cfg->cg_width : NAN},
+        {"nblocks", (double)g->nblocks},
         {"phi_min", cfg->phi_min},
         {"shear_min", cfg->shear_min},
         {"layer_u_frac", cfg->layer_u_frac},

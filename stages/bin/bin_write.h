@@ -12,7 +12,7 @@ struct bin_out {
     const struct bin_traj *tr;
     const struct bin_grid *g;
     const struct bin_cfg *cfg;
-    struct bin_fields f;
+    struct gp_fields_derived f;
     double L, t0, t1, angle, R_rho;
     int has_dep;
     double dep_c[GP_FITFLUX_SIGMA_NBINS], dep_x[GP_FITFLUX_SIGMA_NBINS + 1];

@@ -2,7 +2,8 @@
 # The stage plugin wrapper (below) links gp_fitflux.
 find_package(GSL REQUIRED)
 
-add_library(gp_fitflux STATIC core/fitflux_bin.c core/fitflux_fit.c core/fitflux_sigma.c)
+add_library(gp_fitflux STATIC core/fitflux_bin.c core/fitflux_fit.c core/fitflux_sigma.c
+                              core/fitflux_boot.c)
 target_include_directories(gp_fitflux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(gp_fitflux PUBLIC GSL::gsl m PRIVATE gp_warnings)
 set_target_properties(gp_fitflux PROPERTIES POSITION_INDEPENDENT_CODE ON C_STANDARD 11

@@ -3,13 +3,16 @@
  * artifact (fan-in over feed concentrations), bins them in c_l, fits
  * Phi(c) = A c(1-c) + B c(1-c)^2 jointly to both species with the fitflux core, and writes the
  * `fit` artifact (docs/formats.md) with A, B, their errors, c_eq (labelled), Phibar^2, the pooled
- * bins and the per-species bins for figures. Figures are drawn by the report stage.
+ * bins and the per-species bins for figures; and the bootstrap of c_eq over time blocks (the
+ * per-block window sums bin writes, resampled with replacement within each input, the fields
+ * and samples re-derived, pooled and refitted). Figures are drawn by the report stage.
  */
 #include <granpipe/stage.h>
 
 #include "fitflux_core.h"
 #include "gp_stageio.h"
 
+#include <gsl/gsl_rng.h>
 #include <jansson.h>
 #include <math.h>
 #include <stdlib.h>
@@ -19,6 +22,8 @@ struct fitflux_cfg {
     double bin_width;
     const char *weight;
     double R_d, R_rho;
+    int64_t boot;
+    double boot_level, wide_width;
 };
 
 struct fitflux_state {
@@ -37,6 +42,12 @@ static const struct gp_param_spec fitflux_params[] = {
      "size ratio written to the fit; 0 takes it from the fields files"},
     {"R_rho", GP_PARAM_DOUBLE, 0, "0", 0, 1000, "1", NULL, OFF(R_rho),
      "density ratio written to the fit; 0 takes it from the fields files"},
+    {"boot", GP_PARAM_INT, 0, "1000", 0, 1e6, "1", NULL, OFF(boot),
+     "bootstrap replicates of c_eq over time blocks (0: no bootstrap)"},
+    {"boot_level", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL | GP_PARAM_MAX_EXCL, "0.6827", 0, 1, "1",
+     NULL, OFF(boot_level), "coverage of the percentile interval c_eq_lo..c_eq_hi"},
+    {"wide_width", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.1", 0, 1, "1", NULL, OFF(wide_width),
+     "c_eq_wide = 1 (and a warning) when c_eq_hi - c_eq_lo exceeds this"},
     {0},
 };
 
@@ -81,6 +92,160 @@ static const char *kind_name(enum gp_fitflux_ceq_kind k)
            : k == GP_FITFLUX_CEQ_RISE   ? "rise"
            : k == GP_FITFLUX_CEQ_SINK   ? "sink"
                                         : "none";
+}
+
+/* Pooled samples, grown as inputs are appended. */
+struct pool {
+    double *c, *phi;
+    int *sp;
+    size_t n, cap;
+};
+
+static int pool_add(struct pool *p, const double *c, const double *phi, const int *sp, size_t n)
+{
+    if (p->n + n > p->cap) {
+        size_t cap = 2 * (p->n + n) + 16;
+        double *c2 = realloc(p->c, cap * sizeof *c2);
+        if (c2) p->c = c2;
+        double *p2 = realloc(p->phi, cap * sizeof *p2);
+        if (p2) p->phi = p2;
+        int *s2 = realloc(p->sp, cap * sizeof *s2);
+        if (s2) p->sp = s2;
+        if (!c2 || !p2 || !s2) return -1;
+        p->cap = cap;
+    }
+    if (n) {
+        memcpy(p->c + p->n, c, n * sizeof *c);
+        memcpy(p->phi + p->n, phi, n * sizeof *phi);
+        memcpy(p->sp + p->n, sp, n * sizeof *sp);
+        p->n += n;
+    }
+    return 0;
+}
+
+struct boot_result {
+    int done;
+    struct gp_fitflux_interval iv;
+    size_t nrep, nfail, noninterior, nblocks_min;
+};
+
+/* The bootstrap: every replicate draws, for each input, its blocks with replacement (the
+ * multiplicities of nb draws), sums them, re-derives fields, selection and samples
+ * (gp_fields_derive, the rules bin applied), pools the inputs and refits. Replicates whose fit
+ * fails or has no equilibrium (kind NONE) are dropped and counted. */
+static int fitflux_bootstrap(struct fitflux_state *s, enum gp_fitflux_weight w,
+                             struct boot_result *br)
+{
+    const struct gp_host_api *api = s->api;
+    struct gp_task *task = s->task;
+    size_t nin = api->input_count(task, "fields"), R = (size_t)s->cfg->boot;
+    memset(br, 0, sizeof *br);
+    if (!R) return GP_OK;
+    struct gp_fields_blocks *B = calloc(nin, sizeof *B);
+    if (!B) return api->error(task, GP_ENOMEM, "out of memory for the bootstrap");
+    int rc = GP_OK;
+    size_t maxc = 0;
+    br->nblocks_min = (size_t)-1;
+    for (size_t i = 0; i < nin; i++) {
+        char err[512];
+        const char *path = api->input_path(task, "fields", i);
+        if (gp_fields_load_blocks(path, &B[i], err, sizeof err)) {
+            rc = api->error(task, GP_EFORMAT, "%s", err);
+            goto done;
+        }
+        if (B[i].nblocks < br->nblocks_min) br->nblocks_min = B[i].nblocks;
+        size_t nc = 2 * B[i].nx * B[i].nz;
+        if (nc > maxc) maxc = nc;
+    }
+    if (br->nblocks_min < 2) {
+        api->log(task, GP_LOG_WARN,
+                 "bootstrap skipped: a fields input has %s (written by a bin without them, or "
+                 "blocks = 1); c_eq has only the delta-method se_c_eq",
+                 br->nblocks_min ? "a single time block" : "no time blocks");
+        goto done;
+    }
+    int64_t *cnt = malloc(maxc * sizeof *cnt);
+    double *vol = malloc(maxc * sizeof *vol), *vx = malloc(maxc * sizeof *vx),
+           *vz = malloc(maxc * sizeof *vz), *rep = malloc(R * sizeof *rep);
+    unsigned *mult = NULL;
+    size_t maxb = 0;
+    for (size_t i = 0; i < nin; i++)
+        if (B[i].nblocks > maxb) maxb = B[i].nblocks;
+    mult = malloc(maxb * sizeof *mult);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    struct pool p = {0};
+    if (!cnt || !vol || !vx || !vz || !rep || !mult || !rng) {
+        rc = api->error(task, GP_ENOMEM, "out of memory for the bootstrap");
+        goto free_work;
+    }
+    gsl_rng_set(rng, (unsigned long)api->seed(task));
+    for (size_t r = 0; r < R && rc == GP_OK; r++) {
+        if (api->should_stop(task)) {
+            rc = api->error(task, GP_ECANCELED, "fitflux stopped on request");
+            break;
+        }
+        p.n = 0;
+        for (size_t i = 0; i < nin && rc == GP_OK; i++) {
+            const struct gp_fields_blocks *b = &B[i];
+            size_t nb = b->nblocks, nc = 2 * b->nx * b->nz;
+            memset(mult, 0, nb * sizeof *mult);
+            for (size_t k = 0; k < nb; k++) mult[gsl_rng_uniform_int(rng, nb)]++;
+            memset(cnt, 0, nc * sizeof *cnt);
+            memset(vol, 0, nc * sizeof *vol);
+            memset(vx, 0, nc * sizeof *vx);
+            memset(vz, 0, nc * sizeof *vz);
+            double nf = 0;
+            for (size_t k = 0; k < nb; k++) {
+                if (!mult[k]) continue;
+                double m = mult[k];
+                nf += m * (double)b->nframes[k];
+                const int64_t *bc = b->count + k * nc;
+                const double *bv = b->vol + k * nc, *bx = b->vvx + k * nc, *bz = b->vvz + k * nc;
+                for (size_t q = 0; q < nc; q++) {
+                    cnt[q] += (int64_t)mult[k] * bc[q];
+                    vol[q] += m * bv[q], vx[q] += m * bx[q], vz[q] += m * bz[q];
+                }
+            }
+            struct gp_fields_accum a = {b->nx,          b->nz, b->x0, b->z0, b->dx, b->dz,
+                                        b->cell_volume, nf,    cnt,   vol,   vx,    vz};
+            struct gp_fields_select sel = {b->phi_min,     b->shear_min,  b->layer_u_frac,
+                                           b->feed_margin, b->end_margin, b->min_count};
+            struct gp_fields_derived d;
+            if (gp_fields_derive(&a, &sel, b->tumbler, b->L, b->r0, b->d_s, &d) ||
+                pool_add(&p, d.s_c, d.s_phi, d.s_species, d.n_samples)) {
+                gp_fields_derived_release(&d);
+                rc = api->error(task, GP_ENOMEM, "out of memory in a bootstrap replicate");
+                break;
+            }
+            gp_fields_derived_release(&d);
+        }
+        if (rc != GP_OK) break;
+        struct gp_fitflux_fit fit;
+        struct gp_fitflux_ceq ceq;
+        rep[r] = NAN;
+        if (gp_fitflux_ceq_samples(p.c, p.phi, p.sp, p.n, s->cfg->bin_width, w, &fit, &ceq) !=
+                GP_FITFLUX_OK ||
+            ceq.kind == GP_FITFLUX_CEQ_NONE) {
+            br->nfail++;
+            continue;
+        }
+        if (!ceq.interior) br->noninterior++;
+        rep[r] = ceq.c_eq;
+        api->progress(task, 0.1 + 0.85 * (double)(r + 1) / (double)R, NULL);
+    }
+    br->nrep = R;
+    if (rc == GP_OK && gp_fitflux_interval(rep, R, s->cfg->boot_level, &br->iv) == GP_FITFLUX_OK)
+        br->done = 1;
+    else if (rc == GP_OK)
+        api->log(task, GP_LOG_WARN, "bootstrap: fewer than 2 of %zu replicates gave a c_eq", R);
+free_work:
+    gsl_rng_free(rng);
+    free(p.c), free(p.phi), free(p.sp);
+    free(cnt), free(vol), free(vx), free(vz), free(rep), free(mult);
+done:
+    for (size_t i = 0; i < nin; i++) gp_fields_blocks_release(&B[i]);
+    free(B);
+    return rc;
 }
 
 static int fitflux_run(void *state)
@@ -164,6 +329,15 @@ static int fitflux_run(void *state)
     struct gp_fitflux_ceq ceq;
     gp_fitflux_ceq(fit.A, fit.B, (const double(*)[2])fit.cov, &ceq);
     double p2 = gp_fitflux_phibar2(fit.A, fit.B);
+    struct boot_result br;
+    rc = fitflux_bootstrap(s, w, &br);
+    if (rc != GP_OK) goto done;
+    int wide = br.done && br.iv.hi - br.iv.lo > s->cfg->wide_width;
+    if (wide)
+        api->log(task, GP_LOG_WARN,
+                 "c_eq interval [%.4f, %.4f] (%g %%) is wider than %g: the fit does not fix c_eq; "
+                 "longer averaging windows or more feeds narrow it",
+                 br.iv.lo, br.iv.hi, 100 * s->cfg->boot_level, s->cfg->wide_width);
     root = json_pack("{s:s, s:s, s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:s, s:i, s:f, s:f, s:I, "
                      "s:f, s:s}",
                      "schema", "granpipe.fit/1", "task_key", api->task_key(task), "R_d",
@@ -173,6 +347,19 @@ static int fitflux_run(void *state)
                      "Phibar2", p2, "n_samples", (json_int_t)used, "bin_width", s->cfg->bin_width,
                      "weight", s->cfg->weight);
     json_object_set_new(root, "c_eq", isfinite(ceq.c_eq) ? json_real(ceq.c_eq) : json_null());
+    if (br.done) {
+        json_object_set_new(root, "c_eq_lo", json_real(br.iv.lo));
+        json_object_set_new(root, "c_eq_hi", json_real(br.iv.hi));
+        json_object_set_new(root, "c_eq_se", json_real(br.iv.se));
+        json_object_set_new(root, "c_eq_median", json_real(br.iv.median));
+        json_object_set_new(root, "c_eq_wide", json_boolean(wide));
+        json_object_set_new(root, "bootstrap",
+                            json_pack("{s:I, s:I, s:I, s:I, s:f, s:s}", "replicates",
+                                      (json_int_t)br.nrep, "failed", (json_int_t)br.nfail,
+                                      "noninterior", (json_int_t)br.noninterior, "blocks_min",
+                                      (json_int_t)br.nblocks_min, "level", s->cfg->boot_level,
+                                      "resampled", "time blocks"));
+    }
     json_object_set_new(root, "bins", bins_json(bins, nb, 1.0));
     json_object_set_new(root, "bins_large", bins_json(bl, nb, 1.0));
     json_object_set_new(root, "bins_small", bins_json(bs, nb, -1.0)); /* raw phi_s sign */
@@ -190,6 +377,13 @@ static int fitflux_run(void *state)
     if (isfinite(ceq.c_eq)) api->metric(task, "c_eq", ceq.c_eq, "1");
     if (ceq.interior) api->metric(task, "se_c_eq", ceq.se, "1");
     api->metric(task, "c_eq_kind", (double)ceq.kind, "1");
+    if (br.done) {
+        api->metric(task, "c_eq_lo", br.iv.lo, "1");
+        api->metric(task, "c_eq_hi", br.iv.hi, "1");
+        api->metric(task, "c_eq_se", br.iv.se, "1");
+        api->metric(task, "c_eq_wide", wide, "1");
+        api->metric(task, "c_eq_boot_failed", (double)br.nfail / (double)br.nrep, "1");
+    }
     api->metric(task, "Phibar2", p2, "1");
     api->metric(task, "n_samples", (double)used, "1");
     api->progress(task, 1.0, NULL);
@@ -204,9 +398,9 @@ static const struct gp_stage_desc fitflux_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "fitflux",
     .version = "1.0.0",
-    .cache_version = 1,
+    .cache_version = 2, /* 2: the time-block bootstrap adds c_eq_lo/hi/se/wide */
     .build_id = GP_BUILD_ID,
-    .flags = GP_STAGE_DETERMINISTIC,
+    .flags = GP_STAGE_DETERMINISTIC | GP_STAGE_USES_RNG,
     .summary = "joint least-squares fit of the segregation flux model, c_eq and Phibar^2",
     .params = fitflux_params,
     .cfg_size = sizeof(struct fitflux_cfg),

@@ -147,6 +147,32 @@ void gp_fitflux_phibar2_grad(double A, double B, double *dA, double *dB);
  */
 int gp_fitflux_phibar2_quad(double A, double B, double *value, double *abserr);
 
+/* Summary of a bootstrap distribution (docs/numerics.md). */
+struct gp_fitflux_interval {
+    double lo, hi; /* percentile interval: the (1-level)/2 and (1+level)/2 quantiles */
+    double median;
+    double se; /* standard deviation of the replicates (n-1 denominator) */
+    size_t n;  /* finite replicates used */
+};
+
+/*
+ * Percentile interval, median and standard error of the finite values among v[0..n-1] (sorted
+ * in place: the caller's array is reordered; non-finite values are moved to the end and
+ * ignored). level in (0, 1), e.g. 0.6827. Quantiles by linear interpolation between order
+ * statistics (gsl_stats_quantile_from_sorted_data). Errors: EINVAL (NULL, bad level),
+ * ENODATA (< 2 finite values). Thread-safe.
+ */
+int gp_fitflux_interval(double *v, size_t n, double level, struct gp_fitflux_interval *out);
+
+/*
+ * Convenience for bootstrap replicates: bins pooled samples (gp_fitflux_bin_samples with
+ * `width`), fits the bins with `weight` and classifies c_eq. Errors as the functions it calls.
+ * Not thread-safe (GSL error handler).
+ */
+int gp_fitflux_ceq_samples(const double *c_l, const double *phi, const int *species, size_t n,
+                           double width, enum gp_fitflux_weight weight, struct gp_fitflux_fit *fit,
+                           struct gp_fitflux_ceq *ceq);
+
 /* Heap deposit statistic (SCIENCE.md eq. 3). */
 #define GP_FITFLUX_SIGMA_NBINS 50
 
