@@ -42,7 +42,7 @@ static const struct gp_param_spec bin_params[] = {
      "sphere-cell overlap"},
     {"estimator", GP_PARAM_ENUM, 0, "cells", 0, 0, "", "cells|lucy|gauss", OFF(estimator),
      "cells (see volume), or coarse-graining with a Lucy or Gaussian kernel of width cg_width"},
-    {"cg_width", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "1", 0, 100, "1", NULL, OFF(cg_width),
+    {"cg_width", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.5", 0, 100, "1", NULL, OFF(cg_width),
      "coarse-graining kernel standard deviation in units of d_s (estimator lucy|gauss)"},
     {"blocks", GP_PARAM_INT, 0, "20", 1, 1000, "1", NULL, OFF(blocks),
      "time blocks of consecutive frames whose sums are written for fitflux's bootstrap"},
@@ -129,6 +129,7 @@ static int bin_loop(struct bin_state *b, struct bin_traj *tr, struct bin_grid *g
     size_t nwin = 0, iwin = 0;
     for (size_t t = 0; t < tr->nt; t += (size_t)cfg->stride)
         nwin += tr->time[t] >= ta - 1e-12 && tr->time[t] <= tb + 1e-12;
+    if (nwin && nwin < g->nblocks) g->nblocks = nwin; /* one frame a block at most */
     for (size_t t = 0; t < tr->nt; t += (size_t)cfg->stride) {
         double time = tr->time[t];
         int in_window = time >= ta - 1e-12 && time <= tb + 1e-12;

@@ -21,4 +21,6 @@ target_link_libraries(gpstage_fitflux PRIVATE gp_fitflux gp_stageio PkgConfig::J
 if(BUILD_TESTING)
   gp_add_test(test_stage_fitflux tests/test_stage_fitflux.c LIBS gp_mock_host gp_stageio
               PkgConfig::JANSSON LABELS analysis TIMEOUT 60)
+  gp_add_test(test_fitflux_boot tests/test_fitflux_boot.c LIBS gp_mock_host gp_stageio
+              LABELS analysis TIMEOUT 120)
 endif()

@@ -4,7 +4,10 @@
  * c_l = 0.2 + 0.6 (-z'/h), segregation velocities w_l = W0 (1 - c), w_s = -W0 c (mixture
  * w = 0), over a bed with c_l = 0.3 + 0.4 x'/L. Checks recovered c, shear, the flux samples (a
  * joint fit gives A = W0/(U0/h d_s), B = 0), the measured frame angle and the deposit sigma_hat;
- * and a layered deposit binned by the lab column it was laid down in.
+ * and a layered deposit binned by the lab column it was laid down in. The coarse-graining
+ * kernels: they integrate to 1 with the stated standard deviation, conserve each particle's
+ * volume over the grid, and on the synthetic heap recover c, shear and the flux like the cells;
+ * the time blocks sum to the window totals.
  */
 #include "gp_mock_host.h"
 #include "gp_stageio.h"
@@ -12,6 +15,7 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #define D_S   1.0e-3
 #define D_L   2.0e-3
@@ -146,15 +150,23 @@ static void check_fields(int *gp_test_failed_, const char *path, double tol_c)
     H5Fclose(f);
 }
 
-GP_TEST(bin_heap_centre)
+/* bin on the synthetic heap with extra overrides; checks fields, flux fit, deposit and layer;
+ * *total receives the total solid volume in the grid (m^3, mean per frame) */
+static void heap_case(int *gp_test_failed_, const char *tag, const char *extra1, const char *extra2,
+                      double *total_out)
 {
-    struct gp_mock *m = gp_mock_new("bin");
+    struct gp_mock *m = gp_mock_new(tag);
     GP_ASSERT(m);
     const char *traj = gp_mock_path(m, "traj.h5", 0);
     write_heap(traj, 60000);
     gp_mock_input(m, "trajectory", traj, NULL, 0);
-    const char *ov[] = {"deposit_depth=0.012", "min_count=20", "feed_margin=0.01",
-                        "end_margin=0.01", NULL};
+    const char *ov[] = {"deposit_depth=0.012",
+                        "min_count=20",
+                        "feed_margin=0.01",
+                        "end_margin=0.01",
+                        extra1,
+                        extra2,
+                        NULL};
     int rc = gp_mock_run(m, "bin", ov);
     GP_ASSERT_MSG(rc == GP_OK, "bin failed: %d %s", rc, gp_mock_error(m));
     const char *out = gp_mock_output(m, "fields");
@@ -167,13 +179,22 @@ GP_TEST(bin_heap_centre)
     GP_ASSERT_ABS(ff.R_d, 2.0, 1e-12);
     GP_ASSERT_ABS(ff.R_rho, 2.0, 1e-12);
     GP_ASSERT_ABS(ff.c_bar, 0.5, 1e-12);
-    /* joint fit of the scaled flux: Phi = A c(1-c) with A = W0 h/(U0 d_s) = 0.1, B = 0 */
-    double s11 = 0, s12 = 0, s22 = 0, r1 = 0, r2 = 0;
+    /* joint fit of the scaled flux: Phi = A c(1-c) with A = W0 h/(U0 d_s) = 0.1, B = 0; a
+     * kernel reaches past the free surface and the layer's base (the cell above the surface is
+     * no longer empty, so the top cell's du/dz is a central difference against it), so for the
+     * kernels the fit keeps the samples at least 2 d_s from both, as check_fields does */
+    double s11 = 0, s12 = 0, s22 = 0, r1 = 0, r2 = 0, *sz = NULL;
+    hid_t fz = gp_h5_open(out);
+    GP_ASSERT(gp_h5_read_double(fz, "/samples/z", &sz, NULL, NULL, NULL) == 0);
+    H5Fclose(fz);
+    int kernel = extra2 && strstr(extra2, "estimator=") != NULL;
     for (size_t i = 0; i < ff.n_samples; i++) {
+        if (kernel && (sz[i] > -2 * D_S || sz[i] < -H + 2 * D_S)) continue;
         double cc = ff.s_c[i], ph = ff.s_species[i] == 0 ? ff.s_phi[i] : -ff.s_phi[i];
         double g1 = cc * (1 - cc), g2 = g1 * (1 - cc);
         s11 += g1 * g1, s12 += g1 * g2, s22 += g2 * g2, r1 += g1 * ph, r2 += g2 * ph;
     }
+    free(sz);
     double det = s11 * s22 - s12 * s12, A = (r1 * s22 - r2 * s12) / det,
            B = (s11 * r2 - s12 * r1) / det;
     printf("  flux fit A = %.4f (0.1), B = %.4f (0)\n", A, B);
@@ -190,7 +211,112 @@ GP_TEST(bin_heap_centre)
     printf("  delta %.4f m (h %.3f), k %.3f\n", ff.delta, H, ff.k);
     GP_ASSERT_ABS(ff.delta, 0.9 * H, 0.2 * H);
     gp_fields_release(&ff);
+    /* the blocks sum to the totals; the total volume in the grid */
+    struct gp_fields_blocks fb;
+    GP_ASSERT_MSG(gp_fields_load_blocks(out, &fb, err, sizeof err) == 0, "%s", err);
+    GP_ASSERT_EQ_INT(fb.nblocks, 16); /* 16 frames, 20 blocks asked: one frame each */
+    for (size_t b = 0; b < fb.nblocks; b++) GP_ASSERT_EQ_INT(fb.nframes[b], 1);
+    hid_t f = gp_h5_open(out);
+    double *vol = NULL, cv = NAN, nf = NAN;
+    size_t n = 0;
+    GP_ASSERT(gp_h5_read_double(f, "/fields/volume", &vol, NULL, NULL, &n) == 0);
+    gp_h5_get_attr_double(f, "/fields", "cell_volume", &cv);
+    gp_h5_get_attr_double(f, "/fields", "nframes", &nf);
+    H5Fclose(f);
+    double total = 0, worst = 0;
+    for (size_t k = 0; k < n; k++) {
+        double sb = 0;
+        for (size_t b = 0; b < fb.nblocks; b++) sb += fb.vol[b * n + k];
+        worst = fmax(worst, fabs(sb / (nf * cv) - vol[k]));
+        total += vol[k] * cv;
+    }
+    GP_ASSERT(worst < 1e-12);
+    GP_ASSERT_ABS(cv, 8 * D_S * D_S * TT, 1e-18);
+    gp_fields_blocks_release(&fb);
+    free(vol);
     gp_mock_free(m);
+    *total_out = total;
+}
+
+GP_TEST(bin_heap_centre)
+{
+    double v = 0;
+    heap_case(gp_test_failed_, "bin", NULL, NULL, &v);
+    GP_ASSERT(v > 0);
+}
+
+/* Both kernels (cg_width 0.5 d_s, support ~1.6 d_s) against the cells: the same recovered fields,
+ * and the same volume in the grid up to what the kernel tails put over the grid's edges
+ * (particles within ~0.5 d_s of x = 0, x = L and of the grid bottom: < 1 %). A wider kernel
+ * (cg_width 1) smooths over a third of this 10 d_s layer and biases the flux near its edges. */
+GP_TEST(bin_heap_kernels)
+{
+    double vc = 0, vl = 0, vg = 0;
+    heap_case(gp_test_failed_, "binc", "depth=25", NULL, &vc);
+    heap_case(gp_test_failed_, "binl", "depth=25", "estimator=lucy", &vl);
+    heap_case(gp_test_failed_, "bing", "depth=25", "estimator=gauss", &vg);
+    printf("  grid volume: cells %.6e, lucy %.6e, gauss %.6e m^3\n", vc, vl, vg);
+    GP_ASSERT_REL(vl, vc, 0.01);
+    GP_ASSERT_REL(vg, vc, 0.01);
+}
+
+static double kernel_density(enum gp_cg_kernel k, double sigma, double s)
+{
+    if (k == GP_CG_GAUSS)
+        return fabs(s) >= 3 * sigma ? 0
+                                    : exp(-0.5 * s * s / (sigma * sigma)) /
+                                          (sigma * sqrt(2 * M_PI) * erf(3 / M_SQRT2));
+    double c = sqrt(10.5) * sigma, u = fabs(s) / c;
+    return u >= 1 ? 0 : 5 / (4 * c) * (1 + 3 * u) * pow(1 - u, 3);
+}
+
+/* Each kernel integrates to 1 (midpoint rule on 2e5 points), the CDF is its integral, the
+ * Lucy variance is sigma^2 and the Gaussian's sigma^2 (1 - 6 phi(3)/erf(3/sqrt 2)) (cut at 3
+ * sigma); the cell weights of a particle sum to 1 inside the grid (mass conservation to
+ * round-off), for cells smaller and larger than the kernel. */
+GP_TEST(bin_kernel_normalised_and_conservative)
+{
+    enum gp_cg_kernel ks[2] = {GP_CG_LUCY, GP_CG_GAUSS};
+    double sigma = 1.3e-3;
+    for (int q = 0; q < 2; q++) {
+        double h = gp_cg_support(ks[q], sigma), m = 200000, ds = 2 * h / m, I = 0, I2 = 0;
+        for (double i = 0.5; i < m; i++) {
+            double x = -h + i * ds, w = kernel_density(ks[q], sigma, x) * ds;
+            I += w, I2 += w * x * x;
+        }
+        double var = ks[q] == GP_CG_LUCY
+                         ? sigma * sigma
+                         : sigma * sigma * (1 - 6 * exp(-4.5) / sqrt(2 * M_PI) / erf(3 / M_SQRT2));
+        printf("  kernel %d: integral %.10f, variance / expected %.8f\n", q, I, I2 / var);
+        GP_ASSERT_ABS(I, 1, 1e-8);
+        GP_ASSERT_REL(I2, var, 1e-6);
+        GP_ASSERT_ABS(gp_cg_cdf(ks[q], sigma, -h), 0, 0);
+        GP_ASSERT_ABS(gp_cg_cdf(ks[q], sigma, h), 1, 1e-15);
+        double a = -0.37 * sigma, b = 1.21 * sigma, J = 0;
+        for (double i = 0.5; i < 10000; i++)
+            J += kernel_density(ks[q], sigma, a + i * (b - a) / 1e4) * (b - a) / 1e4;
+        GP_ASSERT_ABS(gp_cg_cdf(ks[q], sigma, b) - gp_cg_cdf(ks[q], sigma, a), J, 1e-8);
+        unsigned long long s = 99;
+        double cells[3] = {0.25e-3, 1e-3, 8e-3}, worst = 0;
+        for (int c = 0; c < 3; c++)
+            for (int t = 0; t < 1000; t++) {
+                double w[512], x = 0.05 + 0.1 * rnd(&s), z = 0.05 + 0.1 * rnd(&s);
+                double wz[512];
+                size_t i0, j0;
+                size_t mx =
+                    gp_cg_weights(ks[q], sigma, x, 0, cells[c], 200 * 8 / (c + 1), &i0, w, 512);
+                size_t mz = gp_cg_weights(ks[q], sigma, z, 0, 1e-3, 200, &j0, wz, 512);
+                double sum = 0;
+                for (size_t jj = 0; jj < mz; jj++)
+                    for (size_t ii = 0; ii < mx; ii++) sum += w[ii] * wz[jj];
+                worst = fmax(worst, fabs(sum - 1));
+                /* the centre of mass of the weights is the particle position */
+                double cm = 0;
+                for (size_t ii = 0; ii < mx; ii++) cm += w[ii] * ((i0 + ii + 0.5) * cells[c]);
+                if (cells[c] < sigma) GP_ASSERT_ABS(cm, x, 0.05 * cells[c]);
+            }
+        GP_ASSERT(worst < 1e-12);
+    }
 }
 
 GP_TEST(bin_heap_overlap)
@@ -279,4 +405,5 @@ GP_TEST(bin_bad_window)
     gp_mock_free(m);
 }
 
-GP_TEST_MAIN(bin_heap_centre, bin_heap_overlap, bin_heap_deposit_by_lab_column, bin_bad_window)
+GP_TEST_MAIN(bin_heap_centre, bin_heap_kernels, bin_kernel_normalised_and_conservative,
+             bin_heap_overlap, bin_heap_deposit_by_lab_column, bin_bad_window)

@@ -1,4 +1,5 @@
-/* test_fitflux_core.c: binning, joint A/B fit, c_eq labels, Phibar^2 and sigma_hat. */
+/* test_fitflux_core.c: binning, joint A/B fit, c_eq labels, Phibar^2, sigma_hat and the
+ * bootstrap interval summary. */
 #include "fitflux_core.h"
 #include "gp_test.h"
 
@@ -206,7 +207,26 @@ GP_TEST(sigma_from_particles)
     GP_ASSERT(isnan(cb[10]));
 }
 
-GP_TEST_MAIN(fit_recovers_reversal_count_weights, fit_recovers_size_only_invvar_weights,
-             fit_recovers_unweighted, fit_exact_data_and_errors, binning_skips_bad_and_flips_small,
-             ceq_labels, phibar2_closed_form_vs_quadrature, sigma_uniform_is_zero,
-             sigma_segregated_extremes, sigma_from_particles)
+/* 0, 1, ..., 100 shuffled with NaNs: quantiles by interpolation are exact, sd^2 = 101*102/12. */
+GP_TEST(interval_of_known_values)
+{
+    double v[111];
+    for (int i = 0; i < 101; i++) v[(i * 37) % 101] = i;
+    for (int i = 101; i < 111; i++) v[i] = i % 2 ? NAN : INFINITY;
+    struct gp_fitflux_interval iv;
+    GP_ASSERT_EQ_INT(gp_fitflux_interval(v, 111, 0.5, &iv), GP_FITFLUX_OK);
+    GP_ASSERT_EQ_INT(iv.n, 101);
+    GP_ASSERT_ABS(iv.lo, 25, 1e-12);
+    GP_ASSERT_ABS(iv.hi, 75, 1e-12);
+    GP_ASSERT_ABS(iv.median, 50, 1e-12);
+    GP_ASSERT_REL(iv.se, sqrt(101.0 * 102.0 / 12.0), 1e-12);
+    GP_ASSERT_EQ_INT(gp_fitflux_interval(v, 111, 1.0, &iv), GP_FITFLUX_EINVAL);
+    double one[2] = {1, NAN};
+    GP_ASSERT_EQ_INT(gp_fitflux_interval(one, 2, 0.68, &iv), GP_FITFLUX_ENODATA);
+}
+
+GP_TEST_MAIN(interval_of_known_values, fit_recovers_reversal_count_weights,
+             fit_recovers_size_only_invvar_weights, fit_recovers_unweighted,
+             fit_exact_data_and_errors, binning_skips_bad_and_flips_small, ceq_labels,
+             phibar2_closed_form_vs_quadrature, sigma_uniform_is_zero, sigma_segregated_extremes,
+             sigma_from_particles)
