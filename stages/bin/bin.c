@@ -37,7 +37,7 @@ static const struct gp_param_spec bin_params[] = {
     {"t_end", GP_PARAM_DOUBLE, 0, "0", 0, HUGE_VAL, "s", NULL, OFF(t_end),
      "end of the averaging window; 0 means the last frame"},
     {"stride", GP_PARAM_INT, 0, "1", 1, 1e6, "1", NULL, OFF(stride), "use every stride-th frame"},
-    {"volume", GP_PARAM_ENUM, 0, "centre", 0, 0, "", "centre|overlap", OFF(volume),
+    {"volume", GP_PARAM_ENUM, 0, "overlap", 0, 0, "", "centre|overlap", OFF(volume),
      "estimator cells: particle volume goes to the cell of its centre, or is split by "
      "sphere-cell overlap"},
     {"estimator", GP_PARAM_ENUM, 0, "cells", 0, 0, "", "cells|lucy|gauss", OFF(estimator),
@@ -285,7 +285,7 @@ static const struct gp_stage_desc bin_desc = {
     .name = "bin",
     .version = "1.0.0",
     /* 2: the deposit is binned by lab column; 3: /blocks for the bootstrap, totals summed over
-     * blocks (round-off), cell_volume and estimator attributes */
+     * blocks (round-off), cell_volume and estimator attributes, volume defaults to overlap */
     .cache_version = 3,
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC,

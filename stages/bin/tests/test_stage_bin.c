@@ -241,7 +241,7 @@ static void heap_case(int *gp_test_failed_, const char *tag, const char *extra1,
 GP_TEST(bin_heap_centre)
 {
     double v = 0;
-    heap_case(gp_test_failed_, "bin", NULL, NULL, &v);
+    heap_case(gp_test_failed_, "bin", "volume=centre", NULL, &v);
     GP_ASSERT(v > 0);
 }
 
@@ -252,7 +252,7 @@ GP_TEST(bin_heap_centre)
 GP_TEST(bin_heap_kernels)
 {
     double vc = 0, vl = 0, vg = 0;
-    heap_case(gp_test_failed_, "binc", "depth=25", NULL, &vc);
+    heap_case(gp_test_failed_, "binc", "depth=25", "volume=centre", &vc);
     heap_case(gp_test_failed_, "binl", "depth=25", "estimator=lucy", &vl);
     heap_case(gp_test_failed_, "bing", "depth=25", "estimator=gauss", &vg);
     printf("  grid volume: cells %.6e, lucy %.6e, gauss %.6e m^3\n", vc, vl, vg);
