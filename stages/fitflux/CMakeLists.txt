@@ -2,7 +2,8 @@
 # The stage plugin wrapper (below) links gp_fitflux.
 find_package(GSL REQUIRED)
 
-add_library(gp_fitflux STATIC core/fitflux_bin.c core/fitflux_fit.c core/fitflux_sigma.c)
+add_library(gp_fitflux STATIC core/fitflux_bin.c core/fitflux_fit.c core/fitflux_sigma.c
+                              core/fitflux_boot.c)
 target_include_directories(gp_fitflux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(gp_fitflux PUBLIC GSL::gsl m PRIVATE gp_warnings)
 set_target_properties(gp_fitflux PROPERTIES POSITION_INDEPENDENT_CODE ON C_STANDARD 11
@@ -20,4 +21,6 @@ target_link_libraries(gpstage_fitflux PRIVATE gp_fitflux gp_stageio PkgConfig::J
 if(BUILD_TESTING)
   gp_add_test(test_stage_fitflux tests/test_stage_fitflux.c LIBS gp_mock_host gp_stageio
               PkgConfig::JANSSON LABELS analysis TIMEOUT 60)
+  gp_add_test(test_fitflux_boot tests/test_fitflux_boot.c LIBS gp_mock_host gp_stageio
+              LABELS analysis TIMEOUT 120)
 endif()
