@@ -154,6 +154,10 @@ enum gp_status gp_store_remove(struct gp_store *s, const char *path, struct gp_s
  */
 enum gp_status gp_store_begin(struct gp_store *s, struct gp_store_err *err);
 enum gp_status gp_store_commit(struct gp_store *s, struct gp_store_err *err);
+/* 1 when the last gp_store_commit() failed in an fsync, after its data was written: SQLite cannot
+ * tell then whether the transaction counts, and the next connection to open the database may
+ * find it committed after all. 0 after a commit that succeeded or failed before writing. */
+int gp_store_commit_unsure(const struct gp_store *s);
 enum gp_status gp_store_rollback(struct gp_store *s, struct gp_store_err *err);
 
 /*

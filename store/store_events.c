@@ -33,6 +33,7 @@ enum gp_status gp_store_commit(struct gp_store *s, struct gp_store_err *err)
 {
     if (!s->in_txn) return gp_store_fail_(err, GP_EINVAL, "store: commit without begin");
     s->in_txn = 0;
+    s->commit_unsure = 0;
     if (s->txn_failed) {
         s->txn_failed = 0;
         return gp_store_fail_(err, GP_ESTORE,
@@ -50,9 +51,16 @@ enum gp_status gp_store_commit(struct gp_store *s, struct gp_store_err *err)
         s->unsynced = 0;
     }
     enum gp_status st = gp_store_exec_(s, "COMMIT", err);
+    int code = st != GP_OK ? sqlite3_extended_errcode(s->db) : SQLITE_OK;
+    s->commit_unsure = code == SQLITE_IOERR_FSYNC || code == SQLITE_IOERR_DIR_FSYNC;
     if (st != GP_OK && !sqlite3_get_autocommit(s->db))
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
     return st;
+}
+
+int gp_store_commit_unsure(const struct gp_store *s)
+{
+    return s->commit_unsure;
 }
 
 enum gp_status gp_store_rollback(struct gp_store *s, struct gp_store_err *err)

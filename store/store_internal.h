@@ -63,6 +63,8 @@ struct gp_store {
     int objects_fd;    /* objects/, -1 if none: object lookups start from it */
     int in_txn;        /* inside gp_store_begin() */
     int txn_failed;    /* an append failed inside the transaction: it was rolled back */
+    int commit_unsure; /* the last COMMIT failed in an fsync: it may count (gp_store_commit_unsure)
+                        */
     int authorizer_on; /* the read-only authorizer is installed permanently (READ_ONLY) */
     int group_sync;    /* object_put defers its fsyncs to one syncfs() at the next commit */
     int unsynced;      /* objects were put since the last syncfs() */

@@ -314,6 +314,7 @@ void gp_coord_flush(struct gp_coord *c, double max_age)
     if (gp_store_commit(c->store, &err) != GP_OK) {
         gp_progress_note(c->progress, "granpipe: error: cannot commit events: %s", err.msg);
         c->store_failed = 1;
+        c->commit_unsure = gp_store_commit_unsure(c->store);
     }
 }
 
@@ -735,7 +736,14 @@ static void count_recorded(struct gp_coord *c)
     }
     size_t said = c->sum.ran + c->sum.cached + c->sum.failed + c->sum.skipped;
     size_t kept = n.ran + n.cached + n.failed + n.skipped;
-    if (kept < said)
+    if (kept < said && c->commit_unsure)
+        gp_progress_note(c->progress,
+                         "granpipe: %zu task outcome%s could not be confirmed: the disk failed "
+                         "while syncing them, so the store may hold some of them after all; the "
+                         "counts below are the confirmed ones (the next run reuses what is "
+                         "there and runs the rest)",
+                         said - kept, said - kept == 1 ? "" : "s");
+    else if (kept < said)
         gp_progress_note(c->progress,
                          "granpipe: %zu task outcome%s could not be recorded in the store; the "
                          "counts below are what it holds (those tasks run again next time)",

@@ -72,6 +72,7 @@ struct gp_coord {
     int in_txn;         /* a transaction is open ... */
     double txn_started; /* ... since then (gp_coord_mono) */
     int store_failed;   /* a store error happened: nothing more is recorded */
+    int commit_unsure;  /* the commit that failed did so while syncing: it may count */
     int failure_seen;   /* some task failed (without --keep-going no new task starts) */
     double t0;          /* when gp_coord_init ran (gp_coord_mono) */
     char run_id[64];
