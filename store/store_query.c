@@ -222,7 +222,11 @@ static int rowbuf_fill(struct rowbuf *r, sqlite3_stmt *q)
             int len = sqlite3_column_bytes(q, i);
             r->text[i] = malloc(2 * (size_t)len + 1);
             if (r->text[i]) {
-                for (int k = 0; k < len; k++) sprintf(r->text[i] + 2 * k, "%02x", b[k]);
+                static const char hex[] = "0123456789abcdef";
+                for (int k = 0; k < len; k++) {
+                    r->text[i][2 * k] = hex[b[k] >> 4];
+                    r->text[i][2 * k + 1] = hex[b[k] & 15];
+                }
                 r->text[i][2 * len] = '\0';
             }
             break;

@@ -32,12 +32,15 @@ static int find_spec(const char *store, const char *prefix, char *out, size_t si
     }
     size_t plen = strlen(prefix);
     char key[65] = "";
-    int best = 0, ambiguous = 0;
+    long best = 0;
+    int ambiguous = 0;
     struct dirent *e;
     while ((e = readdir(d))) {
         const char *dash = strrchr(e->d_name, '-');
         if (!dash || dash - e->d_name != 64 || strncmp(e->d_name, prefix, plen)) continue;
-        int attempt = atoi(dash + 1);
+        char *end;
+        long attempt = strtol(dash + 1, &end, 10);
+        if (*end || attempt < 1) continue; /* not an attempt directory (KEY-N) */
         if (key[0] && strncmp(key, e->d_name, 64)) {
             ambiguous = 1;
             continue;
@@ -48,7 +51,7 @@ static int find_spec(const char *store, const char *prefix, char *out, size_t si
     closedir(d);
     if (ambiguous) return gp_cli_fail("task prefix '%s' is ambiguous", prefix), -1;
     if (!key[0]) return gp_cli_fail("no task spec for '%s' under %s", prefix, dir), -1;
-    int len = snprintf(out, size, "%s/%s-%d/spec.json", dir, key, best);
+    int len = snprintf(out, size, "%s/%s-%ld/spec.json", dir, key, best);
     return len > 0 && (size_t)len < size ? 0 : -1;
 }
 

@@ -111,7 +111,8 @@ static void fail_ended(struct scoord *c, size_t i, const json_t *outcome, const 
     if (j->exit_code[0]) json_object_set_new(p, "slurm_exit_code", json_string(j->exit_code));
     int sig = ex ? (int)json_integer_value(json_object_get(ex, "signal")) : 0;
     if (!sig && !ex && j->exit_code[0])
-        sig = atoi(strchr(j->exit_code, ':') ? strchr(j->exit_code, ':') + 1 : "0");
+        sig = (int)strtol(strchr(j->exit_code, ':') ? strchr(j->exit_code, ':') + 1 : "0", NULL,
+                          10); /* sacct's "EXIT:SIGNAL"; a malformed field reads as 0 */
     if ((ex && json_is_true(json_object_get(ex, "timeout"))) || j->seen == GP_SLURM_TIMEOUT ||
         j->seen == GP_SLURM_DEADLINE) {
         if (j->seen == GP_SLURM_TIMEOUT)
@@ -445,11 +446,12 @@ static void poll_sacct(struct scoord *c)
         if (c->sj[i].queued && c->sj[i].seen == GP_SLURM_VANISHED)
             n++, len += strlen(c->sj[i].job_id) + 1;
     if (!n) return;
-    char *ids = malloc(len + 1), *p = ids;
+    char *ids = malloc(len + 1);
     if (!ids) return;
+    size_t o = 0;
     for (size_t i = 0; i < c->base.n; i++)
         if (c->sj[i].queued && c->sj[i].seen == GP_SLURM_VANISHED)
-            p += sprintf(p, "%s%s", p == ids ? "" : ",", c->sj[i].job_id);
+            o += (size_t)snprintf(ids + o, len + 1 - o, "%s%s", o ? "," : "", c->sj[i].job_id);
     char *argv[] = {"sacct", "-X", "--parsable2", "--noheader", "--format=JobID,State,ExitCode",
                     "-j",    ids,  NULL};
     char *out = NULL, *err = NULL;

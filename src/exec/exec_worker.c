@@ -198,7 +198,10 @@ int gp_exec_worker(const char *spec_path, const struct gp_plugins *reg, FILE *er
     const char *log_path = jstr(w.root, "log"), *exitp = jstr(w.root, "exit");
     int attempt = (int)json_integer_value(json_object_get(w.root, "attempt"));
     double timeout = json_number_value(json_object_get(w.root, "timeout"));
-    double grace = getenv("GRANPIPE_KILL_GRACE") ? atof(getenv("GRANPIPE_KILL_GRACE")) : 10.0;
+    const char *g = getenv("GRANPIPE_KILL_GRACE");
+    char *end = NULL;
+    double grace = g ? strtod(g, &end) : 10.0;
+    if (g && (end == g || !(grace >= 0))) grace = 10.0; /* unset or malformed: the default */
 
     struct sigaction sa = {0};
     sa.sa_handler = on_term;

@@ -80,7 +80,8 @@ void gp_canon_double(double x, char *out, size_t size)
         double back = strtod(t, NULL);
         if (back == x && signbit(back) == signbit(x)) break;
     }
-    if (!strpbrk(t, ".eEn")) strcat(t, ".0"); /* "n": inf/nan never reach here */
+    if (!strpbrk(t, ".eEn")) /* "n": inf/nan never reach here; %.17g leaves room for ".0" */
+        memcpy(t + strlen(t), ".0", 3);
     if (strlen(t) < sizeof m->text) {
         m->bits = bits;
         memcpy(m->text, t, strlen(t) + 1);

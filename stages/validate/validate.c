@@ -201,7 +201,15 @@ static int check_reference(struct validate_state *s, const struct vfit *fits, si
             return s->api->error(s->task, GP_EFORMAT, "reference '%s' line %d: too few columns",
                                  path, lineno);
         }
-        double Rd = atof(tok[col[0]]), Rr = atof(tok[col[1]]), ce = atof(tok[col[2]]);
+        char *e0, *e1, *e2;
+        double Rd = strtod(tok[col[0]], &e0), Rr = strtod(tok[col[1]], &e1),
+               ce = strtod(tok[col[2]], &e2);
+        if (e0 == tok[col[0]] || e1 == tok[col[1]] || e2 == tok[col[2]]) {
+            fclose(f);
+            return s->api->error(s->task, GP_EFORMAT,
+                                 "reference '%s' line %d: R_d, R_rho and c_eq must be numbers",
+                                 path, lineno);
+        }
         const struct vfit *fit = find_fit(fits, nf, Rd, Rr, s->cfg->match_tol);
         if (!fit || !isfinite(fit->c_eq)) continue;
         char subj[96];

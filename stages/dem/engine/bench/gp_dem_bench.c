@@ -53,6 +53,19 @@ static const char *arg(int argc, char **argv, const char *name, const char *def)
     return def;
 }
 
+/* The number given as option `name` (or def); a value that is not a number stops the bench. */
+static double num_arg(int argc, char **argv, const char *name, const char *def)
+{
+    const char *v = arg(argc, argv, name, def);
+    char *end;
+    double x = strtod(v, &end);
+    if (end == v || *end) {
+        fprintf(stderr, "gp_dem_bench: %s wants a number, not '%s'\n", name, v);
+        exit(2);
+    }
+    return x;
+}
+
 static int flag(int argc, char **argv, const char *name)
 {
     for (int k = 2; k < argc; k++)
@@ -117,10 +130,10 @@ static int sample_cb(struct gp_dem *sim, void *user)
 
 static int cmd_fill(int argc, char **argv)
 {
-    double R = atof(arg(argc, argv, "--R", "0.075"));
+    double R = num_arg(argc, argv, "--R", "0.075");
     long nl = atol(arg(argc, argv, "--nl", "2630")), ns = atol(arg(argc, argv, "--ns", "10000"));
     const char *out = arg(argc, argv, "--out", "packing.txt");
-    int threads = atoi(arg(argc, argv, "--threads", "2"));
+    int threads = (int)num_arg(argc, argv, "--threads", "2");
     struct gp_dem *sim = make_drum(R, 1, 1, threads);
     gp_dem_reserve(sim, (size_t)(nl + ns));
     /* insertion region of in.fill: cylinder R-1.7mm, y > 0.1 R, 1.6 mm < z < 13.4 mm */
@@ -179,13 +192,13 @@ static void print_thread_times(const struct gp_dem *sim)
 static int cmd_run(int argc, char **argv)
 {
     const char *path = arg(argc, argv, "--packing", NULL);
-    double R = atof(arg(argc, argv, "--R", "0.0375"));
-    int K = atoi(arg(argc, argv, "--replicate", "1"));
+    double R = num_arg(argc, argv, "--R", "0.0375");
+    int K = (int)num_arg(argc, argv, "--replicate", "1");
     long spinup = atol(arg(argc, argv, "--spinup", "24000"));
     long steps = atol(arg(argc, argv, "--steps", "20000"));
     long thevery = atol(arg(argc, argv, "--thevery", "2000"));
-    int spin_threads = atoi(arg(argc, argv, "--spin-threads", "1"));
-    double rpm = atof(arg(argc, argv, "--rpm", "10"));
+    int spin_threads = (int)num_arg(argc, argv, "--spin-threads", "1");
+    double rpm = num_arg(argc, argv, "--rpm", "10");
     const char *tlist = arg(argc, argv, "--threads", "1,2");
     const char *ck = arg(argc, argv, "--checkpoint", NULL);
     int euler = !flag(argc, argv, "--verlet");
@@ -270,7 +283,7 @@ static int cmd_run(int argc, char **argv)
     char tl[64];
     snprintf(tl, sizeof tl, "%s", tlist);
     for (char *tok = strtok(tl, ","); tok; tok = strtok(NULL, ",")) {
-        int T = atoi(tok), rc;
+        int T = (int)strtol(tok, NULL, 10), rc;
         struct gp_dem *s2 = gp_dem_checkpoint_read(ckpath, T, &rc);
         if (!s2) {
             fprintf(stderr, "checkpoint read: %s\n", gp_dem_strerror(rc));
@@ -315,7 +328,7 @@ static int cmd_run(int argc, char **argv)
  * up to 15 times in 10 s, only while both were busy). */
 static int cmd_stalls(int argc, char **argv)
 {
-    const double seconds = atof(arg(argc, argv, "--seconds", "5"));
+    const double seconds = num_arg(argc, argv, "--seconds", "5");
     const double t0 = now();
     double last = t0, lost = 0, worst = 0;
     int over1ms = 0, over10ms = 0;
@@ -336,7 +349,7 @@ static int cmd_stalls(int argc, char **argv)
 
 int main(int argc, char **argv)
 {
-    g_skin = atof(arg(argc, argv, "--skin", "0.001"));
+    g_skin = num_arg(argc, argv, "--skin", "0.001");
     if (argc >= 2 && strcmp(argv[1], "fill") == 0) return cmd_fill(argc, argv);
     if (argc >= 2 && strcmp(argv[1], "run") == 0) return cmd_run(argc, argv);
     if (argc >= 2 && strcmp(argv[1], "stalls") == 0) return cmd_stalls(argc, argv);
