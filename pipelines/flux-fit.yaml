@@ -2,6 +2,7 @@
 # several feed concentrations, pooled by fitflux into A, B and c_eq = 1 + A/B; the continuum
 # model driven by the fit at each c_bar; one report. Cost: see README.md (pipelines).
 name: flux-fit
+description: paper heaps at (R_d, R_rho) = (2, 4), five feeds -> flux fit (A, B, c_eq) -> continuum per feed -> report
 sweep:
   R_d: 2
   R_rho: 4

@@ -4,6 +4,7 @@
 # points R_d = 1.5 with R_rho = 2 and 4, and is the (R_d, R_rho) grid of
 # pipelines/phase-diagram.yaml, so the c_bar = 0.1 heaps are shared with it. Cost: see README.md.
 name: heap-sigma-map
+description: deposit sigma_hat of paper heaps over a 5 x 5 (R_d, R_rho) grid at c_bar 0.1 and 0.6 (Fig. 7)
 sweep:
   R_d: [1.0, 1.5, 2.0, 2.5, 3.0]
   R_rho: [1, 2, 3, 4, 5]

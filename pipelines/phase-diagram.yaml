@@ -2,6 +2,7 @@
 # (R_d, R_rho), at each point paper-size heaps at five feed concentrations, a flux fit per
 # point, then iso-c_eq contours and the minimum-segregation curve. The most expensive study.
 name: phase-diagram
+description: "c_eq over 1 <= R_d <= 3, 1 <= R_rho <= 5: paper heaps at five feeds per point -> fits -> contours"
 sweep:
   R_d: [1.0, 1.5, 2.0, 2.5, 3.0]
   R_rho: [1, 2, 3, 4, 5]

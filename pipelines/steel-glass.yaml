@@ -2,6 +2,7 @@
 # (small) beads, R_d = 2.04, R_rho = 3.14, 15 cm drum with flat frictional endwalls 1.2 cm apart
 # (mu = 0.5), 4.08 rpm, at c_bar = 0.13, 0.27, 0.40, 0.50; core concentration and profiles.
 name: steel-glass
+description: experiment-matching steel/glass tumbler (R_d 2.04, R_rho 3.14, endwalls) at four c_bar -> core and profiles
 sweep:
   c_bar: [0.13, 0.27, 0.40, 0.50]
 stages:

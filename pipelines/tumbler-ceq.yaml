@@ -5,6 +5,7 @@
 # c_core with it (tumbler_core) and checks the heap deposit directions (heap_sign); the middle
 # c_bar is the retest. No reference c_eq is written here: both sides are measured.
 name: tumbler-ceq
+description: paper tumblers on both sides of c_eq at (2, 3) and a retest, against the heap flux fit there
 sweep:
   R_d: 2
   R_rho: 3
