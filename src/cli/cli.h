@@ -76,6 +76,7 @@ int cmd_gc(int argc, char **argv);
 int cmd_store(int argc, char **argv);
 int cmd_design(int argc, char **argv);
 int cmd_export(int argc, char **argv);
+int cmd_path(int argc, char **argv);
 int cmd_report(int argc, char **argv);
 int cmd_worker(int argc, char **argv);
 

@@ -19,14 +19,21 @@ static hid_t h5_group(hid_t parent, const char *name)
     return g;
 }
 
-static int attr_str(hid_t obj, const char *name, const char *v)
+/* Strings are variable-length UTF-8, which h5py reads as str (fixed-length ones as bytes). */
+static hid_t str_type(void)
 {
     hid_t t = H5Tcopy(H5T_C_S1);
-    H5Tset_size(t, strlen(v) + 1);
-    H5Tset_strpad(t, H5T_STR_NULLTERM);
+    H5Tset_size(t, H5T_VARIABLE);
+    H5Tset_cset(t, H5T_CSET_UTF8);
+    return t;
+}
+
+static int attr_str(hid_t obj, const char *name, const char *v)
+{
+    hid_t t = str_type();
     hid_t s = H5Screate(H5S_SCALAR);
     hid_t a = H5Acreate2(obj, name, t, s, H5P_DEFAULT, H5P_DEFAULT);
-    int rc = a >= 0 && H5Awrite(a, t, v) >= 0 ? 0 : -1;
+    int rc = a >= 0 && H5Awrite(a, t, &v) >= 0 ? 0 : -1;
     if (a >= 0) H5Aclose(a);
     H5Sclose(s);
     H5Tclose(t);
@@ -35,23 +42,14 @@ static int attr_str(hid_t obj, const char *name, const char *v)
 
 static int attr_strs(hid_t obj, const char *name, const char *const *v, size_t n)
 {
-    size_t w = 1;
-    for (size_t i = 0; i < n; i++)
-        if (strlen(v[i]) + 1 > w) w = strlen(v[i]) + 1;
-    char *buf = calloc(n, w);
-    if (!buf) return -1;
-    for (size_t i = 0; i < n; i++) memcpy(buf + i * w, v[i], strlen(v[i]));
-    hid_t t = H5Tcopy(H5T_C_S1);
-    H5Tset_size(t, w);
-    H5Tset_strpad(t, H5T_STR_NULLTERM);
+    hid_t t = str_type();
     hsize_t d = n;
     hid_t s = H5Screate_simple(1, &d, NULL);
     hid_t a = H5Acreate2(obj, name, t, s, H5P_DEFAULT, H5P_DEFAULT);
-    int rc = a >= 0 && H5Awrite(a, t, buf) >= 0 ? 0 : -1;
+    int rc = a >= 0 && H5Awrite(a, t, v) >= 0 ? 0 : -1;
     if (a >= 0) H5Aclose(a);
     H5Sclose(s);
     H5Tclose(t);
-    free(buf);
     return rc;
 }
 

@@ -100,6 +100,7 @@ int gp_h5_get_attr_string(hid_t f, const char *obj, const char *name, char *buf,
             char *p = NULL;
             hid_t mt = H5Tcopy(H5T_C_S1);
             H5Tset_size(mt, H5T_VARIABLE);
+            H5Tset_cset(mt, H5Tget_cset(t)); /* HDF5 converts no ASCII <-> UTF-8 */
             if (H5Aread(a, mt, &p) >= 0 && p) {
                 strncpy(buf, p, size - 1);
                 buf[size - 1] = '\0';
@@ -113,6 +114,7 @@ int gp_h5_get_attr_string(hid_t f, const char *obj, const char *name, char *buf,
             hid_t mt = H5Tcopy(H5T_C_S1);
             H5Tset_size(mt, n + 1);
             H5Tset_strpad(mt, H5T_STR_NULLTERM);
+            H5Tset_cset(mt, H5Tget_cset(t));
             if (tmp && H5Aread(a, mt, tmp) >= 0) {
                 strncpy(buf, tmp, size - 1);
                 buf[size - 1] = '\0';
