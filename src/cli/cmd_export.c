@@ -149,9 +149,9 @@ int cmd_export(int argc, char **argv)
             return gp_cli_usage(stderr, argv[0], export_text), 2;
     }
     if (optind != argc - 1) return gp_cli_usage(stderr, argv[0], export_text), 2;
-    if (!xdmf && !h5out) return gp_cli_fail("say what to export: --h5 FILE and/or --xdmf");
     if (out && !xdmf)
         return gp_cli_fail("-o names the XDMF file: add --xdmf (--h5 takes its FILE)");
+    if (!xdmf && !h5out) return gp_cli_fail("say what to export: --h5 FILE and/or --xdmf");
     if (out && strcmp(out, "-") == 0)
         return gp_cli_fail("the XDMF file comes with its frame views: give -o FILE, not -o -");
     struct gp_store *s = gp_cli_store(dir, GP_STORE_READ_ONLY);

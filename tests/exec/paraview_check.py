@@ -2,14 +2,13 @@
 
     pvpython --force-offscreen-rendering paraview_check.py SIDECAR.xdmf TRAJECTORY.h5 ATTR,...
 
-With ParaView's "XDMF Reader" (XDMFReader, libXdmf 2), the reader the sidecar is written for:
-the timesteps are the H5MD times, every timestep has N points (N = the final particle count;
-rows whose id is -1 do not exist yet and sit at the origin), the point arrays are exactly
-ATTR,..., and position, velocity, id (frozen) of every frame and species and diameter equal the
-H5MD values (read with h5dump). The Xdmf3 readers (Xdmf3ReaderS, Xdmf3ReaderT) are tried too
-and reported: ParaView 5.11's do not read HyperSlab DataItems (0 points, "Skipping unrecognized
-array type [None]"); if one does read the points, it must pass the same checks. Exit 1 on a
-failure.
+With the reader OpenDataFile picks (ParaView's default: Xdmf3ReaderS in 5.11), and then with
+Xdmf3ReaderT and the legacy "XDMF Reader" (XDMFReader, libXdmf 2) chosen explicitly, each must
+give: the timesteps are the H5MD times, every timestep has N points (N = the final particle
+count; rows whose id is -1 do not exist yet and sit at the origin), the point arrays are exactly
+position,ATTR,..., and the points, position, velocity, id (frozen) of every frame and species
+and diameter equal the H5MD values (read with h5dump). Prints the point count and arrays of the
+first and the last frame. Exit 1 on a failure.
 """
 import os
 import sys
@@ -29,6 +28,12 @@ def fail(msg):
 
 
 def open_reader(name, xdmf):
+    if name == "OpenDataFile":
+        r = pvs.OpenDataFile(xdmf)
+        print("OpenDataFile chose %s" % r.GetXMLName())
+        if not r.GetXMLName().startswith("Xdmf3Reader"):
+            fail("OpenDataFile chose %s, not ParaView's default Xdmf3 reader" % r.GetXMLName())
+        return r
     if name == "XDMFReader":
         return pvs.XDMFReader(FileNames=[xdmf])
     return getattr(pvs, name)(FileName=[xdmf])
@@ -44,31 +49,28 @@ def frame(reader, t):
     return out
 
 
-def check(name, xdmf, ref, strict):
+def check(name, xdmf, ref):
     r = open_reader(name, xdmf)
     r.UpdatePipelineInformation()
     ts = list(r.TimestepValues) if r.TimestepValues is not None else []
     T, N = ref["T"], ref["N"]
     if len(ts) != T or max(abs(a - b) for a, b in zip(ts, ref["time"])) > 1e-9:
         fail("%s: timesteps %s, H5MD time %s" % (name, ts, ref["time"]))
-    first = frame(r, ts[0])
-    npts = first.GetNumberOfPoints() if first is not None else 0
-    arrays = sorted(dsa.WrapDataObject(first).PointData.keys()) if first is not None else []
-    print("%s: %d timesteps (%g .. %g), %d points, point arrays %s"
-          % (name, len(ts), ts[0], ts[-1], npts, ",".join(arrays)))
-    if npts == 0 and not strict:
-        print("%s: reads no points from the HyperSlab DataItems (known limitation of "
-              "ParaView's Xdmf3 readers; use the XDMF Reader)" % name)
-        return
-    if sorted(arrays) != sorted(ref["attrs"]):
-        fail("%s: point arrays %s, expected %s" % (name, arrays, ref["attrs"]))
+    for t in (ts[0], ts[-1]):
+        d = frame(r, t)
+        npts = d.GetNumberOfPoints() if d is not None else 0
+        arrays = sorted(dsa.WrapDataObject(d).PointData.keys()) if d is not None else []
+        print("%s: t = %g of %d timesteps: %d points, point arrays %s"
+              % (name, t, len(ts), npts, ",".join(arrays)))
+        if sorted(arrays) != sorted(ref["attrs"]):
+            fail("%s: point arrays %s, expected %s" % (name, arrays, ref["attrs"]))
     worst = {}
     for i, t in enumerate(ts):
         d = frame(r, t)
         if d.GetNumberOfPoints() != N:
             fail("%s: %d points at t = %g, expected %d" % (name, d.GetNumberOfPoints(), t, N))
         w = dsa.WrapDataObject(d)
-        got = {"position": np.asarray(w.Points, dtype=float).reshape(N, 3)}
+        got = {"points": np.asarray(w.Points, dtype=float).reshape(N, 3)}
         for a in ref["attrs"]:
             got[a] = np.asarray(w.PointData[a], dtype=float)
         for key, want in ref["values"].items():
@@ -95,17 +97,17 @@ def main():
     print("ParaView %s" % paraview.servermanager.vtkSMProxyManager.GetParaViewSourceVersion())
     dims = h5ls_datasets(h5)
     T, N = dims["/particles/all/position/value"][:2]
-    ref = {"T": T, "N": N, "attrs": attrs, "time": h5_values(h5, "/particles/all/position/time"),
-           "values": {}, "per_frame": {"position", "velocity", "id", "frozen"}}
+    ref = {"T": T, "N": N, "attrs": ["position"] + attrs, "time": h5_values(h5, "/particles/all/position/time"),
+           "values": {}, "per_frame": {"points", "position", "velocity", "id", "frozen"}}
     src = {"position": ("position/value", (T, N, 3)), "velocity": ("velocity/value", (T, N, 3)),
            "id": ("id/value", (T, N)), "frozen": ("frozen/value", (T, N)),
            "species": ("species", (N,)), "diameter": ("diameter", (N,))}
-    for key in ["position"] + attrs:
+    for key in ref["attrs"]:
         path, shape = src[key]
         ref["values"][key] = np.array(h5_values(h5, "/particles/all/" + path)).reshape(shape)
-    check("XDMFReader", xdmf, ref, strict=True)
-    for name in ("Xdmf3ReaderS", "Xdmf3ReaderT"):
-        check(name, xdmf, ref, strict=False)
+    ref["values"]["points"] = ref["values"]["position"]
+    for name in ("OpenDataFile", "Xdmf3ReaderT", "XDMFReader"):
+        check(name, xdmf, ref)
 
 
 if __name__ == "__main__":
