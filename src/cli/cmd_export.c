@@ -94,6 +94,16 @@ static int reference(char *out, size_t n, const char *xml_path, const char *targ
     return snprintf(out, n, "%s/%s", db, base) < (int)n ? 0 : -1;
 }
 
+/* Would the file `path` be written inside the store directory `store`? */
+static int in_store(const char *store, const char *path)
+{
+    char a[PATH_MAX + 32], d[PATH_MAX];
+    snprintf(a, sizeof a, "%s", path);
+    if (!realpath(dirname(a), d)) return 0;
+    size_t n = strlen(store);
+    return strncmp(d, store, n) == 0 && (d[n] == 0 || d[n] == '/');
+}
+
 /* Copy the file src to dst (created or truncated) and flush it to disk; 0 or -1 with errno. */
 static int copy_file(const char *src, const char *dst)
 {
@@ -158,7 +168,7 @@ int cmd_export(int argc, char **argv)
     if (!s) return 2;
     char key[65];
     int rc = 2;
-    char tmp_h5[PATH_MAX + 64] = "", tmp_xml[PATH_MAX + 64] = "", views_made[PATH_MAX + 64] = "";
+    char tmp_h5[PATH_MAX + 64] = "", tmp_xml[PATH_MAX + 64] = "", tmp_views[PATH_MAX + 64] = "";
     if (gp_cli_resolve_task(s, argv[optind], key) != 0) goto done;
     char sql[512];
     struct export_art a = {{0}, {0}, {0}, 0};
@@ -212,6 +222,13 @@ int cmd_export(int argc, char **argv)
             goto done;
         }
     }
+    const char *outs[3] = {h5out, xdmf ? xml : NULL, xdmf && !h5out ? views : NULL};
+    for (int i = 0; i < 3; i++)
+        if (outs[i] && in_store(gp_store_dir(s), outs[i])) {
+            gp_cli_fail("'%s' is inside the store %s: write exports outside it", outs[i],
+                        gp_store_dir(s));
+            goto done;
+        }
     if (h5out) {
         snprintf(tmp_h5, sizeof tmp_h5, "%s.tmp-%ld", h5out, (long)getpid());
         if (copy_file(src, tmp_h5) != 0) {
@@ -227,10 +244,10 @@ int cmd_export(int argc, char **argv)
             tmp_xml[0] = 0;
             goto done;
         }
-        if (!h5out) snprintf(views_made, sizeof views_made, "%s", views);
+        if (!h5out) snprintf(tmp_views, sizeof tmp_views, "%s.tmp-%ld", views, (long)getpid());
         struct gp_xdmf_job job = {.traj = h5out ? tmp_h5 : src,
                                   .traj_ref = src,
-                                  .views = h5out ? tmp_h5 : views,
+                                  .views = h5out ? tmp_h5 : tmp_views,
                                   .views_ref = ref};
         void *module = NULL;
         gp_xdmf_write_fn write_xdmf = load_writer(&module);
@@ -253,11 +270,16 @@ int cmd_export(int argc, char **argv)
         goto done;
     }
     tmp_h5[0] = 0;
+    if (tmp_views[0] && rename(tmp_views, views) != 0) {
+        gp_cli_fail("cannot rename the frame views to '%s': %s", views, strerror(errno));
+        goto done;
+    }
+    tmp_views[0] = 0;
     if (xdmf && rename(tmp_xml, xml) != 0) {
         gp_cli_fail("cannot rename the XDMF file to '%s': %s", xml, strerror(errno));
         goto done;
     }
-    tmp_xml[0] = views_made[0] = 0;
+    tmp_xml[0] = 0;
     if (h5out)
         printf("%s: a copy of port %s of %.12s%s\n", h5out, a.port, key,
                xdmf ? ", with the frame views of the XDMF file" : "");
@@ -271,7 +293,7 @@ int cmd_export(int argc, char **argv)
 done:
     if (tmp_h5[0]) remove(tmp_h5);
     if (tmp_xml[0]) remove(tmp_xml);
-    if (views_made[0]) remove(views_made);
+    if (tmp_views[0]) remove(tmp_views);
     gp_store_close(s);
     return rc;
 }

@@ -113,7 +113,13 @@ expect_fail "n.xdmf" "no task 'nosuch' in the store" nosuch --xdmf -o n.xdmf
 expect_fail "p.xdmf" "has no HDF5 artifact on port 'nosuch'" heap --xdmf --port nosuch -o p.xdmf
 expect_fail "c:d.xdmf c:d.views.h5" "contains ':', which XDMF cannot name" heap --xdmf -o c:d.xdmf
 expect_fail "" "would overwrite its HDF5 file" heap --h5 same.h5 --xdmf -o same.h5
-ok "errors: no h5 artifact, no format, -o without --xdmf, -o -, a non-H5MD port, unknown task and port, ':' and clashing names"
+expect_fail ".granpipe/x.h5" "is inside the store" heap --h5 .granpipe/x.h5
+expect_fail ".granpipe/objects/x.xdmf .granpipe/objects/x.views.h5" "is inside the store" heap --xdmf -o .granpipe/objects/x.xdmf
+ls .granpipe/objects/*/*.tmp-* >/dev/null 2>&1 && fail "a refused export left a file in the store"
+cp heap.xdmf keep.xdmf && cp heap.views.h5 keep.views.h5
+"$GP" export heap --xdmf --port deposit -o heap.xdmf 2>/dev/null && fail "export of the deposit succeeded"
+cmp -s heap.xdmf keep.xdmf && cmp -s heap.views.h5 keep.views.h5 || fail "a failed export changed an earlier heap.xdmf or heap.views.h5"
+ok "errors: no h5 artifact, no format, -o without --xdmf, -o -, a non-H5MD port, unknown task and port, ':', clashing names, outputs inside the store; a failed export keeps earlier files"
 
 # names XML or XDMF's "file:dataset" syntax cannot take verbatim
 "$GP" export heap --xdmf -o "a&b<c.xdmf" >/dev/null 2>err.txt || fail "export to 'a&b<c.xdmf': $(cat err.txt)"
