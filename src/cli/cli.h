@@ -53,9 +53,16 @@ struct gp_store *gp_cli_store(const char *dir, unsigned mode);
  * store without following a link; else prints the store's message and returns -1. */
 int gp_cli_object_ok(struct gp_store *s, const char *rel);
 
-/* Resolve a task argument: a full key, a unique key prefix (>= 4 hex digits) or a task label.
- * Writes the key to out (65 bytes). Prints a message and returns -1 when not found/ambiguous. */
+/* Resolve a task argument: a full key, a unique key prefix (>= 4 hex digits) or a label that
+ * names exactly one task (the `labels` view: other nodes' labels of a shared task too). Writes
+ * the key to out (65 bytes). Prints a message to stderr and returns -1 when nothing matches
+ * (listing the labels of a node of that name, or that start with it), when a prefix or a label
+ * is ambiguous (listing the tasks: key, status, time, stage) or on a store error. */
 int gp_cli_resolve_task(struct gp_store *s, const char *arg, char out[65]);
+
+/* `text` as an SQL string literal ('...' with every ' doubled), malloc'd; NULL when out of
+ * memory. For the SQL of gp_store_query_rows, which takes no bound parameters. */
+char *gp_cli_sql_quote(const char *text);
 
 /* Is stderr a terminal (and not disabled by GRANPIPE_NO_TTY)? */
 int gp_cli_tty(void);
