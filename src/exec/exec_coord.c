@@ -766,8 +766,25 @@ size_t gp_coord_run_finished(struct gp_coord *c, json_t *extra_counts)
     return not_run;
 }
 
+/* After Ctrl-C: which tasks were left unrun (the first few in plan order, then a count), and
+ * how to go on. */
+static void print_unrun(const struct gp_coord *c, size_t not_run)
+{
+    enum { SHOWN = 5 };
+    fprintf(c->opt->out, "granpipe: interrupted; %zu task%s left unrun:", not_run,
+            not_run == 1 ? "" : "s");
+    size_t k = 0;
+    for (size_t i = 0; i < c->n && k < SHOWN; i++)
+        if (c->jobs[i].state == GP_COORD_WAIT)
+            fprintf(c->opt->out, "%s %s", k++ ? "," : "", c->jobs[i].t->label);
+    if (not_run > k) fprintf(c->opt->out, " and %zu more", not_run - k);
+    fprintf(c->opt->out, "\nrun the same command again to resume (what finished is cached and "
+                         "is not run again)\n");
+}
+
 int gp_coord_exit_status(struct gp_coord *c, size_t not_run)
 {
+    if (not_run && gp_coord_stop) print_unrun(c, not_run);
     if (not_run && !gp_coord_stop && c->failure_seen && !c->opt->keep_going)
         fprintf(c->opt->out,
                 "granpipe: stopped after the first failure; %zu task%s did not run "
