@@ -393,23 +393,37 @@ struct gp_store_gc_opts {
     const char *const *keep_keys; /* tasks to keep, n_keep_keys of them (may be NULL) */
     size_t n_keep_keys;
     int keep_recent_runs;   /* keep every task of the N most recent runs (0: none) */
-    double keep_newer_than; /* keep tasks with an event at or after this unix time (0: none) */
+    double keep_newer_than; /* keep tasks with an event at or after this unix time, and every task
+                               of the runs started then or later, cache hits too (0: none) */
     int dry_run;            /* report only */
+    int keep_succeeded;     /* keep every task recorded as succeeded (then gc removes only
+                               objects no succeeded task refers to: orphans) */
 };
 struct gp_store_gc_report {
     size_t n_objects; /* objects removed (or that would be) */
     uint64_t bytes;   /* their total size */
     size_t n_tasks;   /* tasks that stop being cache hits */
 };
-/* Called for each object removed (or that would be, in a dry run). */
-typedef void (*gp_store_gc_fn)(void *ctx, const char *sha256, uint64_t size);
+/* One object removed (or that would be). The strings are valid during the callback only. */
+struct gp_store_gc_victim {
+    const char *sha256;
+    uint64_t size;
+    const char *label; /* of the newest task that records the object; NULL for an orphan */
+    const char *stage; /* its stage (NULL for an orphan) */
+    const char *port;  /* its output port (NULL for an orphan) */
+    size_t n_tasks;    /* tasks that record the object (a deduped object can have several) */
+};
+/* Called for each object removed (or that would be, in a dry run), in sha256 order. */
+typedef void (*gp_store_gc_fn)(void *ctx, const struct gp_store_gc_victim *v);
 
 /*
- * Remove every object that no kept task refers to (kept: keep_keys, tasks of the kept runs and
- * recent tasks; only reusable tasks' objects count as referenced), including orphan files that no
- * artifact refers to at all. One artifact_collected event per object is committed first (the
- * artifacts projection marks them collected, so their tasks are no longer cache hits), then the
- * files are unlinked: a crash in between leaves orphans that the next gc removes. WRITE only.
+ * Remove every object that no kept task refers to (kept: keep_keys, tasks of the kept runs,
+ * recent tasks, every succeeded task with keep_succeeded; only reusable tasks' objects count as
+ * referenced), including orphan files that no artifact refers to at all. One artifact_collected
+ * event per object is committed first (the artifacts projection marks them collected, so their
+ * tasks are no longer cache hits), then the files are unlinked: a crash in between leaves orphans
+ * that the next gc removes. The same options on the same WRITE handle give the same victims (a
+ * dry run first, then the removal, is how the CLI asks before removing). WRITE only.
  */
 enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *opts,
                            gp_store_gc_fn fn, void *ctx, struct gp_store_gc_report *report,

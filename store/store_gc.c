@@ -51,15 +51,24 @@ static enum gp_status keep_set(struct gp_store *s, const struct gp_store_gc_opts
         if (st != GP_OK) return st;
     }
     if (o->keep_newer_than > 0) {
+        /* used since then: an event of the task, or a run that planned or reused it (a cache
+         * hit changes nothing about the task, so its last_time can be older) */
         if ((st = prep(s,
                        "INSERT OR IGNORE INTO gc_keep SELECT task_key FROM p_tasks "
-                       "WHERE last_time >= ?1",
+                       "WHERE last_time >= ?1 UNION SELECT key FROM run_tasks WHERE run_id IN "
+                       "(SELECT run_id FROM p_runs WHERE started >= ?1)",
                        &q, err)) != GP_OK)
             return st;
         sqlite3_bind_double(q, 1, o->keep_newer_than);
         st = step_all(s, q, err);
         sqlite3_finalize(q);
+        if (st != GP_OK) return st;
     }
+    if (o->keep_succeeded)
+        st = gp_store_exec_(s,
+                            "INSERT OR IGNORE INTO gc_keep SELECT task_key FROM p_tasks WHERE "
+                            "status = 'succeeded'",
+                            err);
     return st;
 }
 
@@ -103,7 +112,25 @@ struct victim {
     char sha[65];
     uint64_t size;
     int on_disk;
+    char *label, *stage, *port; /* of the newest task that records it; NULL for an orphan */
+    size_t n_tasks;
 };
+
+static char *col_dup(sqlite3_stmt *q, int i)
+{
+    const char *t = (const char *)sqlite3_column_text(q, i);
+    return t ? strdup(t) : NULL;
+}
+
+static void victims_free(struct victim *v, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        free(v[i].label);
+        free(v[i].stage);
+        free(v[i].port);
+    }
+    free(v);
+}
 
 enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *opts,
                            gp_store_gc_fn fn, void *ctx, struct gp_store_gc_report *report,
@@ -138,10 +165,17 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
     size_t nv = 0, cap = 0;
     if (st == GP_OK)
         st = prep(s,
-                  "SELECT sha256, size, 1 FROM gc_files WHERE sha256 NOT IN gc_live UNION ALL "
-                  "SELECT sha256, max(size), 0 FROM p_artifacts WHERE collected = 0 AND sha256 "
-                  "NOT IN gc_live AND sha256 NOT IN (SELECT sha256 FROM gc_files) "
-                  "GROUP BY sha256 ORDER BY 1",
+                  "WITH v(sha256, size, on_disk) AS (SELECT sha256, size, 1 FROM gc_files "
+                  "WHERE sha256 NOT IN gc_live UNION ALL SELECT sha256, max(size), 0 FROM "
+                  "p_artifacts WHERE collected = 0 AND sha256 NOT IN gc_live AND sha256 NOT IN "
+                  "(SELECT sha256 FROM gc_files) GROUP BY sha256), "
+                  "w AS (SELECT v.*, (SELECT a.task_key FROM p_artifacts a JOIN p_tasks t ON "
+                  "t.task_key = a.task_key WHERE a.sha256 = v.sha256 ORDER BY t.last_seq DESC "
+                  "LIMIT 1) AS tk FROM v) "
+                  "SELECT w.sha256, w.size, w.on_disk, t.label, t.stage, (SELECT port FROM "
+                  "p_artifacts WHERE task_key = w.tk AND sha256 = w.sha256 LIMIT 1), (SELECT "
+                  "count(DISTINCT task_key) FROM p_artifacts WHERE sha256 = w.sha256) FROM w "
+                  "LEFT JOIN p_tasks t ON t.task_key = w.tk ORDER BY 1",
                   &q, err);
     int rc = SQLITE_DONE;
     while (st == GP_OK && (rc = sqlite3_step(q)) == SQLITE_ROW) {
@@ -159,6 +193,10 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
         memcpy(v[nv].sha, sha, 65);
         v[nv].size = (uint64_t)sqlite3_column_int64(q, 1);
         v[nv].on_disk = sqlite3_column_int(q, 2);
+        v[nv].label = col_dup(q, 3);
+        v[nv].stage = col_dup(q, 4);
+        v[nv].port = col_dup(q, 5);
+        v[nv].n_tasks = (size_t)sqlite3_column_int64(q, 6);
         nv++;
     }
     if (st == GP_OK && rc != SQLITE_DONE) st = gp_store_dbfail_(s, err, rc, "gc");
@@ -179,7 +217,11 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
             rep.n_objects++;
             rep.bytes += v[i].size;
         }
-        if (fn && v[i].on_disk) fn(ctx, v[i].sha, v[i].size);
+        if (fn && v[i].on_disk) {
+            struct gp_store_gc_victim gv = {v[i].sha,   v[i].size, v[i].label,
+                                            v[i].stage, v[i].port, v[i].n_tasks};
+            fn(ctx, &gv);
+        }
         if (opts->dry_run) continue;
         char payload[160];
         snprintf(payload, sizeof payload, "{\"sha256\":\"%s\",\"size\":%llu}", v[i].sha,
@@ -190,12 +232,12 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
     if (st != GP_OK || opts->dry_run) {
         struct gp_store_err e2;
         gp_store_rollback(s, &e2);
-        free(v);
+        victims_free(v, nv);
         if (st == GP_OK && report) *report = rep;
         return st;
     }
     if ((st = gp_store_commit(s, err)) != GP_OK) {
-        free(v);
+        victims_free(v, nv);
         return st;
     }
     /* the events are durable: now the files may go (a crash here leaves orphans for next time) */
@@ -208,7 +250,7 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
         if (unlinkat(s->objects_fd, xx, AT_REMOVEDIR) != 0) fsync(sfd); /* keep non-empty xx/ */
         close(sfd);
     }
-    free(v);
+    victims_free(v, nv);
     gp_store_exec_(s,
                    "DROP TABLE IF EXISTS temp.gc_keep; DROP TABLE IF EXISTS temp.gc_live; "
                    "DROP TABLE IF EXISTS temp.gc_files;",

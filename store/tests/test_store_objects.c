@@ -160,7 +160,7 @@ GP_TEST(gc_keeps_what_is_asked)
     struct gp_store_err err;
     struct gp_store_gc_report rep;
     const char *keep[] = {"k1"};
-    struct gp_store_gc_opts o = {keep, 1, 1, 0, 1}; /* keep k1 and the newest run; dry run */
+    struct gp_store_gc_opts o = {keep, 1, 1, 0, 1, 0}; /* keep k1 and the newest run; dry run */
     GP_ASSERT_EQ_INT(gp_store_gc(s, &o, NULL, NULL, &rep, &err), GP_OK);
     GP_ASSERT_EQ_INT(rep.n_objects, 1);
     GP_ASSERT_EQ_INT(rep.bytes, 4);
@@ -202,5 +202,66 @@ GP_TEST(gc_keeps_what_is_asked)
     free(dir);
 }
 
+struct seen {
+    size_t n;
+    char sha[4][65];
+    char label[4][64];
+    uint64_t size[4];
+};
+
+static void on_victim(void *ctx, const struct gp_store_gc_victim *v)
+{
+    struct seen *x = ctx;
+    if (x->n >= 4) return;
+    snprintf(x->sha[x->n], sizeof x->sha[0], "%s", v->sha256);
+    snprintf(x->label[x->n], sizeof x->label[0], "%s", v->label ? v->label : "(orphan)");
+    x->size[x->n++] = v->size;
+}
+
+/* keep_succeeded keeps every succeeded task whatever run made it: only an orphan goes, and the
+ * callback names the task behind each victim (the label) with its size. */
+GP_TEST(gc_keep_succeeded_removes_only_orphans)
+{
+    char *dir;
+    struct gp_store *s = fresh(&dir);
+    char h1[65], h2[65], h3[65];
+    GP_ASSERT_EQ_INT(st_put_text(s, "1.json", "[1]", h1), 0);
+    GP_ASSERT_EQ_INT(st_put_text(s, "2.json", "[22]", h2), 0);
+    GP_ASSERT_EQ_INT(st_put_text(s, "3.json", "[333]", h3), 0); /* no task records it */
+    st_append(s, "old", "run_started", NULL, "{}");
+    succeed(s, "old", "k1", h1, 3);
+    st_append(s, "new", "run_started", NULL, "{}");
+    succeed(s, "new", "k2", h2, 4);
+    struct gp_store_err err;
+    struct gp_store_gc_report rep;
+    struct seen seen = {0};
+    struct gp_store_gc_opts o = {.keep_succeeded = 1, .dry_run = 1};
+    GP_ASSERT_EQ_INT(gp_store_gc(s, &o, on_victim, &seen, &rep, &err), GP_OK);
+    GP_ASSERT_EQ_INT(rep.n_objects, 1);
+    GP_ASSERT_EQ_INT(seen.n, 1);
+    GP_ASSERT_STREQ(seen.sha[0], h3);
+    GP_ASSERT_STREQ(seen.label[0], "(orphan)");
+    /* the newest run only (what gc kept by default before): k1's object is a victim, named */
+    memset(&seen, 0, sizeof seen);
+    struct gp_store_gc_opts recent = {.keep_recent_runs = 1, .dry_run = 1};
+    GP_ASSERT_EQ_INT(gp_store_gc(s, &recent, on_victim, &seen, &rep, &err), GP_OK);
+    GP_ASSERT_EQ_INT(rep.n_objects, 2);
+    int found = 0;
+    for (size_t i = 0; i < seen.n; i++)
+        if (!strcmp(seen.sha[i], h1)) {
+            found = 1;
+            GP_ASSERT_STREQ(seen.label[i], "k1");
+            GP_ASSERT_EQ_INT(seen.size[i], 3);
+        }
+    GP_ASSERT(found);
+    o.dry_run = 0;
+    GP_ASSERT_EQ_INT(gp_store_gc(s, &o, NULL, NULL, &rep, &err), GP_OK);
+    GP_ASSERT_EQ_INT(gp_store_object_check(s, h1, 3, 0, &err), GP_OK);
+    GP_ASSERT_EQ_INT(gp_store_object_check(s, h2, 4, 0, &err), GP_OK);
+    gp_store_close(s);
+    st_rmrf(dir);
+    free(dir);
+}
+
 GP_TEST_MAIN(put_hashes_dedups_and_checks, verify_finds_corrupt_truncated_and_missing,
-             gc_keeps_what_is_asked)
+             gc_keeps_what_is_asked, gc_keep_succeeded_removes_only_orphans)
