@@ -12,7 +12,7 @@ const struct gp_cli_command gp_cli_commands[] = {
     {"log", cmd_log, "[-f] [-n N] [--kind KIND]", "the event stream of the store"},
     {"show", cmd_show, "TASK", "one task: parameters, inputs, artifacts, metrics, why it ran"},
     {"lineage", cmd_lineage, "TASK [--dot]", "what a task came from (Graphviz with --dot)"},
-    {"results", cmd_results, "FILE [--csv|--json] [--columns LIST]",
+    {"results", cmd_results, "FILE [--set K=V]... [--csv|--json] [--units] [--columns LIST]",
      "one row per sweep point: sweep variables and every metric"},
     {"query", cmd_query, "SQL [--csv|--json]", "read-only SQL over the documented views"},
     {"stages", cmd_stages, "", "the stages found on the search path"},
