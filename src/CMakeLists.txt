@@ -13,7 +13,7 @@ target_link_libraries(gp_exec PUBLIC gp_pipeline gp_plugins gp_store gp_stage_ap
                       PkgConfig::JANSSON GSL::gsl PRIVATE gp_warnings m)
 
 add_executable(granpipe
-  cli/cli_main.c cli/cli_common.c cli/cmd_run.c cli/cmd_query.c cli/cmd_show.c
+  cli/cli_main.c cli/cli_common.c cli/cmd_run.c cli/cmd_dag.c cli/cmd_query.c cli/cmd_show.c
   cli/cmd_results.c cli/cmd_stages.c cli/cmd_store.c cli/cmd_design.c cli/cmd_worker.c
   cli/cmd_export.c cli/cmd_report.c cli/cli_tune.c)
 target_link_libraries(granpipe PRIVATE gp_exec gp_contours gp_warnings)

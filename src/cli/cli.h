@@ -70,6 +70,7 @@ int gp_cli_tty(void);
 /* The commands. */
 int cmd_run(int argc, char **argv);
 int cmd_plan(int argc, char **argv);
+int cmd_dag(int argc, char **argv);
 int cmd_status(int argc, char **argv);
 int cmd_log(int argc, char **argv);
 int cmd_show(int argc, char **argv);

@@ -8,6 +8,8 @@ const struct gp_cli_command gp_cli_commands[] = {
     {"run", cmd_run, "FILE [-j N] [--set K=V]... [--keep-going] [--wait] [--executor local|slurm]",
      "run or resume a pipeline; only what is not cached runs"},
     {"plan", cmd_plan, "FILE [--set K=V]...", "what would run, what is cached, and why"},
+    {"dag", cmd_dag, "FILE [--set K=V]... [--dot] [--tasks]",
+     "the planned DAG: nodes, task counts, sweep fan-out, what is cached (Graphviz with --dot)"},
     {"status", cmd_status, "", "recent runs and the tasks running, failed or interrupted"},
     {"log", cmd_log, "[-f] [-n N] [--kind KIND]", "the event stream of the store"},
     {"show", cmd_show, "TASK", "one task: parameters, inputs, artifacts, metrics, why it ran"},

@@ -3,6 +3,8 @@
 #include "gp_exec.h"
 
 #include <getopt.h>
+#include <jansson.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -42,7 +44,11 @@ static const char run_options[] =
 static const char plan_options[] =
     "options:\n"
     "  --set K=V         as for 'granpipe run'\n"
-    "  -v, --verbose     list every task, not only those that would run\n";
+    "  -v, --verbose     list every task, not only those that would run\n"
+    "Ends with the tasks per stage (to run, cached) and an estimate of what the tasks that\n"
+    "run will take: each from the stored wall time of the succeeded task of the same stage\n"
+    "nearest in parameters ('no estimate' when the stage never ran in this store); the time\n"
+    "on N cores (all of this machine's) is task time x threads / N, at least the longest.\n";
 
 /* Parse the options shared by run and plan; returns -1 after printing help (rc in *rc). */
 static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *rc)
@@ -257,6 +263,196 @@ static void print_shared_labels(const struct gp_plan_task *t)
     printf("%s (equal parameters: one task, run once)\n", t->n_labels > 6 ? ", ..." : "");
 }
 
+/* A stored succeeded task of a stage, with its wall time and parameters (the params view). */
+struct est_cand {
+    char key[65];
+    double wall_s;
+    json_t *params; /* {name: value} */
+};
+
+struct est_stage {
+    const char *stage;
+    size_t tasks, to_run, estimated, n_cands;
+    double wall_s, core_s; /* estimated task wall time and core time of what runs */
+    struct est_cand *cands;
+    int loaded;
+};
+
+static int cand_row(void *ctx, const struct gp_store_row *row)
+{
+    struct est_stage *e = ctx;
+    if (row->n < 4 || !row->text[0] || !row->text[2]) return 0;
+    struct est_cand *c = e->n_cands ? &e->cands[e->n_cands - 1] : NULL;
+    if (!c || strcmp(c->key, row->text[0])) {
+        struct est_cand *v = realloc(e->cands, (e->n_cands + 1) * sizeof *v);
+        if (!v) return 1;
+        e->cands = v;
+        c = &e->cands[e->n_cands++];
+        snprintf(c->key, sizeof c->key, "%s", row->text[0]);
+        c->wall_s = row->rval[1];
+        c->params = json_object();
+    }
+    json_t *val = row->type[3] == GP_STORE_INT    ? json_integer(row->ival[3])
+                  : row->type[3] == GP_STORE_REAL ? json_real(row->rval[3])
+                  : row->text[3]                  ? json_string(row->text[3])
+                                                  : json_null();
+    json_object_set_new(c->params, row->text[2], val);
+    return 0;
+}
+
+/* The most recent 200 succeeded tasks of e->stage that recorded a wall time. */
+static int load_cands(struct gp_store *s, struct est_stage *e)
+{
+    e->loaded = 1;
+    char *q = gp_cli_sql_quote(e->stage);
+    if (!q) return -1;
+    char sql[1024];
+    snprintf(sql, sizeof sql,
+             "WITH c AS (SELECT key, wall_s, last_seq FROM tasks WHERE stage = %s AND status = "
+             "'succeeded' AND wall_s > 0 ORDER BY last_seq DESC LIMIT 200) SELECT c.key, "
+             "c.wall_s, p.name, p.value FROM c JOIN params p ON p.key = c.key ORDER BY "
+             "c.last_seq DESC, c.key",
+             q);
+    free(q);
+    struct gp_store_err err = {{0}};
+    return gp_store_query_rows(s, sql, NULL, cand_row, e, &err) == GP_OK ? 0 : -1;
+}
+
+/* How far apart two parameter values are: relative difference of numbers (0..2), 0 or 1 for
+ * anything else. */
+static double param_distance(const json_t *a, const json_t *b)
+{
+    if (!a || !b) return 1.0;
+    if (json_is_number(a) && json_is_number(b)) {
+        double x = json_number_value(a), y = json_number_value(b);
+        double m = fabs(x) > fabs(y) ? fabs(x) : fabs(y);
+        return m > 0 ? fabs(x - y) / m : 0.0;
+    }
+    if (json_is_boolean(a) && json_is_boolean(b)) return json_equal(a, b) ? 0.0 : 1.0;
+    const char *sa = json_is_string(a) ? json_string_value(a) : NULL;
+    char *da = sa ? NULL : json_dumps(a, JSON_COMPACT | JSON_ENCODE_ANY);
+    const char *sb = json_is_string(b) ? json_string_value(b) : NULL;
+    char *db = sb ? NULL : json_dumps(b, JSON_COMPACT | JSON_ENCODE_ANY);
+    double d = strcmp(sa ? sa : da ? da : "", sb ? sb : db ? db : "") ? 1.0 : 0.0;
+    free(da);
+    free(db);
+    return d;
+}
+
+/* The wall time of the stored task of the same stage nearest in parameters (summed distance
+ * over the task's parameters; ties: the most recent), or -1 when there is none. */
+static double nearest_wall(const struct est_stage *e, const struct gp_plan_task *t)
+{
+    json_t *params = json_loads(t->params_json, 0, NULL);
+    double best = -1, best_d = HUGE_VAL;
+    for (size_t i = 0; params && i < e->n_cands; i++) {
+        double d = 0;
+        const char *name;
+        json_t *spec;
+        json_object_foreach(params, name, spec)
+        {
+            json_t *mine = json_object_get(spec, "value");
+            const json_t *theirs = json_object_get(e->cands[i].params, name);
+            /* the params view gives bools as integers */
+            if (json_is_boolean(mine) && json_is_integer(theirs))
+                d += (json_is_true(mine) ? 1 : 0) != json_integer_value(theirs);
+            else
+                d += param_distance(mine, theirs);
+        }
+        if (d < best_d) best_d = d, best = e->cands[i].wall_s;
+    }
+    json_decref(params);
+    return best;
+}
+
+static void human_duration(double s, char *buf, size_t size)
+{
+    if (s < 60)
+        snprintf(buf, size, "%.1f s", s);
+    else if (s < 3600)
+        snprintf(buf, size, "%.1f min", s / 60);
+    else if (s < 86400 * 2)
+        snprintf(buf, size, "%.1f h", s / 3600);
+    else
+        snprintf(buf, size, "%.1f d", s / 86400);
+}
+
+/* The end of `plan`: tasks per stage (to run, cached) and what the tasks that run will take,
+ * from the stored wall time of the nearest task of the same stage. */
+static void print_stage_counts(const struct gp_plan *plan, struct gp_store *store,
+                               const enum gp_exec_reason *why, int cores)
+{
+    size_t n = gp_plan_task_count(plan), ns = 0;
+    struct est_stage *st = calloc(n + 1, sizeof *st);
+    if (!st) return;
+    for (size_t i = 0; i < n; i++) {
+        const struct gp_plan_task *t = gp_plan_task(plan, i);
+        size_t k = 0;
+        while (k < ns && strcmp(st[k].stage, t->desc->name)) k++;
+        if (k == ns) st[ns++].stage = t->desc->name;
+        struct est_stage *e = &st[k];
+        e->tasks++;
+        if (why[i] == GP_EXEC_CACHED) continue;
+        e->to_run++;
+        if (!store) continue;
+        if (!e->loaded && load_cands(store, e) != 0) e->n_cands = 0;
+        double w = nearest_wall(e, t);
+        if (w < 0) continue;
+        e->estimated++;
+        e->wall_s += w;
+        e->core_s += w * (t->threads > 0 ? t->threads : 1);
+    }
+    double total = 0, core = 0, longest = 0;
+    size_t unknown = 0, to_run = 0;
+    printf("\nper stage:  %-20s %6s %6s %6s  %s\n", "stage", "tasks", "run", "cached",
+           "estimated task time of what runs");
+    for (size_t k = 0; k < ns; k++) {
+        const struct est_stage *e = &st[k];
+        char d[32] = "";
+        if (e->to_run == 0)
+            snprintf(d, sizeof d, "-");
+        else if (e->estimated == 0)
+            snprintf(d, sizeof d, "no estimate");
+        else
+            human_duration(e->wall_s, d, sizeof d);
+        printf("            %-20s %6zu %6zu %6zu  %s", e->stage, e->tasks, e->to_run,
+               e->tasks - e->to_run, d);
+        if (e->estimated && e->estimated < e->to_run)
+            printf(" (%zu of %zu tasks; no similar stored task for the others)", e->estimated,
+                   e->to_run);
+        else if (e->estimated)
+            printf(" (nearest stored task of the stage)");
+        printf("\n");
+        total += e->wall_s;
+        core += e->core_s;
+        unknown += e->to_run - e->estimated;
+        to_run += e->to_run;
+        if (e->estimated && e->wall_s / (double)e->estimated > longest)
+            longest = e->wall_s / (double)e->estimated;
+    }
+    if (to_run == 0) {
+        printf("estimated cost: nothing to run\n");
+    } else if (to_run == unknown) {
+        printf("estimated cost: no estimate (no similar task of %s stage%s has run in this "
+               "store yet)\n",
+               ns == 1 ? "this" : "these", ns == 1 ? "" : "s");
+    } else {
+        char a[32], b[32];
+        human_duration(total, a, sizeof a);
+        double span = core / (cores > 0 ? cores : 1);
+        human_duration(span > longest ? span : longest, b, sizeof b);
+        printf("estimated cost: %s of task time, about %s on %d core%s", a, b, cores,
+               cores == 1 ? "" : "s");
+        if (unknown) printf(", plus %zu task%s with no estimate", unknown, unknown == 1 ? "" : "s");
+        printf("\n");
+    }
+    for (size_t k = 0; k < ns; k++) {
+        for (size_t i = 0; i < st[k].n_cands; i++) json_decref(st[k].cands[i].params);
+        free(st[k].cands);
+    }
+    free(st);
+}
+
 int cmd_plan(int argc, char **argv)
 {
     struct run_args a = {0};
@@ -302,6 +498,7 @@ int cmd_plan(int argc, char **argv)
     }
     printf("%zu to run, %zu cached%s\n", n - n_cached, n_cached,
            have_store ? "" : " (no store yet: everything runs)");
+    print_stage_counts(plan, have_store ? store : NULL, why, a.cores);
     rc = 0;
 out_store:
     free(why);

@@ -5,7 +5,7 @@
 # store), and the XDMF export of a tiny heap and tumbler run with the DEM stages, and the planning
 # of every shipped pipeline.
 set(GP_EXEC_TESTS segfault timeout keep_going garbage fan_in list_inputs identical_tasks lock sigint
-  kill9 cli design export interrupted_runs damage pipelines links labels gc results)
+  kill9 cli design export interrupted_runs damage pipelines links labels gc results dag)
 foreach(t ${GP_EXEC_TESTS})
   add_test(NAME exec_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.sh)
   set_tests_properties(exec_${t} PROPERTIES LABELS exec TIMEOUT 300

@@ -1,6 +1,6 @@
 # The command line: --help everywhere, golden outputs, exit statuses, messages that say what to do.
 . "$GP_TEST_SRC/lib.sh"
-for cmd in run plan status log show lineage results query stages describe verify gc store; do
+for cmd in run plan dag status log show lineage results query stages describe verify gc store; do
   "$GP" "$cmd" --help >h.txt 2>&1 || fail "granpipe $cmd --help exited non-zero"
   grep -q "^usage: granpipe $cmd" h.txt || fail "granpipe $cmd --help: $(head -2 h.txt)"
 done
