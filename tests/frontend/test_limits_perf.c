@@ -17,10 +17,12 @@
 
 static struct gp_plugins *reg;
 
+/* CPU seconds of this process: the bounds are about the work done, which other load on the
+ * machine does not change. */
 static double now(void)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
