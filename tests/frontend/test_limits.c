@@ -101,6 +101,7 @@ GP_TEST(depth_limit_while_reading)
     gp_diags_destroy(d);
 }
 
+#ifndef GP_ASAN /* only the address-space test uses it, and it does not run under ASan */
 static long vm_bytes(void)
 {
     FILE *f = fopen("/proc/self/statm", "r");
@@ -111,6 +112,7 @@ static long vm_bytes(void)
     }
     return pages * sysconf(_SC_PAGESIZE);
 }
+#endif
 
 /* A 2M-value sweep list read with 64 MB of address space to spare: the loader runs out of
  * memory and must say so (not "YAML syntax error: malformed input", not no error at all). */
