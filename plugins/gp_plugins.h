@@ -183,6 +183,14 @@ int gp_plugins_params_resolve(const struct gp_stage_desc *desc, const char *pres
 json_t *gp_plugins_params_preimage(const struct gp_stage_desc *desc, const json_t *params,
                                    const char *workspace);
 
+/*
+ * One parameter's value as gp_plugins_params_resolve normalises it (type, range, choices), for
+ * the planner's per-point values. Not for PATH parameters (NULL: their resolution needs the
+ * paths). Returns a new reference, or NULL when the value is refused (resolve reports why).
+ * Thread-safe.
+ */
+json_t *gp_plugins_param_normalise(const struct gp_param_spec *spec, const json_t *value);
+
 /* A filled config struct and the memory its strings and lists point into. */
 struct gp_plugins_cfg;
 
@@ -208,6 +216,15 @@ int gp_plugins_cfg_from_json(const struct gp_stage_desc *desc, const char *param
 const void *gp_plugins_cfg_data(const struct gp_plugins_cfg *cfg);
 size_t gp_plugins_cfg_size(const struct gp_plugins_cfg *cfg);
 void gp_plugins_cfg_destroy(struct gp_plugins_cfg *cfg); /* NULL is a no-op */
+
+/*
+ * Set one scalar parameter of a filled config to a normalised value (as gp_plugins_cfg_fill
+ * writes it): DOUBLE, INT, BOOL, and STRING/ENUM (the config then borrows value's string, which
+ * must outlive the config's use). Returns GP_OK, or GP_EINVAL for another type, a value of the
+ * wrong kind, or a field outside cfg_size. Not thread-safe for one cfg.
+ */
+int gp_plugins_cfg_set(struct gp_plugins_cfg *cfg, const struct gp_param_spec *spec,
+                       const json_t *value);
 
 /* Run desc->check on a filled config: GP_OK (also when there is no check), or its status with
  * its message in msg. */

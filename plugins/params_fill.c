@@ -147,6 +147,44 @@ bad:
     return GP_EINVAL;
 }
 
+int gp_plugins_cfg_set(struct gp_plugins_cfg *cfg, const struct gp_param_spec *spec,
+                       const json_t *v)
+{
+    if (spec->offset + gp__field_size(spec->type) > cfg->size) return GP_EINVAL;
+    char *at = (char *)cfg->data + spec->offset;
+    switch (spec->type) {
+    case GP_PARAM_DOUBLE: {
+        if (!json_is_number(v)) return GP_EINVAL;
+        double x = json_number_value(v);
+        memcpy(at, &x, sizeof x);
+        return GP_OK;
+    }
+    case GP_PARAM_INT: {
+        if (!json_is_integer(v)) return GP_EINVAL;
+        int64_t x = (int64_t)json_integer_value(v);
+        memcpy(at, &x, sizeof x);
+        return GP_OK;
+    }
+    case GP_PARAM_BOOL: {
+        if (!json_is_boolean(v)) return GP_EINVAL;
+        int x = json_is_true(v);
+        memcpy(at, &x, sizeof x);
+        return GP_OK;
+    }
+    case GP_PARAM_STRING:
+    case GP_PARAM_ENUM: {
+        if (!json_is_string(v)) return GP_EINVAL;
+        if (spec->type == GP_PARAM_ENUM && !gp__choice_ok(spec->choices, json_string_value(v)))
+            return GP_EINVAL;
+        const char *s = json_string_value(v);
+        memcpy(at, &s, sizeof s);
+        return GP_OK;
+    }
+    default:
+        return GP_EINVAL;
+    }
+}
+
 int gp_plugins_cfg_check(const struct gp_stage_desc *desc, const struct gp_plugins_cfg *cfg,
                          char *msg, size_t msg_size)
 {

@@ -273,6 +273,13 @@ json_t *gp__param_normalise(const struct gp_param_spec *spec, const json_t *v, c
 
 /* ------------------------------------------------------------------------------------------ */
 
+json_t *gp_plugins_param_normalise(const struct gp_param_spec *spec, const json_t *value)
+{
+    char msg[512], hint[256];
+    if (spec->type == GP_PARAM_PATH) return NULL;
+    return gp__param_normalise(spec, value, msg, sizeof msg, hint, sizeof hint);
+}
+
 /* Lexically normalise an absolute path: collapse '//', '.', '..'. In place. */
 static void normalise_path(char *p)
 {

@@ -13,8 +13,10 @@
 
 /* ------------------------------------------------------------------ arena */
 struct gp__arena {
-    void **blocks;
+    void **blocks; /* chunks and large allocations, freed on release */
     size_t n, cap;
+    char *cur;   /* the free rest of the current chunk */
+    size_t left; /* its size */
 };
 void *gp__alloc(struct gp__arena *a, size_t size); /* zeroed; NULL when out of memory */
 char *gp__strdup(struct gp__arena *a, const char *s);
@@ -181,9 +183,13 @@ size_t gp__node_index(const struct gp__spec *s, const char *name);
 json_t *gp__subst(struct gp__spec *s, const struct gp__ynode *v, const long *idx, int *src,
                   int *line, int *col);
 
-/* Task key of a pre-image object: canonical JSON + SHA-256. Returns the canonical text (malloc'd)
- * and fills key. */
-char *gp__key(const json_t *preimage, char key[65]);
+/* The task key: SHA-256 hex of the canonical pre-image text. A hasher is one reusable digest
+ * context (single-owner; NULL from gp__hasher_new when out of memory, and gp__hasher_hex then
+ * digests one-shot). gp__hasher_hex returns 0, or -1 with key "" when libcrypto failed. */
+struct gp__hasher;
+struct gp__hasher *gp__hasher_new(void);
+void gp__hasher_free(struct gp__hasher *h); /* NULL is a no-op */
+int gp__hasher_hex(struct gp__hasher *h, const char *text, size_t len, char key[65]);
 
 #endif
 
@@ -199,8 +205,10 @@ struct gp_plan {
     const char *path, *workspace, *name;
     struct gp_plan_task *tasks;
     size_t n_tasks, cap_tasks;
-    size_t *key_index;               /* open addressing on the key: task index + 1, 0 empty */
-    size_t key_cap;                  /* a power of two, at least twice n_tasks */
+    uint64_t *key_index; /* open addressing on the low 32 bits of the key's first 16 hex digits:
+                            a slot holds them (high half) and task index + 1 (low half; 0:
+                            empty), so a probe reads a task's key only when they agree */
+    size_t key_cap;      /* a power of two, at least twice n_tasks */
     struct gp__shared_label *shared; /* points that name a task an earlier point made */
     size_t n_shared, cap_shared;
     struct gp_plan_node *nodes; /* topological order */
@@ -209,10 +217,8 @@ struct gp_plan {
     size_t max_tasks;
 };
 
-/* The slot of `key` (64 lowercase hex digits) in the plan's key index: the slot holding it, or
- * the empty one where it would go. Slots hold task index + 1; 0 is empty. The index must have
- * room (key_cap > 0). */
-size_t *gp__plan_key_slot(const struct gp_plan *p, const char *key);
+/* The index of the task with `key` (64 lowercase hex digits), or (size_t)-1. */
+size_t gp__plan_key_find(const struct gp_plan *p, const char *key);
 
 /* Expand every node into tasks, resolve their parameters, key them. Errors go to diags. */
 void gp__plan_expand(struct gp_plan *p);

@@ -188,9 +188,9 @@ const struct gp_plan_task *gp_plan_task(const struct gp_plan *p, size_t i)
 const struct gp_plan_task *gp_plan_find_task(const struct gp_plan *p, const char *key)
 {
     size_t len = strspn(key, "0123456789abcdef");
-    if (len != 64 || key[len] || !p->key_cap) return NULL;
-    size_t slot = *gp__plan_key_slot(p, key);
-    return slot ? &p->tasks[slot - 1] : NULL;
+    if (len != 64 || key[len]) return NULL;
+    size_t i = gp__plan_key_find(p, key);
+    return i != (size_t)-1 ? &p->tasks[i] : NULL;
 }
 
 size_t gp_plan_node_count(const struct gp_plan *p)

@@ -116,15 +116,23 @@ static const char *make_label(struct gp_plan *p, const struct gp__node *n, const
             cap += strlen(s->vars[v].name) + strlen(s->vars[v].values[idx[v]].text) + 2;
     char *l = gp__alloc(&p->arena, cap);
     if (!l) return n->name;
-    o = (size_t)snprintf(l, cap, "%s", n->name);
+    o = strlen(n->name);
+    memcpy(l, n->name, o);
     int first = 1;
     for (size_t v = 0; v < s->n_vars; v++) {
         if (idx[v] < 0) continue;
-        o += (size_t)snprintf(l + o, cap - o, "%c%s=%s", first ? '[' : ',', s->vars[v].name,
-                              s->vars[v].values[idx[v]].text);
+        const char *name = s->vars[v].name, *text = s->vars[v].values[idx[v]].text;
+        size_t nl = strlen(name), tl = strlen(text);
+        l[o++] = first ? '[' : ',';
+        memcpy(l + o, name, nl);
+        o += nl;
+        l[o++] = '=';
+        memcpy(l + o, text, tl);
+        o += tl;
         first = 0;
     }
-    if (!first) snprintf(l + o, cap - o, "]");
+    if (!first) l[o++] = ']';
+    l[o] = 0;
     return l;
 }
 
@@ -141,9 +149,16 @@ static int resource_threads(const struct gp__node *n, const json_t *params)
     return 1;
 }
 
-/* The resolved, checked parameters of node n at point idx (a new reference), or NULL when they
- * were refused (reported). */
-static json_t *resolve_params(struct gp_plan *p, struct gp__node *n, const long *idx)
+static void sink_quiet(void *vctx, struct gp_plugins_loc loc, const char *msg, const char *hint)
+{
+    (void)vctx, (void)loc, (void)msg, (void)hint;
+}
+
+/* The resolved parameters of node n at point idx (a new reference), or NULL when they were
+ * refused. With cfg_out (a node template), nothing is reported, check() is not called and the
+ * filled config is kept in *cfg_out; else every problem is reported and check() must accept. */
+static json_t *resolve_params(struct gp_plan *p, struct gp__node *n, const long *idx,
+                              struct gp_plugins_cfg **cfg_out)
 {
     struct gp__spec *s = &p->spec;
     const struct gp_stage_desc *d = n->desc;
@@ -175,7 +190,7 @@ static json_t *resolve_params(struct gp_plan *p, struct gp__node *n, const long 
         nv++;
     }
     struct sink_ctx sc = {s};
-    struct gp_plugins_sink sink = {sink_report, &sc};
+    struct gp_plugins_sink sink = {cfg_out ? sink_quiet : sink_report, &sc};
     struct gp_plugins_paths paths = {p->workspace, p->workspace};
     json_t *params = NULL;
     int st =
@@ -189,9 +204,13 @@ static json_t *resolve_params(struct gp_plan *p, struct gp__node *n, const long 
     struct gp_plugins_cfg *cfg = NULL;
     st = gp_plugins_cfg_fill(d, params, &cfg, err, sizeof err);
     if (st != GP_OK) {
-        gp__err(s, n->src, n->line, n->col, NULL, "node '%s': %s", n->name, err);
+        if (!cfg_out) gp__err(s, n->src, n->line, n->col, NULL, "node '%s': %s", n->name, err);
         json_decref(params);
         return NULL;
+    }
+    if (cfg_out) {
+        *cfg_out = cfg;
+        return params;
     }
     /* filled and checked here, then dropped: the executors fill it again from params_json for
      * the tasks that run, so a large, mostly cached sweep keeps no config structs */
@@ -207,13 +226,310 @@ static json_t *resolve_params(struct gp_plan *p, struct gp__node *n, const long 
     return params;
 }
 
+/* ------------------------------------------------------------------ canonical text */
+/* A growing text buffer; oom is set (and the text dropped) when memory runs out. */
+struct sbuf {
+    char *p;
+    size_t n, cap;
+    int oom;
+};
+
+static void sb_put(struct sbuf *b, const char *t, size_t len)
+{
+    if (b->oom) return;
+    if (b->n + len + 1 > b->cap) {
+        size_t cap = b->cap ? b->cap : 256;
+        while (cap < b->n + len + 1) cap *= 2;
+        char *q = realloc(b->p, cap);
+        if (!q) {
+            b->oom = 1;
+            return;
+        }
+        b->p = q;
+        b->cap = cap;
+    }
+    memcpy(b->p + b->n, t, len);
+    b->n += len;
+    b->p[b->n] = 0;
+}
+
+static void sb_puts(struct sbuf *b, const char *t)
+{
+    sb_put(b, t, strlen(t));
+}
+
+/* gp_canon_json of a value (NULL when out of memory); takes the reference. */
+static char *canon_new(json_t *v)
+{
+    char *t = v ? gp_canon_json(v) : NULL;
+    json_decref(v);
+    return t;
+}
+
+/* ------------------------------------------------------------------ node templates */
+/* A swept parameter: a `with:` entry written as exactly ${var}. Its normalised value, the
+ * canonical text of its params entry and of its pre-image value are made once per value of the
+ * variable. */
+struct swept {
+    const struct gp_param_spec *ps;
+    size_t var;           /* sweep variable index */
+    size_t nvals;         /* its number of values */
+    unsigned char *state; /* per value index: 0 not made yet, 1 made, 2 refused */
+    json_t **value;       /* per value index: normalised */
+    char **entry;         /* per value index: canonical {"hashed":..,"type":..,"value":V} */
+    char **pre;           /* per value index: canonical V */
+};
+
+/* What every point of a node shares: the canonical pieces of its pre-image, its input port
+ * names, and (fast: 1) its parameter template. A node is fast when each ${...} in its `with:`
+ * is a whole entry ${var} of a DOUBLE, INT, BOOL, STRING or ENUM parameter (not `preset`, not
+ * `threads`): it is resolved once, and each point normalises its swept values (once per
+ * distinct value), patches them into the template's config for check() and assembles its texts
+ * from canonical pieces, byte for byte what the general path makes. A point with a refused
+ * value takes the general path, which reports it. */
+struct node_plan {
+    char *image_head, *image_mid, *image_tail; /* the pre-image around inputs and params */
+    int fast;
+    size_t np;         /* the stage's parameters, sorted by name: */
+    const char **pkey; /* canonical "name" */
+    char **pfixed;     /* canonical params entry (NULL: swept) */
+    char **prefixed;   /* canonical pre-image value (NULL: swept, or not in the pre-image) */
+    long *psw;         /* swept index, or -1 */
+    struct swept *sw;
+    size_t nsw;
+    json_t *params;             /* the template's resolved params */
+    struct gp_plugins_cfg *cfg; /* its filled config, swept fields patched per point */
+    int threads;
+    struct sbuf ptext, pre, in, image; /* scratch */
+    struct gp__hasher *hasher;
+};
+
+static int cmp_name(const void *a, const void *b)
+{
+    const struct gp_param_spec *x = *(const struct gp_param_spec *const *)a;
+    const struct gp_param_spec *y = *(const struct gp_param_spec *const *)b;
+    return strcmp(x->name, y->name);
+}
+
+static void node_plan_free(struct node_plan *np)
+{
+    for (size_t i = 0; i < np->np; i++) {
+        free(np->pfixed ? np->pfixed[i] : NULL);
+        free(np->prefixed ? np->prefixed[i] : NULL);
+        free(np->pkey ? (char *)np->pkey[i] : NULL);
+    }
+    free(np->pkey);
+    free(np->pfixed);
+    free(np->prefixed);
+    free(np->psw);
+    for (size_t i = 0; i < np->nsw; i++) {
+        struct swept *w = &np->sw[i];
+        for (size_t k = 0; k < w->nvals; k++) {
+            if (w->value) json_decref(w->value[k]);
+            if (w->entry) free(w->entry[k]);
+            if (w->pre) free(w->pre[k]);
+        }
+        free(w->state);
+        free(w->value);
+        free(w->entry);
+        free(w->pre);
+    }
+    free(np->sw);
+    json_decref(np->params);
+    gp_plugins_cfg_destroy(np->cfg);
+    free(np->image_head);
+    free(np->image_mid);
+    free(np->image_tail);
+    free(np->ptext.p);
+    free(np->pre.p);
+    free(np->in.p);
+    free(np->image.p);
+    gp__hasher_free(np->hasher);
+    memset(np, 0, sizeof *np);
+}
+/* The variable a whole-entry ${var} scalar names, or (size_t)-1 when v is not one. */
+static size_t whole_var(const struct gp__spec *s, const struct gp__ynode *v)
+{
+    if (v->kind != GP__Y_SCALAR) return (size_t)-1;
+    const char *t = v->text;
+    size_t len = strlen(t);
+    if (len < 4 || t[0] != '$' || t[1] != '{' || t[len - 1] != '}' || strchr(t + 2, '$') ||
+        strchr(t, '}') != t + len - 1)
+        return (size_t)-1;
+    char name[128];
+    snprintf(name, sizeof name, "%.*s", (int)(len - 3), t + 2);
+    return gp__var_index(s, name);
+}
+
+/* Whether any scalar under v holds "${". */
+static int has_ref(const struct gp__ynode *v)
+{
+    if (v->kind != GP__Y_SCALAR) {
+        for (size_t i = 0; i < v->n; i++)
+            if (has_ref(v->vals[i])) return 1;
+        return 0;
+    }
+    return strstr(v->text, "${") != NULL;
+}
+
+/* The pieces of node n's pre-image around its inputs and params: the canonical text of
+ * {cache_version, inputs: {}, params: {}, schema, stage} split at the two empty objects.
+ * Returns 0 when out of memory. */
+static int image_pieces(struct node_plan *np, const struct gp_stage_desc *d)
+{
+    char *c =
+        canon_new(json_pack("{s:i, s:s, s:i, s:{}, s:{}}", "schema", 1, "stage", d->name,
+                            "cache_version", (json_int_t)d->cache_version, "params", "inputs"));
+    const char *a = c ? strstr(c, "\"inputs\":{}") : NULL;
+    const char *b = a ? strstr(a, "\"params\":{}") : NULL;
+    if (b) {
+        a += strlen("\"inputs\":{");
+        np->image_head = strndup(c, (size_t)(a - c));
+        np->image_mid = strndup(a, (size_t)(b + strlen("\"params\":") - a));
+        np->image_tail = strdup(b + strlen("\"params\":{}"));
+    }
+    free(c);
+    return np->image_head && np->image_mid && np->image_tail;
+}
+
+/* Make node n's template from its first point idx0 (np->fast stays 0 when n does not qualify or
+ * the template is refused: the general path then reports per point). */
+static void node_template(struct gp_plan *p, struct gp__node *n, struct node_plan *np,
+                          const long *idx0)
+{
+    struct gp__spec *s = &p->spec;
+    const struct gp_stage_desc *d = n->desc;
+    size_t nw = n->with ? n->with->n : 0, nsw = 0;
+    for (size_t i = 0; i < nw; i++) {
+        const struct gp__ynode *k = n->with->keys[i], *v = n->with->vals[i];
+        if (!has_ref(v)) continue;
+        size_t var = whole_var(s, v);
+        const struct gp_param_spec *ps = NULL;
+        for (const struct gp_param_spec *q = d->params; q && q->name; q++)
+            if (!strcmp(q->name, k->text)) ps = q;
+        if (var == (size_t)-1 || !ps || !strcmp(k->text, "preset") || !strcmp(k->text, "threads") ||
+            idx0[var] < 0)
+            return;
+        if (ps->type != GP_PARAM_DOUBLE && ps->type != GP_PARAM_INT && ps->type != GP_PARAM_BOOL &&
+            ps->type != GP_PARAM_STRING && ps->type != GP_PARAM_ENUM)
+            return;
+        nsw++;
+    }
+    size_t nparams = 0;
+    for (const struct gp_param_spec *q = d->params; q && q->name; q++) nparams++;
+    np->params = resolve_params(p, n, idx0, &np->cfg);
+    if (!np->params) return;
+    json_t *pre = gp_plugins_params_preimage(d, np->params, p->workspace);
+    const struct gp_param_spec **sorted = calloc(nparams + 1, sizeof *sorted);
+    np->pkey = calloc(nparams + 1, sizeof *np->pkey);
+    np->pfixed = calloc(nparams + 1, sizeof *np->pfixed);
+    np->prefixed = calloc(nparams + 1, sizeof *np->prefixed);
+    np->psw = calloc(nparams + 1, sizeof *np->psw);
+    np->sw = calloc(nsw + 1, sizeof *np->sw);
+    int ok = pre && sorted && np->pkey && np->pfixed && np->prefixed && np->psw && np->sw;
+    for (size_t i = 0; ok && i < nparams; i++) sorted[i] = &d->params[i];
+    if (ok) qsort(sorted, nparams, sizeof *sorted, cmp_name);
+    np->np = ok ? nparams : 0;
+    for (size_t i = 0; ok && i < nparams; i++) {
+        const struct gp_param_spec *ps = sorted[i];
+        np->psw[i] = -1;
+        np->pkey[i] = canon_new(json_string(ps->name));
+        ok = np->pkey[i] != NULL;
+        for (size_t w = 0; ok && w < nw; w++) {
+            const struct gp__ynode *k = n->with->keys[w], *v = n->with->vals[w];
+            if (strcmp(k->text, ps->name) || !has_ref(v)) continue;
+            struct swept *x = &np->sw[np->nsw];
+            x->ps = ps;
+            x->var = whole_var(s, v);
+            x->nvals = s->vars[x->var].n;
+            x->state = calloc(x->nvals + 1, 1);
+            x->value = calloc(x->nvals + 1, sizeof *x->value);
+            x->entry = calloc(x->nvals + 1, sizeof *x->entry);
+            x->pre = calloc(x->nvals + 1, sizeof *x->pre);
+            if (!x->state || !x->value || !x->entry || !x->pre) x->nvals = 0, ok = 0;
+            np->psw[i] = (long)np->nsw++;
+        }
+        if (!ok || np->psw[i] >= 0) continue;
+        np->pfixed[i] = gp_canon_json(json_object_get(np->params, ps->name));
+        json_t *pv = json_object_get(pre, ps->name);
+        np->prefixed[i] = pv ? gp_canon_json(pv) : NULL;
+        ok = np->pfixed[i] && (!pv || np->prefixed[i]);
+    }
+    json_decref(pre);
+    free(sorted);
+    np->threads = resource_threads(n, np->params);
+    np->fast = ok && np->nsw == nsw;
+}
+
+/* Normalise swept value vi of x (once). Returns 0 when it is refused. */
+static int swept_value(struct node_plan *np, const struct gp__spec *s, struct swept *x, long vi)
+{
+    if (vi < 0 || (size_t)vi >= x->nvals) return 0;
+    if (x->state[vi]) return x->state[vi] == 1;
+    x->state[vi] = 2;
+    json_t *v = gp_plugins_param_normalise(x->ps, s->vars[x->var].values[vi].json);
+    json_t *e = v ? json_deep_copy(json_object_get(np->params, x->ps->name)) : NULL;
+    if (!e || json_object_set(e, "value", v)) {
+        json_decref(v);
+        json_decref(e);
+        return 0;
+    }
+    x->entry[vi] = canon_new(e);
+    x->pre[vi] = gp_canon_json(v);
+    x->value[vi] = v;
+    if (!x->entry[vi] || !x->pre[vi]) return 0;
+    x->state[vi] = 1;
+    return 1;
+}
+
+/* The params text (np->ptext) and the pre-image params text (np->pre) of point idx of a fast
+ * node. Returns 0 when the point must take the general path (a refused value, check() refused,
+ * out of memory). */
+static int fast_params(struct gp_plan *p, struct gp__node *n, struct node_plan *np, const long *idx)
+{
+    const struct gp__spec *s = &p->spec;
+    char err[512];
+    for (size_t i = 0; i < np->nsw; i++) {
+        struct swept *x = &np->sw[i];
+        if (!swept_value(np, s, x, idx[x->var])) return 0;
+        if (n->desc->check && gp_plugins_cfg_set(np->cfg, x->ps, x->value[idx[x->var]]) != GP_OK)
+            return 0;
+    }
+    if (n->desc->check && gp_plugins_cfg_check(n->desc, np->cfg, err, sizeof err) != GP_OK)
+        return 0;
+    np->ptext.n = np->pre.n = 0;
+    np->ptext.oom = np->pre.oom = 0;
+    sb_put(&np->ptext, "{", 1);
+    sb_put(&np->pre, "{", 1);
+    int first_pre = 1;
+    for (size_t i = 0; i < np->np; i++) {
+        const struct swept *x = np->psw[i] >= 0 ? &np->sw[np->psw[i]] : NULL;
+        const char *entry = x ? x->entry[idx[x->var]] : np->pfixed[i];
+        const char *pre =
+            x ? (x->ps->flags & GP_PARAM_RESOURCE ? NULL : x->pre[idx[x->var]]) : np->prefixed[i];
+        if (i) sb_put(&np->ptext, ",", 1);
+        sb_puts(&np->ptext, np->pkey[i]);
+        sb_put(&np->ptext, ":", 1);
+        sb_puts(&np->ptext, entry);
+        if (!pre) continue;
+        if (!first_pre) sb_put(&np->pre, ",", 1);
+        first_pre = 0;
+        sb_puts(&np->pre, np->pkey[i]);
+        sb_put(&np->pre, ":", 1);
+        sb_puts(&np->pre, pre);
+    }
+    sb_put(&np->ptext, "}", 1);
+    sb_put(&np->pre, "}", 1);
+    return !np->ptext.oom && !np->pre.oom;
+}
+
 /* The sweep values of point idx, in declaration order (arena); *count gets their number. */
 static struct gp_sweep_value *point_values(struct gp_plan *p, const long *idx, size_t *count)
 {
     struct gp__spec *s = &p->spec;
     size_t nvals = 0;
     for (size_t v = 0; v < s->n_vars; v++) nvals += idx[v] >= 0;
-    struct gp_sweep_value *sv = gp__alloc(&p->arena, (nvals + 1) * sizeof *sv);
+    struct gp_sweep_value *sv = gp__alloc(&p->arena, nvals * sizeof *sv);
     for (size_t v = 0, k = 0; sv && v < s->n_vars; v++) {
         if (idx[v] < 0) continue;
         const struct gp__svalue *x = &s->vars[v].values[idx[v]];
@@ -238,13 +554,19 @@ static int points_agree(const struct gp__spec *s, const long *uidx, const long *
 
 /* The inputs of node n at point idx: one entry per connected input port, in the stage's port
  * order, holding every edge into that port in the order written. Fills *out and returns their
- * number; keys gets {port: [upstream keys]}, what the task key hashes. */
+ * number; np->in gets the canonical text of {port: [upstream keys]}, what the task key hashes
+ * (ports sorted bytewise). */
 static size_t point_inputs(struct gp_plan *p, const struct gp__node *n, const long *idx,
-                           struct gp_plan_input **out, json_t *keys)
+                           struct gp_plan_input **out, struct node_plan *np)
 {
     struct gp__spec *s = &p->spec;
-    struct gp_plan_input *in = gp__alloc(&p->arena, (n->n_edges + 1) * sizeof *in);
+    static struct gp_plan_input none[1]; /* a node without edges: never written */
+    struct gp_plan_input *in = n->n_edges ? gp__alloc(&p->arena, n->n_edges * sizeof *in) : none;
     size_t nin = 0;
+    np->in.n = 0;
+    np->in.oom = 0;
+    sb_put(&np->in, "{", 1);
+    *out = NULL;
     for (const struct gp_port_spec *ps = n->desc->ports; in && ps && ps->name; ps++) {
         if (ps->dir != GP_PORT_IN) continue;
         size_t cap = 0;
@@ -255,11 +577,7 @@ static size_t point_inputs(struct gp_plan *p, const struct gp__node *n, const lo
         size_t *tasks = gp__alloc(&p->arena, cap * sizeof *tasks), m = 0;
         const char **ports = gp__alloc(&p->arena, cap * sizeof *ports);
         const struct gp_plan_point **from = gp__alloc(&p->arena, cap * sizeof *from);
-        json_t *list = json_array();
-        if (!tasks || !ports || !from || !list) {
-            json_decref(list);
-            return 0;
-        }
+        if (!tasks || !ports || !from) return 0;
         for (size_t k = 0; k < n->n_edges; k++) {
             const struct gp__edge *e = &n->edges[k];
             if (!e->ok || strcmp(e->port, ps->name)) continue;
@@ -269,15 +587,39 @@ static size_t point_inputs(struct gp_plan *p, const struct gp__node *n, const lo
                 tasks[m] = u->tasks[j];
                 ports[m] = e->from_port;
                 from[m] = &u->points[j];
-                json_array_append_new(list, json_string(p->tasks[u->tasks[j]].key));
                 m++;
             }
         }
         in[nin] = (struct gp_plan_input){
             .port = ps->name, .n = m, .tasks = tasks, .from_ports = ports, .from = from};
         nin++;
-        json_object_set_new(keys, ps->name, list);
     }
+    /* the text, ports in bytewise order (a stage has few ports) */
+    size_t order[64];
+    if (nin > sizeof order / sizeof *order) return 0;
+    for (size_t i = 0; i < nin; i++) {
+        size_t j = i;
+        for (; j > 0 && strcmp(in[order[j - 1]].port, in[i].port) > 0; j--) order[j] = order[j - 1];
+        order[j] = i;
+    }
+    for (size_t o = 0; o < nin; o++) {
+        const struct gp_plan_input *x = &in[order[o]];
+        char *port = canon_new(json_string(x->port));
+        if (!port) return 0;
+        if (o) sb_put(&np->in, ",", 1);
+        sb_puts(&np->in, port);
+        free(port);
+        sb_put(&np->in, ":[", 2);
+        for (size_t e = 0; e < x->n; e++) {
+            if (e) sb_put(&np->in, ",", 1);
+            sb_put(&np->in, "\"", 1);
+            sb_put(&np->in, p->tasks[x->tasks[e]].key, 64);
+            sb_put(&np->in, "\"", 1);
+        }
+        sb_put(&np->in, "]", 1);
+    }
+    sb_put(&np->in, "}", 1);
+    if (np->in.oom) return 0;
     *out = in;
     return nin;
 }
@@ -292,30 +634,44 @@ static uint64_t key_hash(const char *key)
     return h;
 }
 
-size_t *gp__plan_key_slot(const struct gp_plan *p, const char *key)
+size_t gp__plan_key_find(const struct gp_plan *p, const char *key)
 {
-    size_t mask = p->key_cap - 1;
-    for (size_t i = (size_t)key_hash(key) & mask;; i = (i + 1) & mask)
-        if (!p->key_index[i] || !strcmp(p->tasks[p->key_index[i] - 1].key, key))
-            return &p->key_index[i];
+    if (!p->key_cap) return (size_t)-1;
+    uint64_t tag = key_hash(key) & 0xffffffffu, mask = p->key_cap - 1;
+    for (size_t i = (size_t)(tag & mask);; i = (i + 1) & mask) {
+        uint64_t slot = p->key_index[i];
+        if (!slot) return (size_t)-1;
+        size_t ti = (size_t)(slot & 0xffffffffu) - 1;
+        if (slot >> 32 == tag && !memcmp(p->tasks[ti].key, key, 64)) return ti;
+    }
 }
 
-/* Room in the key index for one more key (kept at most half full). Returns 0 when out of
- * memory. */
-static int key_index_reserve(struct gp_plan *p)
+static void key_place(uint64_t *index, size_t cap, uint64_t tag, size_t ti)
 {
-    if (2 * (p->n_tasks + 1) <= p->key_cap) return 1;
-    size_t old_cap = p->key_cap, *old = p->key_index;
-    p->key_cap = old_cap ? 2 * old_cap : 128;
-    p->key_index = calloc(p->key_cap, sizeof *p->key_index);
-    if (!p->key_index) {
-        p->key_index = old;
-        p->key_cap = old_cap;
-        return 0;
+    size_t i = (size_t)(tag & (cap - 1));
+    while (index[i]) i = (i + 1) & (cap - 1);
+    index[i] = tag << 32 | (uint64_t)(ti + 1);
+}
+
+/* Enter task ti (its key set) in the key index, growing it to stay at most half full. Returns 0
+ * when out of memory or past 2^32 - 2 tasks. */
+static int key_index_add(struct gp_plan *p, size_t ti)
+{
+    if (ti + 1 >= 0xffffffffu) return 0;
+    if (2 * (p->n_tasks + 1) > p->key_cap) {
+        size_t cap = p->key_cap ? 2 * p->key_cap : 128;
+        uint64_t *x = calloc(cap, sizeof *x);
+        if (!x) return 0;
+        for (size_t i = 0; i < p->key_cap; i++) {
+            uint64_t slot = p->key_index[i];
+            if (!slot) continue;
+            key_place(x, cap, slot >> 32, (size_t)(slot & 0xffffffffu) - 1);
+        }
+        free(p->key_index);
+        p->key_index = x;
+        p->key_cap = cap;
     }
-    for (size_t i = 0; i < old_cap; i++)
-        if (old[i]) *gp__plan_key_slot(p, p->tasks[old[i] - 1].key) = old[i];
-    free(old);
+    key_place(p->key_index, p->key_cap, key_hash(p->tasks[ti].key) & 0xffffffffu, ti);
     return 1;
 }
 
@@ -337,45 +693,62 @@ static int add_shared_label(struct gp_plan *p, size_t ti, const char *label)
 /* Point idx of node n (the node at position oi of the topological order): its parameters, inputs
  * and key, and the task it names, new or one an equal point made before. Fills *pt. Returns 0
  * when it failed (reported). */
-static int make_point(struct gp_plan *p, size_t oi, struct gp__node *n, const long *idx,
-                      struct gp_plan_point *pt)
+static int make_point(struct gp_plan *p, size_t oi, struct gp__node *n, struct node_plan *np,
+                      const long *idx, struct gp_plan_point *pt)
 {
     const struct gp_stage_desc *d = n->desc;
-    json_t *params = resolve_params(p, n, idx);
-    if (!params) return 0;
-    int threads = resource_threads(n, params);
+    json_t *params = NULL;
+    char *pre_text = NULL; /* the general path's pre-image params text */
+    int threads;
+    if (np->fast && fast_params(p, n, np, idx)) {
+        threads = np->threads;
+    } else {
+        params = resolve_params(p, n, idx, NULL);
+        if (!params) return 0;
+        threads = resource_threads(n, params);
+        json_t *pre = gp_plugins_params_preimage(d, params, p->workspace);
+        pre_text = canon_new(pre ? pre : json_object());
+        if (!pre_text) {
+            json_decref(params);
+            return 0;
+        }
+    }
     pt->node = n->name;
     pt->label = make_label(p, n, idx);
     pt->values = point_values(p, idx, &pt->n_values);
     struct gp_plan_input *in = NULL;
-    json_t *keys = json_object();
-    size_t nin = keys ? point_inputs(p, n, idx, &in, keys) : 0;
-    json_t *pre = gp_plugins_params_preimage(d, params, p->workspace);
-    json_t *image = json_pack("{s:i, s:s, s:i, s:o, s:o}", "schema", 1, "stage", d->name,
-                              "cache_version", (json_int_t)d->cache_version, "params",
-                              pre ? pre : json_object(), "inputs", keys ? keys : json_object());
+    size_t nin = point_inputs(p, n, idx, &in, np);
+    struct sbuf image = np->image;
+    image.n = 0;
+    image.oom = 0;
+    sb_puts(&image, np->image_head);
+    if (in) sb_put(&image, np->in.p + 1, np->in.n - 2); /* without its braces */
+    sb_puts(&image, np->image_mid);
+    sb_puts(&image, params ? pre_text : np->pre.p);
+    sb_puts(&image, np->image_tail);
+    free(pre_text);
     char key[65];
-    char *text = image && in && pt->values ? gp__key(image, key) : NULL;
-    json_decref(image);
-    size_t *slot = text && key_index_reserve(p) ? gp__plan_key_slot(p, key) : NULL;
-    if (slot && *slot) { /* an equal point made this task already: name it */
-        free(text);
+    int keyed =
+        !image.oom && in && pt->values && gp__hasher_hex(np->hasher, image.p, image.n, key) == 0;
+    size_t same = keyed ? gp__plan_key_find(p, key) : (size_t)-1;
+    np->image = image;
+    if (same != (size_t)-1) { /* an equal point made this task already: name it */
         json_decref(params);
-        pt->task = *slot - 1;
+        pt->task = same;
         return add_shared_label(p, pt->task, pt->label);
     }
-    struct gp_plan_task *t = slot ? new_task(p) : NULL;
-    char *pj = t ? gp_canon_json(params) : NULL;
+    struct gp_plan_task *t = keyed ? new_task(p) : NULL;
+    char *pj = t && params ? gp_canon_json(params) : NULL;
     json_decref(params);
-    if (!pj) {
-        free(text);
-        return 0;
+    const char *ptext = params ? pj : np->ptext.p;
+    if (t) {
+        t->preimage_json = gp__strndup(&p->arena, image.p, image.n);
+        t->params_json = ptext ? gp__strdup(&p->arena, ptext) : NULL;
     }
-    memcpy(t->key, key, sizeof key);
-    t->preimage_json = gp__strdup(&p->arena, text);
-    t->params_json = gp__strdup(&p->arena, pj);
-    free(text);
     free(pj);
+    if (!t) return 0;
+    memcpy(t->key, key, sizeof key);
+    if (!t->preimage_json || !t->params_json) return 0;
     t->node = n->name;
     t->node_index = oi;
     t->label = pt->label;
@@ -392,8 +765,8 @@ static int make_point(struct gp_plan *p, size_t oi, struct gp__node *n, const lo
     t->n_values = pt->n_values;
     t->inputs = in;
     t->n_inputs = nin;
+    if (!key_index_add(p, p->n_tasks)) return 0;
     pt->task = p->n_tasks++;
-    *slot = pt->task + 1;
     return 1;
 }
 /* Every task's labels: its own, then those of the other points that name it, in plan order. */
@@ -468,16 +841,26 @@ void gp__plan_expand(struct gp_plan *p)
             failed[ni] = 1;
             continue;
         }
+        struct node_plan np = {0};
+        if (!image_pieces(&np, n->desc)) {
+            node_plan_free(&np);
+            gp__err(s, n->src, n->line, n->col, NULL, "out of memory expanding node '%s'", n->name);
+            failed[ni] = 1;
+            continue;
+        }
+        np.hasher = gp__hasher_new();
+        if (count) node_template(p, n, &np, pts);
         for (size_t i = 0; i < count; i++) {
             const long *idx = &pts[i * s->n_vars];
             struct gp_plan_point *pt = &n->points[n->n_tasks];
-            if (!make_point(p, oi, n, idx, pt)) {
+            if (!make_point(p, oi, n, &np, idx, pt)) {
                 failed[ni] = 1;
                 continue;
             }
             n->point_idx[n->n_tasks] = idx;
             n->tasks[n->n_tasks++] = pt->task;
         }
+        node_plan_free(&np);
         pn->tasks = n->tasks;
         pn->points = n->points;
         pn->n_tasks = n->n_tasks;

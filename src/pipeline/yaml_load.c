@@ -12,7 +12,13 @@
 #include <yaml.h>
 
 /* ------------------------------------------------------------------ arena */
-void *gp__alloc(struct gp__arena *a, size_t size)
+/* Small allocations are carved from 64 KiB chunks (16-byte aligned, zeroed by calloc): a plan of
+ * a million points makes several million of them, and one malloc each cost a header, a block
+ * pointer and the allocator's time. Larger ones get a block of their own. */
+#define GP__ARENA_CHUNK 65536
+#define GP__ARENA_BIG   4096
+
+static void *arena_block(struct gp__arena *a, size_t size)
 {
     if (a->n == a->cap) {
         size_t cap = a->cap ? 2 * a->cap : 64;
@@ -21,8 +27,25 @@ void *gp__alloc(struct gp__arena *a, size_t size)
         a->blocks = b;
         a->cap = cap;
     }
-    void *p = calloc(1, size ? size : 1);
+    void *p = calloc(1, size);
     if (p) a->blocks[a->n++] = p;
+    return p;
+}
+
+void *gp__alloc(struct gp__arena *a, size_t size)
+{
+    size_t r = ((size ? size : 1) + 15) & ~(size_t)15;
+    if (r < size) return NULL; /* overflow */
+    if (r > GP__ARENA_BIG) return arena_block(a, r);
+    if (r > a->left) {
+        char *c = arena_block(a, GP__ARENA_CHUNK);
+        if (!c) return NULL;
+        a->cur = c;
+        a->left = GP__ARENA_CHUNK;
+    }
+    void *p = a->cur;
+    a->cur += r;
+    a->left -= r;
     return p;
 }
 
