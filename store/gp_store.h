@@ -265,6 +265,14 @@ enum gp_status gp_store_cache_load(struct gp_store *s, struct gp_store_cache **o
 const struct gp_store_cache_entry *gp_store_cache_find(const struct gp_store_cache *c,
                                                        const char *key);
 size_t gp_store_cache_size(const struct gp_store_cache *c);
+/* gp_store_artifact_check() for an artifact of a snapshot's entry, with each objects/xx
+ * directory opened once per snapshot (without following a link, as the single check does) and
+ * kept open until gp_store_cache_free: a whole plan's cache pass then costs one stat per object.
+ * Same results and errors as gp_store_artifact_check. Not thread-safe for one snapshot (it
+ * opens directories as it goes; gp_store_cache_find stays thread-safe). */
+enum gp_status gp_store_cache_artifact_check(struct gp_store_cache *c, struct gp_store *s,
+                                             const struct gp_store_artifact *a, int deep,
+                                             struct gp_store_err *err);
 void gp_store_cache_free(struct gp_store_cache *c);
 
 /* Tasks whose last attempt started and never ended (status running): to reconcile at the next

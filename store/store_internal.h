@@ -115,6 +115,11 @@ enum gp_status gp_store_fp_get_(struct gp_store *s, const char *hex,
 enum gp_status gp_store_fp_put_(struct gp_store *s, const char *hex, const struct stat *sb,
                                 struct gp_store_err *err);
 enum gp_status gp_store_fp_drop_(struct gp_store *s, const char *hex, struct gp_store_err *err);
+/* gp_store_artifact_check() of object hex whose objects/xx directory is open at dir_fd (-1: it
+ * does not exist), for callers that check many objects and open each directory once. */
+enum gp_status gp_store_object_check_in_(struct gp_store *s, int dir_fd, const char *hex,
+                                         uint64_t size, const struct gp_store_fingerprint *snap,
+                                         int deep, struct gp_store_err *err);
 
 /* Install (auth != NULL) or remove (NULL) the read-only authorizer on db. store_query.c */
 void gp_store_authorizer_install_(sqlite3 *db, struct gp_store_auth *auth);

@@ -5,8 +5,10 @@
  */
 #include "store_internal.h"
 
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 static const char *const status_names[] = {
     "unknown", "planned", "running", "succeeded", "failed", "interrupted", "skipped",
@@ -127,6 +129,7 @@ struct gp_store_cache {
     char *keys; /* all keys, NUL-separated */
     size_t n_keys, cap_keys;
     size_t *key_off, *art_off; /* during load: offsets, turned into pointers at the end */
+    int dir_fd[256];           /* objects/xx by xx: 0 not opened yet, else fd + 1 (-1: absent) */
 };
 
 static int grow(void **v, size_t *cap, size_t need, size_t elem)
@@ -248,9 +251,38 @@ size_t gp_store_cache_size(const struct gp_store_cache *c)
     return c ? c->n : 0;
 }
 
+static int hex_digit(char c)
+{
+    return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+}
+
+enum gp_status gp_store_cache_artifact_check(struct gp_store_cache *c, struct gp_store *s,
+                                             const struct gp_store_artifact *a, int deep,
+                                             struct gp_store_err *err)
+{
+    int hi = hex_digit(a->sha256[0]), lo = hi >= 0 ? hex_digit(a->sha256[1]) : -1;
+    if (!c || lo < 0 || s->objects_fd < 0) return gp_store_artifact_check(s, a, deep, err);
+    int *slot = &c->dir_fd[hi * 16 + lo];
+    if (!*slot) {
+        char xx[3] = {a->sha256[0], a->sha256[1], 0}, dir[4200];
+        snprintf(dir, sizeof dir, "%s/objects/%s", s->dir, xx);
+        struct gp_store_err e2;
+        int fd = gp__store_opendir_at(s->objects_fd, xx, dir, &e2);
+        if (fd < 0 && errno != ENOENT) {
+            if (err) *err = e2;
+            return GP_ESTORE;
+        }
+        *slot = fd < 0 ? -1 : fd + 1;
+    }
+    return gp_store_object_check_in_(s, *slot > 0 ? *slot - 1 : -1, a->sha256, a->size, &a->fp,
+                                     deep, err);
+}
+
 void gp_store_cache_free(struct gp_store_cache *c)
 {
     if (!c) return;
+    for (size_t i = 0; i < 256; i++)
+        if (c->dir_fd[i] > 0) close(c->dir_fd[i] - 1);
     free(c->e);
     free(c->arts);
     free(c->keys);

@@ -232,6 +232,16 @@ static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t
     return st;
 }
 
+enum gp_status gp_store_object_check_in_(struct gp_store *s, int dir_fd, const char *hex,
+                                         uint64_t size, const struct gp_store_fingerprint *snap,
+                                         int deep, struct gp_store_err *err)
+{
+    char path[4200];
+    if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
+        return gp_store_fail_(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
+    return check_in_dir(s, dir_fd, hex, path, size, snap, deep, err);
+}
+
 enum gp_status gp_store_object_check(struct gp_store *s, const char *hex, uint64_t size, int deep,
                                      struct gp_store_err *err)
 {

@@ -20,10 +20,12 @@ const char *gp_exec_reason_text(enum gp_exec_reason r)
     return "?";
 }
 
-static int artifacts_usable(struct gp_store *store, const struct gp_store_cache_entry *e, int deep)
+static int artifacts_usable(struct gp_store_cache *cache, struct gp_store *store,
+                            const struct gp_store_cache_entry *e, int deep)
 {
     for (size_t i = 0; i < e->n_artifacts; i++)
-        if (gp_store_artifact_check(store, &e->artifacts[i], deep, NULL) != GP_OK) return 0;
+        if (gp_store_cache_artifact_check(cache, store, &e->artifacts[i], deep, NULL) != GP_OK)
+            return 0;
     return 1;
 }
 
@@ -56,7 +58,7 @@ int gp_exec_classify(const struct gp_plan *plan, struct gp_store *store, int dee
     for (size_t i = 0; i < n && rc == GP_OK; i++) {
         const struct gp_plan_task *t = gp_plan_task(plan, i);
         const struct gp_store_cache_entry *e = gp_store_cache_find(cache, t->key);
-        if (e && artifacts_usable(store, e, deep)) {
+        if (e && artifacts_usable(cache, store, e, deep)) {
             reasons[i] = GP_EXEC_CACHED;
             continue;
         }

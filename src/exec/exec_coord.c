@@ -488,8 +488,8 @@ int gp_coord_plan_cache(struct gp_coord *c)
         const struct gp_store_cache_entry *e = gp_store_cache_find(cache, j->t->key);
         int usable = e != NULL;
         for (size_t k = 0; usable && k < e->n_artifacts; k++)
-            usable = gp_store_artifact_check(c->store, &e->artifacts[k], c->opt->deep_verify,
-                                             NULL) == GP_OK;
+            usable = gp_store_cache_artifact_check(cache, c->store, &e->artifacts[k],
+                                                   c->opt->deep_verify, NULL) == GP_OK;
         if (usable) {
             if (!keys && !(keys = json_array())) rc = -1;
             if (rc || copy_artifacts(j, e->artifacts, e->n_artifacts) != 0 ||

@@ -234,6 +234,56 @@ GP_TEST(objects_never_go_through_links)
     free(base);
 }
 
+/* The cache pass's check (objects/xx opened once per snapshot) gives what the single check
+ * gives: an object found, a size that differs, an object missing, an objects/xx that is a link
+ * (refused, never followed). */
+GP_TEST(cache_checks_match_single_checks)
+{
+    char *base = st_tmpdir("links-cache");
+    char dir[1024], victim[1024];
+    snprintf(dir, sizeof dir, "%s/store", base);
+    snprintf(victim, sizeof victim, "%s/victim", base);
+    make_victim(victim);
+    struct gp_store *s = NULL;
+    struct gp_store_err err = {{0}}, err2 = {{0}};
+    GP_ASSERT_EQ_INT(gp_store_open(dir, GP_STORE_WRITE, &s, &err), GP_OK);
+    char a_hex[65], b_hex[65];
+    GP_ASSERT_EQ_INT(st_put_text(s, "a", "\"alpha\"", a_hex), 0);
+    GP_ASSERT_EQ_INT(st_put_text(s, "b", "\"beta\"", b_hex), 0);
+    GP_ASSERT(a_hex[0] != b_hex[0] || a_hex[1] != b_hex[1]); /* two objects/xx */
+    char rel[16];
+    snprintf(rel, sizeof rel, "objects/%c%c", b_hex[0], b_hex[1]);
+    GP_ASSERT_EQ_INT(gp_store_remove(s, rel, &err), GP_OK);
+    GP_ASSERT_EQ_INT(plant(dir, rel, victim), 0);
+    struct gp_store_cache *c = NULL;
+    GP_ASSERT_EQ_INT(gp_store_cache_load(s, &c, &err), GP_OK);
+    struct gp_store_artifact arts[4];
+    memset(arts, 0, sizeof arts);
+    memcpy(arts[0].sha256, a_hex, 65), arts[0].size = 7; /* present */
+    memcpy(arts[1].sha256, a_hex, 65), arts[1].size = 8; /* another size */
+    memcpy(arts[2].sha256, a_hex, 65), arts[2].size = 7;
+    arts[2].sha256[63] = arts[2].sha256[63] == '0' ? '1' : '0'; /* same objects/xx, missing */
+    memcpy(arts[3].sha256, b_hex, 65), arts[3].size = 6;        /* behind the link */
+    enum gp_status want[4] = {GP_OK, GP_EFORMAT, GP_ENOTFOUND, GP_ESTORE};
+    for (int round = 0; round < 2; round++) /* the second round uses the opened directories */
+        for (size_t i = 0; i < 4; i++) {
+            enum gp_status one = gp_store_artifact_check(s, &arts[i], 0, &err);
+            enum gp_status got = gp_store_cache_artifact_check(c, s, &arts[i], 0, &err2);
+            GP_ASSERT_MSG(one == want[i] || (i == 3 && one != GP_OK),
+                          "artifact %zu: single check gave %d: %s", i, (int)one, err.msg);
+            GP_ASSERT_MSG(got == one, "artifact %zu: cache check gave %d (%s), single %d (%s)", i,
+                          (int)got, err2.msg, (int)one, err.msg);
+            GP_ASSERT_MSG(!strcmp(err.msg, err2.msg) || one == GP_OK, "artifact %zu: '%s' vs '%s'",
+                          i, err2.msg, err.msg);
+        }
+    GP_ASSERT_CONTAINS(err2.msg, REFUSAL);
+    gp_store_cache_free(c);
+    gp_store_close(s);
+    GP_ASSERT_MSG(victim_intact(victim), "the victim changed");
+    st_rmrf(base);
+    free(base);
+}
+
 GP_TEST(empty_store_db_is_refused_unless_init_empty)
 {
     char *dir = st_tmpdir("links-empty");
@@ -263,4 +313,5 @@ GP_TEST(empty_store_db_is_refused_unless_init_empty)
 }
 
 GP_TEST_MAIN(open_refuses_every_linked_part, paths_inside_never_follow_links,
-             objects_never_go_through_links, empty_store_db_is_refused_unless_init_empty)
+             objects_never_go_through_links, empty_store_db_is_refused_unless_init_empty,
+             cache_checks_match_single_checks)
