@@ -15,14 +15,20 @@
 struct gp__arena {
     void **blocks; /* chunks and large allocations, freed on release */
     size_t n, cap;
-    char *cur;   /* the free rest of the current chunk */
-    size_t left; /* its size */
+    char *cur;      /* the free rest of the current chunk */
+    size_t left;    /* its size */
+    size_t chunked; /* bytes of all chunks so far */
+    void **maps;    /* huge-page chunks (munmap'ed on release) */
+    size_t n_maps, cap_maps;
 };
 void *gp__alloc(struct gp__arena *a, size_t size); /* zeroed; NULL when out of memory */
 char *gp__strdup(struct gp__arena *a, const char *s);
 char *gp__strndup(struct gp__arena *a, const char *s, size_t n);
 char *gp__sprintf(struct gp__arena *a, const char *fmt, ...) GP_PRINTF(2, 3);
 void gp__arena_release(struct gp__arena *a);
+/* Offer the 2 MiB-aligned interior of a large heap block (4 MiB or more) to the kernel as huge
+ * pages: a hint for the plan's big arrays, which are written once and probed at random. */
+void gp__huge_hint(void *p, size_t bytes);
 
 /* ------------------------------------------------------------------ hash set (hset.c) */
 /* A set of indices into a caller's array, found by hash; the caller compares the items, so the

@@ -29,6 +29,7 @@ static struct gp_plan_task *new_task(struct gp_plan *p)
         if (!t) return NULL;
         p->tasks = t;
         p->cap_tasks = cap;
+        gp__huge_hint(t, cap * sizeof *t);
     }
     struct gp_plan_task *t = &p->tasks[p->n_tasks];
     memset(t, 0, sizeof *t);
@@ -662,6 +663,7 @@ static int key_index_add(struct gp_plan *p, size_t ti)
         size_t cap = p->key_cap ? 2 * p->key_cap : 128;
         uint64_t *x = calloc(cap, sizeof *x);
         if (!x) return 0;
+        gp__huge_hint(x, cap * sizeof *x);
         for (size_t i = 0; i < p->key_cap; i++) {
             uint64_t slot = p->key_index[i];
             if (!slot) continue;

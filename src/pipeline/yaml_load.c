@@ -7,16 +7,22 @@
  */
 #include "pipeline_int.h"
 
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <yaml.h>
 
 /* ------------------------------------------------------------------ arena */
-/* Small allocations are carved from 64 KiB chunks (16-byte aligned, zeroed by calloc): a plan of
- * a million points makes several million of them, and one malloc each cost a header, a block
- * pointer and the allocator's time. Larger ones get a block of their own. */
+/* Small allocations are carved from chunks (16-byte aligned, zeroed): a plan of a million points
+ * makes several million of them, and one malloc each cost a header, a block pointer and the
+ * allocator's time. The first chunks are 64 KiB from calloc; once an arena holds 8 MiB, chunks
+ * are 2 MiB mappings aligned to 2 MiB and offered to the kernel as huge pages (a large plan then
+ * takes one page fault per 2 MiB instead of 512). Larger allocations get a block of their own. */
 #define GP__ARENA_CHUNK 65536
 #define GP__ARENA_BIG   4096
+#define GP__ARENA_HUGE  ((size_t)2 << 20)
+#define GP__ARENA_SMALL ((size_t)8 << 20) /* bytes in 64 KiB chunks before huge ones */
 
 static void *arena_block(struct gp__arena *a, size_t size)
 {
@@ -32,16 +38,60 @@ static void *arena_block(struct gp__arena *a, size_t size)
     return p;
 }
 
+/* A zeroed GP__ARENA_HUGE mapping aligned to its size, or NULL. */
+static void *arena_map(struct gp__arena *a)
+{
+    if (a->n_maps == a->cap_maps) {
+        size_t cap = a->cap_maps ? 2 * a->cap_maps : 64;
+        void **m = realloc(a->maps, cap * sizeof *m);
+        if (!m) return NULL;
+        a->maps = m;
+        a->cap_maps = cap;
+    }
+    size_t len = 2 * GP__ARENA_HUGE;
+    char *raw = mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED) return NULL;
+    uintptr_t at = ((uintptr_t)raw + GP__ARENA_HUGE - 1) & ~(uintptr_t)(GP__ARENA_HUGE - 1);
+    char *p = (char *)at;
+    if (p > raw) munmap(raw, (size_t)(p - raw));
+    if (p + GP__ARENA_HUGE < raw + len)
+        munmap(p + GP__ARENA_HUGE, (size_t)(raw + len - (p + GP__ARENA_HUGE)));
+#ifdef MADV_HUGEPAGE
+    madvise(p, GP__ARENA_HUGE, MADV_HUGEPAGE); /* a hint: ignored where huge pages are off */
+#endif
+    a->maps[a->n_maps++] = p;
+    return p;
+}
+
+void gp__huge_hint(void *p, size_t bytes)
+{
+#ifdef MADV_HUGEPAGE
+    if (bytes < 2 * GP__ARENA_HUGE) return;
+    uintptr_t lo = ((uintptr_t)p + GP__ARENA_HUGE - 1) & ~(uintptr_t)(GP__ARENA_HUGE - 1);
+    uintptr_t hi = ((uintptr_t)p + bytes) & ~(uintptr_t)(GP__ARENA_HUGE - 1);
+    if (hi > lo) madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
+#else
+    (void)p, (void)bytes;
+#endif
+}
+
 void *gp__alloc(struct gp__arena *a, size_t size)
 {
     size_t r = ((size ? size : 1) + 15) & ~(size_t)15;
     if (r < size) return NULL; /* overflow */
     if (r > GP__ARENA_BIG) return arena_block(a, r);
     if (r > a->left) {
-        char *c = arena_block(a, GP__ARENA_CHUNK);
+        int huge = a->chunked >= GP__ARENA_SMALL;
+        size_t n = huge ? GP__ARENA_HUGE : GP__ARENA_CHUNK;
+        char *c = huge ? arena_map(a) : NULL;
+        if (!c) { /* small, or no mapping to be had */
+            n = GP__ARENA_CHUNK;
+            c = arena_block(a, n);
+        }
         if (!c) return NULL;
         a->cur = c;
-        a->left = GP__ARENA_CHUNK;
+        a->left = n;
+        a->chunked += n;
     }
     void *p = a->cur;
     a->cur += r;
@@ -80,6 +130,8 @@ void gp__arena_release(struct gp__arena *a)
 {
     for (size_t i = 0; i < a->n; i++) free(a->blocks[i]);
     free(a->blocks);
+    for (size_t i = 0; i < a->n_maps; i++) munmap(a->maps[i], GP__ARENA_HUGE);
+    free(a->maps);
     memset(a, 0, sizeof *a);
 }
 
