@@ -26,9 +26,6 @@ char *gp__strdup(struct gp__arena *a, const char *s);
 char *gp__strndup(struct gp__arena *a, const char *s, size_t n);
 char *gp__sprintf(struct gp__arena *a, const char *fmt, ...) GP_PRINTF(2, 3);
 void gp__arena_release(struct gp__arena *a);
-/* Offer the 2 MiB-aligned interior of a large heap block (4 MiB or more) to the kernel as huge
- * pages: a hint for the plan's big arrays, which are written once and probed at random. */
-void gp__huge_hint(void *p, size_t bytes);
 
 /* ------------------------------------------------------------------ hash set (hset.c) */
 /* A set of indices into a caller's array, found by hash; the caller compares the items, so the
@@ -227,4 +224,7 @@ struct gp_plan {
 size_t gp__plan_key_find(const struct gp_plan *p, const char *key);
 
 /* Expand every node into tasks, resolve their parameters, key them. Errors go to diags. */
+/* For tests: nonzero sends every point through the general path (no node templates), so the
+ * two can be compared. Not thread-safe; 0 by default. */
+extern int gp__plan_general_only;
 void gp__plan_expand(struct gp_plan *p);

@@ -29,7 +29,6 @@ static struct gp_plan_task *new_task(struct gp_plan *p)
         if (!t) return NULL;
         p->tasks = t;
         p->cap_tasks = cap;
-        gp__huge_hint(t, cap * sizeof *t);
     }
     struct gp_plan_task *t = &p->tasks[p->n_tasks];
     memset(t, 0, sizeof *t);
@@ -395,9 +394,12 @@ static int image_pieces(struct node_plan *np, const struct gp_stage_desc *d)
 
 /* Make node n's template from its first point idx0 (np->fast stays 0 when n does not qualify or
  * the template is refused: the general path then reports per point). */
+int gp__plan_general_only;
+
 static void node_template(struct gp_plan *p, struct gp__node *n, struct node_plan *np,
                           const long *idx0)
 {
+    if (gp__plan_general_only) return;
     struct gp__spec *s = &p->spec;
     const struct gp_stage_desc *d = n->desc;
     size_t nw = n->with ? n->with->n : 0, nsw = 0;
@@ -663,7 +665,6 @@ static int key_index_add(struct gp_plan *p, size_t ti)
         size_t cap = p->key_cap ? 2 * p->key_cap : 128;
         uint64_t *x = calloc(cap, sizeof *x);
         if (!x) return 0;
-        gp__huge_hint(x, cap * sizeof *x);
         for (size_t i = 0; i < p->key_cap; i++) {
             uint64_t slot = p->key_index[i];
             if (!slot) continue;

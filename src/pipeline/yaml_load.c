@@ -63,18 +63,6 @@ static void *arena_map(struct gp__arena *a)
     return p;
 }
 
-void gp__huge_hint(void *p, size_t bytes)
-{
-#ifdef MADV_HUGEPAGE
-    if (bytes < 2 * GP__ARENA_HUGE) return;
-    uintptr_t lo = ((uintptr_t)p + GP__ARENA_HUGE - 1) & ~(uintptr_t)(GP__ARENA_HUGE - 1);
-    uintptr_t hi = ((uintptr_t)p + bytes) & ~(uintptr_t)(GP__ARENA_HUGE - 1);
-    if (hi > lo) madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
-#else
-    (void)p, (void)bytes;
-#endif
-}
-
 void *gp__alloc(struct gp__arena *a, size_t size)
 {
     size_t r = ((size ? size : 1) + 15) & ~(size_t)15;

@@ -1,8 +1,9 @@
 # Front-end tests (label frontend): canonical JSON and keys, plugin host, sweep and DAG, the
-# pipeline corpus, the limits on hostile files (test_limits; their time bounds: label perf), and
-# the exported-symbols check of every stage library.
+# pipeline corpus, the planner's node templates against its general path (test_fastpath), the
+# limits on hostile files (test_limits; their time bounds: label perf), and the exported-symbols
+# check of every stage library.
 set(gp_fe_env "GRANPIPE_STAGE_PATH=${GP_TEST_STAGE_DIR}:${GP_STAGE_BUILD_DIR}")
-foreach(t test_canon test_plugins test_plan test_corpus test_limits)
+foreach(t test_canon test_plugins test_plan test_corpus test_limits test_fastpath)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.c)
     gp_add_test(fe_${t} ${t}.c LIBS gp_pipeline gp_plugins LABELS frontend)
     target_compile_definitions(fe_${t} PRIVATE GP_CORPUS_DIR="${PROJECT_SOURCE_DIR}/tests/pipelines"
