@@ -137,9 +137,11 @@ static char *projection(const struct gp_plan *plan, const struct point *p,
         }
         len += strlen(vals[i]) + 1;
     }
-    char *out = malloc(len), *q = out;
-    for (size_t i = 0; out && i < n; i++) q += sprintf(q, "%s\x1f", vals[i]);
-    if (out) *q = '\0';
+    char *out = malloc(len);
+    size_t o = 0;
+    for (size_t i = 0; out && i < n; i++)
+        o += (size_t)snprintf(out + o, len - o, "%s\x1f", vals[i]);
+    if (out) out[o] = '\0';
     free(vals);
     return out;
 }

@@ -179,6 +179,22 @@ static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *r
     return 0;
 }
 
+/* A number of seconds >= 0 from environment variable name into *out; unset keeps *out, a value
+ * that is not such a number keeps it too, with a warning. */
+static void env_seconds(const char *name, double *out)
+{
+    const char *v = getenv(name);
+    if (!v) return;
+    char *end;
+    double x = strtod(v, &end);
+    if (end == v || *end || !(x >= 0)) {
+        fprintf(stderr, "granpipe: warning: %s='%s' is not a number of seconds; using %g\n", name,
+                v, *out);
+        return;
+    }
+    *out = x;
+}
+
 int cmd_run(int argc, char **argv)
 {
     struct run_args a = {0};
@@ -202,12 +218,11 @@ int cmd_run(int argc, char **argv)
             .argc = argc,
             .argv = argv,
         };
-        const char *grace = getenv("GRANPIPE_KILL_GRACE");
-        if (grace) opt.kill_grace_s = atof(grace);
+        env_seconds("GRANPIPE_KILL_GRACE", &opt.kill_grace_s);
         /* tuning for tests and slow file systems (docs/slurm.md) */
-        const char *poll = getenv("GRANPIPE_SLURM_POLL"), *sg = getenv("GRANPIPE_SLURM_GRACE");
+        const char *poll = getenv("GRANPIPE_SLURM_POLL");
         if (poll) sscanf(poll, "%lf,%lf", &a.slurm.poll_min_s, &a.slurm.poll_max_s);
-        if (sg) a.slurm.grace_s = atof(sg);
+        env_seconds("GRANPIPE_SLURM_GRACE", &a.slurm.grace_s);
         /* --executor > $GRANPIPE_EXECUTOR > the file's `executor:` > local */
         if (!a.executor_given)
             a.executor = gp_plan_executor(plan)->type == GP_PLAN_EXECUTOR_SLURM ? GP_EXEC_SLURM

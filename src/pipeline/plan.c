@@ -96,8 +96,9 @@ struct gp_plan *gp_plan_load_text(const char *path, const char *text, size_t len
     if (sets) {
         size_t total = 0;
         for (size_t i = 0; sets[i]; i++) total += strlen(sets[i]) + 1;
-        char *joined = gp__alloc(&p->arena, total + 1), *o = joined;
-        for (size_t i = 0; sets[i]; i++) o += sprintf(o, "%s\n", sets[i]);
+        char *joined = gp__alloc(&p->arena, total + 1);
+        for (size_t i = 0, o = 0; joined && sets[i]; i++)
+            o += (size_t)snprintf(joined + o, total + 1 - o, "%s\n", sets[i]);
         gp_diags_set_source(diags, "--set", joined, total);
     }
 
