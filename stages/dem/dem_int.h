@@ -45,6 +45,10 @@ int dem_rows_gather(struct dem_rows *r, const struct gp_dem *sim, size_t nrows,
 int dem_framelog_append(FILE *f, double time, int64_t step, const struct dem_rows *r);
 
 /* ---- H5MD writer ---- */
+/* Stored precision of trajectory positions and velocities: values are rounded to the nearest
+ * multiple of 10^-digits (1e-5 m, 1e-4 m s-1) and kept as float32 (docs/formats.md). */
+#define DEM_TRAJ_POS_DIGITS 5
+#define DEM_TRAJ_VEL_DIGITS 4
 struct dem_archive;
 struct dem_h5_meta {
     const char *stage, *task_key, *host_version;

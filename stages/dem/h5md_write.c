@@ -1,12 +1,16 @@
 /*
  * h5md_write.c: the H5MD 1.1 trajectory (docs/formats.md `trajectory`, ECOSYSTEM.md §3.1) made
- * from the frame log, and the heap's `deposit` artifact. float32 values, one chunk per frame,
- * deflate; step/time shared by hard links; a fill value of -1 on id/value marks rows that do
- * not exist yet. Object time tracking is off so equal runs give byte-identical files.
+ * from the frame log, and the heap's `deposit` artifact. Positions and velocities stay float32
+ * datasets, rounded to a stated quantum (DEM_TRAJ_*_DIGITS) and packed by HDF5's scale-offset
+ * filter (D-scale) plus deflate, one chunk per frame and component; image by the integer
+ * scale-offset filter; id and frozen, which change rarely, shuffled and deflated in chunks of
+ * several frames. step/time shared by hard links; a fill value of -1 on id/value marks rows that
+ * do not exist yet. Object time tracking is off so equal runs give byte-identical files.
  */
 #include "dem_int.h"
 
 #include <hdf5.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -66,19 +70,27 @@ static int attr_num(hid_t obj, const char *name, hid_t type, size_t n, const voi
     return rc;
 }
 
-/* A dataset of rank 1..3; chunked by its first dimension (one frame) with deflate if chunk. */
+/* How a dataset is chunked and filtered: chunk dims (0 = contiguous), the decimal scale of the
+ * float scale-offset filter (digits >= 0) or none (-1), the integer scale-offset filter,
+ * shuffle, and the deflate level (0 = none). */
+struct h5_layout {
+    hsize_t chunk[3];
+    int digits, so_int, shuffle, deflate;
+};
+
 static hid_t h5_dataset(hid_t parent, const char *name, hid_t ftype, int rank, const hsize_t *dims,
-                        int chunk, const void *fill, const char *unit)
+                        const struct h5_layout *lay, const void *fill, const char *unit)
 {
     hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
     H5Pset_obj_track_times(dcpl, 0);
-    hsize_t cd[3] = {1, dims[1 < rank ? 1 : 0], rank > 2 ? dims[2] : 1};
-    int ok = 1;
+    int ok = lay && lay->chunk[0] > 0;
     for (int i = 0; i < rank; i++) ok &= dims[i] > 0;
-    if (chunk && ok) {
-        if (rank == 1) cd[0] = dims[0];
-        H5Pset_chunk(dcpl, rank, cd);
-        H5Pset_deflate(dcpl, 4);
+    if (ok) {
+        H5Pset_chunk(dcpl, rank, lay->chunk);
+        if (lay->digits >= 0) H5Pset_scaleoffset(dcpl, H5Z_SO_FLOAT_DSCALE, lay->digits);
+        if (lay->so_int) H5Pset_scaleoffset(dcpl, H5Z_SO_INT, H5Z_SO_INT_MINBITS_DEFAULT);
+        if (lay->shuffle) H5Pset_shuffle(dcpl);
+        if (lay->deflate) H5Pset_deflate(dcpl, (unsigned)lay->deflate);
     }
     if (fill) H5Pset_fill_value(dcpl, ftype, fill);
     hid_t s = H5Screate_simple(rank, dims, NULL);
@@ -89,10 +101,23 @@ static hid_t h5_dataset(hid_t parent, const char *name, hid_t ftype, int rank, c
     return d;
 }
 
+/* Round v[0..n) to the nearest multiple of 10^-digits (a grid anchored at 0, so that 0 stays 0
+ * and the scale-offset filter, whose grid starts at each chunk's minimum, loses nothing more).
+ * -1 if a value is not finite or too large for the filter's 32-bit integers. */
+static int quantize(float *v, size_t n, int digits)
+{
+    double s = pow(10.0, digits), lim = 1e9 / s;
+    for (size_t k = 0; k < n; k++) {
+        if (!(fabs(v[k]) < lim)) return -1;
+        v[k] = (float)(round((double)v[k] * s) / s);
+    }
+    return 0;
+}
+
 static int h5_write_all(hid_t parent, const char *name, hid_t ftype, hid_t mtype, int rank,
                         const hsize_t *dims, const void *data, const char *unit)
 {
-    hid_t d = h5_dataset(parent, name, ftype, rank, dims, 0, NULL, unit);
+    hid_t d = h5_dataset(parent, name, ftype, rank, dims, NULL, NULL, unit);
     if (d < 0) return -1;
     size_t n = 1;
     for (int i = 0; i < rank; i++) n *= dims[i];
@@ -220,15 +245,27 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
     if (m->heap) gfrz = h5_group(ga, "frozen");
     hsize_t d3[3] = {T, N, 3}, d2[2] = {T, N};
     int32_t fill_id = -1;
-    pos = h5_dataset(gpos, "value", H5T_IEEE_F32LE, 3, d3, 1, NULL, "m");
-    vel = h5_dataset(gvel, "value", H5T_IEEE_F32LE, 3, d3, 1, NULL, "m s-1");
-    img = h5_dataset(gimg, "value", H5T_STD_I32LE, 3, d3, 1, NULL, NULL);
-    idd = h5_dataset(gid, "value", H5T_STD_I32LE, 2, d2, 1, &fill_id, NULL);
-    if (m->heap) frz = h5_dataset(gfrz, "value", H5T_STD_U8LE, 2, d2, 1, NULL, NULL);
+    /* id and frozen: chunks of tf frames (<= 256 KiB, so a chunk stays in HDF5's 1 MiB chunk
+     * cache until its last frame is written and is compressed once) */
+    hsize_t tf = (hsize_t)(262144 / (4 * (N ? N : 1)));
+    tf = tf < 1 ? 1 : tf > 64 ? 64 : tf;
+    tf = tf > T ? T : tf;
+    struct h5_layout lpos = {{1, N, 1}, DEM_TRAJ_POS_DIGITS, 0, 0, 1};
+    struct h5_layout lvel = {{1, N, 1}, DEM_TRAJ_VEL_DIGITS, 0, 0, 1};
+    struct h5_layout limg = {{1, N, 1}, -1, 1, 0, 1};
+    struct h5_layout lrow = {{tf, N, 0}, -1, 0, 1, 4};
+    pos = h5_dataset(gpos, "value", H5T_IEEE_F32LE, 3, d3, &lpos, NULL, "m");
+    vel = h5_dataset(gvel, "value", H5T_IEEE_F32LE, 3, d3, &lvel, NULL, "m s-1");
+    img = h5_dataset(gimg, "value", H5T_STD_I32LE, 3, d3, &limg, NULL, NULL);
+    idd = h5_dataset(gid, "value", H5T_STD_I32LE, 2, d2, &lrow, &fill_id, NULL);
+    if (m->heap) frz = h5_dataset(gfrz, "value", H5T_STD_U8LE, 2, d2, &lrow, NULL, NULL);
     if (pos < 0 || vel < 0 || img < 0 || idd < 0 || (m->heap && frz < 0)) {
         snprintf(err, esz, "cannot create the trajectory datasets in '%s'", out);
         goto done;
     }
+    double qpos = pow(10.0, -DEM_TRAJ_POS_DIGITS), qvel = pow(10.0, -DEM_TRAJ_VEL_DIGITS);
+    attr_num(pos, "quantum", H5T_NATIVE_DOUBLE, 1, &qpos);
+    attr_num(vel, "quantum", H5T_NATIVE_DOUBLE, 1, &qvel);
     for (size_t i = 0; i < N; i++) ids[i] = (int32_t)i;
     for (size_t t = 0; t < T; t++) {
         struct dem_frame_hdr h;
@@ -244,6 +281,12 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
             goto done;
         }
         steps[t] = h.step, times[t] = h.time;
+        if (quantize(r.pos, 3 * n, DEM_TRAJ_POS_DIGITS) ||
+            quantize(r.vel, 3 * n, DEM_TRAJ_VEL_DIGITS)) {
+            snprintf(err, esz, "frame %zu of '%s' has a non-finite or huge position or velocity", t,
+                     log_path);
+            goto done;
+        }
         if (write_rows(pos, H5T_NATIVE_FLOAT, t, n, 3, r.pos) ||
             write_rows(vel, H5T_NATIVE_FLOAT, t, n, 3, r.vel) ||
             write_rows(img, H5T_NATIVE_INT32, t, n, 3, r.img) ||

@@ -552,7 +552,7 @@ const struct gp_stage_desc dem_heap_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "dem.heap",
     .version = "1.0.0",
-    .cache_version = 1,
+    .cache_version = 2, /* 2: trajectory positions/velocities quantized + scale-offset packed */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC | GP_STAGE_USES_RNG, /* for any thread count */
     .summary = "DEM of a quasi-2D bounded heap (paper §2): trajectory, free surface, deposit",

@@ -393,7 +393,7 @@ const struct gp_stage_desc dem_tumbler_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "dem.tumbler",
     .version = "1.0.0",
-    .cache_version = 1,
+    .cache_version = 2, /* 2: trajectory positions/velocities quantized + scale-offset packed */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC | GP_STAGE_USES_RNG, /* for any thread count */
     .summary = "DEM of a half-filled rotating drum (paper §3): H5MD trajectory and metrics",

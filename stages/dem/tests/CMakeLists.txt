@@ -20,3 +20,10 @@ foreach(t tumbler heap checkpoint segregation)
   target_compile_definitions(test_stage_dem_${t} PRIVATE ${HDF5_DEFINITIONS})
   add_dependencies(test_stage_dem_${t} gpstage_dem)
 endforeach()
+
+# the trajectory writer alone, on a frame log of known values (h5md_write.c, framelog.c)
+gp_add_test(test_stage_dem_h5md test_dem_h5md.c ../h5md_write.c ../framelog.c
+            LIBS gp_dem ${HDF5_C_LIBRARIES} LABELS dem)
+target_include_directories(test_stage_dem_h5md PRIVATE ${HDF5_INCLUDE_DIRS}
+                           ${CMAKE_CURRENT_SOURCE_DIR}/.. ${PROJECT_SOURCE_DIR}/include)
+target_compile_definitions(test_stage_dem_h5md PRIVATE ${HDF5_DEFINITIONS})
