@@ -2,10 +2,10 @@
  * h5md_write.c: the H5MD 1.1 trajectory (docs/formats.md `trajectory`, ECOSYSTEM.md §3.1) made
  * from the frame log, and the heap's `deposit` artifact. Positions and velocities stay float32
  * datasets, rounded to a stated quantum (DEM_TRAJ_*_DIGITS) and packed by HDF5's scale-offset
- * filter (D-scale) plus deflate, one chunk per frame and component; image by the integer
- * scale-offset filter; id and frozen, which change rarely, shuffled and deflated in chunks of
- * several frames. step/time shared by hard links; a fill value of -1 on id/value marks rows that
- * do not exist yet. Object time tracking is off so equal runs give byte-identical files.
+ * filter (D-scale) plus deflate, one chunk per frame and component; image (integer scale-offset),
+ * id and frozen (shuffle), which change rarely, deflated in chunks of several frames. step/time
+ * shared by hard links; a fill value of -1 on id/value marks rows that do not exist yet. Object
+ * time tracking is off so equal runs give byte-identical files.
  */
 #include "dem_int.h"
 
@@ -94,7 +94,12 @@ static hid_t h5_dataset(hid_t parent, const char *name, hid_t ftype, int rank, c
     }
     if (fill) H5Pset_fill_value(dcpl, ftype, fill);
     hid_t s = H5Screate_simple(rank, dims, NULL);
-    hid_t d = H5Dcreate2(parent, name, ftype, s, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    /* a chunk cache that holds the chunks of several frames (image: 3 components) until their
+     * last frame is written, so each is compressed and written once */
+    hid_t dapl = H5Pcreate(H5P_DATASET_ACCESS);
+    H5Pset_chunk_cache(dapl, 521, 4u << 20, 0.75);
+    hid_t d = H5Dcreate2(parent, name, ftype, s, H5P_DEFAULT, dcpl, dapl);
+    H5Pclose(dapl);
     H5Sclose(s);
     H5Pclose(dcpl);
     if (d >= 0 && unit) attr_str(d, "unit", unit);
@@ -245,14 +250,14 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
     if (m->heap) gfrz = h5_group(ga, "frozen");
     hsize_t d3[3] = {T, N, 3}, d2[2] = {T, N};
     int32_t fill_id = -1;
-    /* id and frozen: chunks of tf frames (<= 256 KiB, so a chunk stays in HDF5's 1 MiB chunk
-     * cache until its last frame is written and is compressed once) */
+    /* image, id and frozen change rarely: chunks of tf frames (<= 256 KiB, so a reader's
+     * default 1 MiB chunk cache keeps a chunk while it reads its frames one by one) */
     hsize_t tf = (hsize_t)(262144 / (4 * (N ? N : 1)));
     tf = tf < 1 ? 1 : tf > 64 ? 64 : tf;
     tf = tf > T ? T : tf;
     struct h5_layout lpos = {{1, N, 1}, DEM_TRAJ_POS_DIGITS, 0, 0, 1};
     struct h5_layout lvel = {{1, N, 1}, DEM_TRAJ_VEL_DIGITS, 0, 0, 1};
-    struct h5_layout limg = {{1, N, 1}, -1, 1, 0, 1};
+    struct h5_layout limg = {{tf, N, 1}, -1, 1, 0, 4};
     struct h5_layout lrow = {{tf, N, 0}, -1, 0, 1, 4};
     pos = h5_dataset(gpos, "value", H5T_IEEE_F32LE, 3, d3, &lpos, NULL, "m");
     vel = h5_dataset(gvel, "value", H5T_IEEE_F32LE, 3, d3, &lvel, NULL, "m s-1");

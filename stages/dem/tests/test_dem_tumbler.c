@@ -6,13 +6,15 @@
  * (particles with r < 0.85 r0 more than 0.55 r0 below the fitted surface line, last 5 frames:
  * their rotation rate sum(r x v)_y / sum(r^2) is Omega within 10%, and the mean |v - Omega x r|
  * is below 25% of the mean Omega r); the trajectory is H5MD with step/time, units and the
- * tumbler attributes; the task logs the engine's speed.
+ * tumbler attributes; its positions and velocities lie on the grids of their stated quanta and
+ * it takes under 12 bytes per particle-frame; the task logs the engine's speed.
  */
 #include "dem_test_util.h"
 #include "gp_mock_host.h"
 #include "gp_test.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -73,6 +75,29 @@ GP_TEST(tumbler_small_drum)
     GP_ASSERT(cnt > 50);
     GP_ASSERT_MSG(fabs(w_bed / omega - 1) < 0.1, "bed rotates at %.4f Omega", w_bed / omega);
     GP_ASSERT_MSG(err / ref < 0.25, "bed deviates from solid-body rotation by %.3f", err / ref);
+    /* the stored values are multiples of the stated quanta (to float32 rounding) */
+    double q = dem_test_attr(tr, "/particles/all/position/value", "quantum");
+    double qv = dem_test_attr(tr, "/particles/all/velocity/value", "quantum");
+    GP_ASSERT(q > 0 && q <= 1e-5 && qv > 0 && qv <= 1e-4);
+    size_t nl, nv;
+    double *xl = dem_test_frame(tr, "/particles/all/position/value", nt - 1, &nl);
+    double *vl = dem_test_frame(tr, "/particles/all/velocity/value", nt - 1, &nv);
+    GP_ASSERT(xl && vl && nl == nv);
+    double off = 0, offv = 0;
+    for (size_t k = 0; k < 3 * nl; k++) {
+        off = fmax(off, fabs(xl[k] - q * round(xl[k] / q)));
+        offv = fmax(offv, fabs(vl[k] - qv * round(vl[k] / qv)));
+    }
+    printf("last frame: max distance to the grid %.3g m (quantum %g), %.3g m/s (quantum %g)\n", off,
+           q, offv, qv);
+    GP_ASSERT(off < 1e-8 && offv < 1e-7);
+    free(xl), free(vl);
+    FILE *fp = fopen(tr, "rb");
+    GP_ASSERT(fp && fseek(fp, 0, SEEK_END) == 0);
+    double bpf = (double)ftell(fp) / ((double)nt * (double)nl);
+    fclose(fp);
+    printf("trajectory: %.2f bytes per particle-frame (%zu frames, %zu particles)\n", bpf, nt, nl);
+    GP_ASSERT_MSG(bpf < 12, "trajectory takes %.2f bytes per particle-frame", bpf);
     free(time);
     gp_mock_free(m);
 }
