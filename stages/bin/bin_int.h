@@ -46,6 +46,10 @@ struct bin_traj {
     float *pos, *vel;
     int *id;
     unsigned char *frozen;
+    /* position, velocity, id, frozen value datasets, opened by the first bin_traj_read and kept
+     * open (with their chunk caches: id and frozen chunks hold several frames) until close */
+    hid_t ds[4];
+    int ds_open;
 };
 
 /* The flow frame of one instant: x' = (p - o).ex, z' = (p - o).ez, with ex = (cos a, -sin a),

@@ -1,7 +1,8 @@
 /*
  * bin_traj.c: reading H5MD trajectories frame by frame for the `bin` stage, and the flow frames:
  * the heap's rotated frame rising with the tracked free surface (from /observables/free_surface)
- * and the tumbler's free-surface frame measured from the particles of each frame.
+ * and the tumbler's free-surface frame measured from the particles of each frame. The frame
+ * datasets stay open between frames, so chunks that hold several frames are decoded once.
  */
 #include "bin_int.h"
 
@@ -18,6 +19,8 @@ static double traj_attr(hid_t f, const char *name, double def)
 
 void bin_traj_close(struct bin_traj *tr)
 {
+    for (int k = 0; k < 4 && tr->ds_open; k++)
+        if (tr->ds[k] >= 0) H5Dclose(tr->ds[k]);
     if (tr->f >= 0) H5Fclose(tr->f);
     free(tr->time);
     free(tr->species);
@@ -36,6 +39,7 @@ void bin_traj_close(struct bin_traj *tr)
 int bin_traj_open(struct bin_traj *tr, const char *path, const char *flow, char *err, size_t esz)
 {
     memset(tr, 0, sizeof *tr);
+    for (int k = 0; k < 4; k++) tr->ds[k] = H5I_INVALID_HID;
     tr->f = gp_h5_open(path);
     if (tr->f < 0) {
         snprintf(err, esz, "cannot open the trajectory '%s'", path ? path : "(null)");
@@ -122,52 +126,71 @@ fail:
     return -1;
 }
 
-static int traj_slab(hid_t f, const char *path, size_t t, size_t n, size_t ncomp, hid_t mtype,
-                     void *buf)
+/* Frame t of the open dataset d (H5I_INVALID_HID: absent, returns 1) into buf. */
+static int traj_slab(hid_t d, size_t t, size_t n, size_t ncomp, hid_t mtype, void *buf)
 {
-    if (!gp_h5_exists(f, path)) return 1;
-    hid_t d = H5Dopen2(f, path, H5P_DEFAULT);
-    if (d < 0) return -1;
+    if (d == H5I_INVALID_HID) return 1;
     hid_t s = H5Dget_space(d);
     int rank = H5Sget_simple_extent_ndims(s);
     hsize_t dims[3] = {0, 0, 0};
     H5Sget_simple_extent_dims(s, dims, NULL);
     int rc = -1;
-    if ((rank == 3 && ncomp == dims[2]) || (rank == 2 && ncomp == 1)) {
-        if (dims[0] > t && dims[1] == n) {
-            hsize_t start[3] = {t, 0, 0}, cnt[3] = {1, n, ncomp};
+    if (((rank == 3 && ncomp == dims[2]) || (rank == 2 && ncomp == 1)) && dims[0] > t &&
+        dims[1] == n) {
+        /* one component at a time into a contiguous buffer, then interleaved here: the
+         * trajectory keeps one chunk per component, and a strided memory selection across
+         * chunks costs HDF5 several times the decoding */
+        size_t es = H5Tget_size(mtype);
+        char *tmp = ncomp > 1 ? malloc(n * es + 1) : buf;
+        hsize_t md = n;
+        hid_t ms = H5Screate_simple(1, &md, NULL);
+        rc = tmp ? 0 : -1;
+        for (size_t c = 0; rc == 0 && c < ncomp; c++) {
+            hsize_t start[3] = {t, 0, c}, cnt[3] = {1, n, 1};
             H5Sselect_hyperslab(s, H5S_SELECT_SET, start, NULL, cnt, NULL);
-            hsize_t md = n * ncomp;
-            hid_t ms = H5Screate_simple(1, &md, NULL);
-            rc = H5Dread(d, mtype, ms, s, H5P_DEFAULT, buf) >= 0 ? 0 : -1;
-            H5Sclose(ms);
+            rc = H5Dread(d, mtype, ms, s, H5P_DEFAULT, tmp) >= 0 ? 0 : -1;
+            for (size_t i = 0; rc == 0 && ncomp > 1 && i < n; i++)
+                memcpy((char *)buf + (i * ncomp + c) * es, tmp + i * es, es);
         }
+        H5Sclose(ms);
+        if (ncomp > 1) free(tmp);
     }
     H5Sclose(s);
-    H5Dclose(d);
     return rc;
 }
 
+static const char *const traj_ds[4] = {"/particles/all/position/value",
+                                       "/particles/all/velocity/value", "/particles/all/id/value",
+                                       "/particles/all/frozen/value"};
+
 int bin_traj_read(struct bin_traj *tr, size_t t, char *err, size_t esz)
 {
-    const char *base = "/particles/all/";
-    char p[96];
-    snprintf(p, sizeof p, "%sposition/value", base);
-    if (traj_slab(tr->f, p, t, tr->n, 3, H5T_NATIVE_FLOAT, tr->pos) != 0) goto bad;
-    snprintf(p, sizeof p, "%svelocity/value", base);
-    if (traj_slab(tr->f, p, t, tr->n, 3, H5T_NATIVE_FLOAT, tr->vel) != 0) goto bad;
-    snprintf(p, sizeof p, "%sid/value", base);
-    int rc = traj_slab(tr->f, p, t, tr->n, 1, H5T_NATIVE_INT, tr->id);
+    int k = 0, rc = 0;
+    if (!tr->ds_open) {
+        tr->ds_open = 1;
+        for (; k < 4; k++) {
+            tr->ds[k] = H5I_INVALID_HID;
+            if (gp_h5_exists(tr->f, traj_ds[k]) &&
+                (tr->ds[k] = H5Dopen2(tr->f, traj_ds[k], H5P_DEFAULT)) < 0) {
+                tr->ds[k] = H5I_INVALID_HID;
+                goto bad;
+            }
+        }
+    }
+    for (k = 0; k < 2; k++)
+        if (traj_slab(tr->ds[k], t, tr->n, 3, H5T_NATIVE_FLOAT, k ? tr->vel : tr->pos) != 0)
+            goto bad;
+    rc = traj_slab(tr->ds[k], t, tr->n, 1, H5T_NATIVE_INT, tr->id);
     if (rc < 0) goto bad;
     if (rc == 1)
         for (size_t i = 0; i < tr->n; i++) tr->id[i] = (int)i;
-    snprintf(p, sizeof p, "%sfrozen/value", base);
-    rc = traj_slab(tr->f, p, t, tr->n, 1, H5T_NATIVE_UCHAR, tr->frozen);
+    k = 3;
+    rc = traj_slab(tr->ds[k], t, tr->n, 1, H5T_NATIVE_UCHAR, tr->frozen);
     if (rc < 0) goto bad;
     if (rc == 1) memset(tr->frozen, 0, tr->n);
     return 0;
 bad:
-    snprintf(err, esz, "cannot read frame %zu of the trajectory (%s)", t, p);
+    snprintf(err, esz, "cannot read frame %zu of the trajectory (%s)", t, traj_ds[k]);
     return -1;
 }
 
