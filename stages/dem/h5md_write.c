@@ -92,6 +92,11 @@ static hid_t h5_dataset(hid_t parent, const char *name, hid_t ftype, int rank, c
         if (lay->shuffle) H5Pset_shuffle(dcpl);
         if (lay->deflate) H5Pset_deflate(dcpl, (unsigned)lay->deflate);
     }
+    /* With a defined fill value (the default 0 counts) HDF5's float scale-offset filter takes
+     * values within 10^-digits of it for the fill value and decodes the all-ones code as the
+     * fill value: the top of a chunk whose range is 2^k - 1 quanta came back as 0. So the fill
+     * value of these datasets is undefined, and the writer writes every element. */
+    if (lay && lay->digits >= 0 && ok) H5Pset_fill_value(dcpl, ftype, NULL);
     if (fill) H5Pset_fill_value(dcpl, ftype, fill);
     hid_t s = H5Screate_simple(rank, dims, NULL);
     /* a chunk cache that holds the chunks of several frames (image: 3 components) until their
@@ -292,8 +297,11 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
                      log_path);
             goto done;
         }
-        if (write_rows(pos, H5T_NATIVE_FLOAT, t, n, 3, r.pos) ||
-            write_rows(vel, H5T_NATIVE_FLOAT, t, n, 3, r.vel) ||
+        /* every row, those not inserted yet at 0: the chunks never rely on a fill value */
+        memset(r.pos + 3 * n, 0, 3 * (N - n) * sizeof(float));
+        memset(r.vel + 3 * n, 0, 3 * (N - n) * sizeof(float));
+        if (write_rows(pos, H5T_NATIVE_FLOAT, t, N, 3, r.pos) ||
+            write_rows(vel, H5T_NATIVE_FLOAT, t, N, 3, r.vel) ||
             write_rows(img, H5T_NATIVE_INT32, t, n, 3, r.img) ||
             write_rows(idd, H5T_NATIVE_INT32, t, n, 1, ids) ||
             (m->heap && write_rows(frz, H5T_NATIVE_UINT8, t, n, 1, r.frozen))) {

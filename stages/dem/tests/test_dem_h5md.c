@@ -1,7 +1,9 @@
 /*
  * test_dem_h5md.c: the trajectory writer (h5md_write.c) on a frame log of known values: a heap-like
  * set of frames whose particle count grows, positions over 0.3 m and velocities over +-1.5 m/s
- * with random digits below the quantum, exact zeros, periodic images and frozen flags. Read back
+ * with random digits below the quantum, exact zeros, values at and near small multiples of the
+ * quanta (-3 q .. 3 q), a frame whose components span 2^k - 1 quanta, periodic images and frozen
+ * flags. Read back
  * with HDF5: position and velocity are still float32 datasets carrying their quantum, every value
  * is within quantum/2 (plus float32 rounding) of what was logged and on the grid of multiples of
  * the quantum (zero stays zero); image, id (-1 for rows not yet inserted) and frozen are exact;
@@ -53,6 +55,19 @@ static int make_log(const char *path, int poison)
             r->pos[k] = (float)(0.3 * urand() - 0.05);
             r->vel[k] = k % 7 == 0 ? 0.0f : (float)(3.0 * urand() - 1.5);
             r->img[k] = k % 3 == 1 ? (int32_t)(urand() * 7) - 3 : 0;
+        }
+        /* values at and around small multiples of the quanta, where HDF5's float scale-offset
+         * filter confuses values with a defined fill value of 0 */
+        for (size_t k = 0; k < 3 * n; k += 11) {
+            double j = (double)((int)(k / 11 % 13) - 6) / 2 + (urand() - 0.5) * 0.02;
+            r->pos[k] = (float)(j * 1e-5);
+            r->vel[k + 1] = (float)(j * 1e-4);
+        }
+        /* frame 3: components whose range is 2^k - 1 quanta (velocity x -3 q .. 4 q, position y
+         * 0 .. 15 q), so the top of the range packs to the all-ones code of the filter */
+        for (size_t i = 0; t == 3 && i < n; i++) {
+            r->vel[3 * i] = (float)(((double)(i % 8) - 3 + (urand() - 0.5) * 0.6) * 1e-4);
+            r->pos[3 * i + 1] = (float)(((double)(i % 16) + (urand() - 0.5) * 0.6) * 1e-5);
         }
         for (size_t i = 0; i < n; i++) r->frozen[i] = i < n / 3;
         if (poison && t == 2) r->pos[5] = NAN;
