@@ -15,8 +15,11 @@ target_link_libraries(gp_exec PUBLIC gp_pipeline gp_plugins gp_store gp_stage_ap
 add_executable(granpipe
   cli/cli_main.c cli/cli_common.c cli/cmd_run.c cli/cmd_query.c cli/cmd_show.c
   cli/cmd_results.c cli/cmd_stages.c cli/cmd_store.c cli/cmd_design.c cli/cmd_worker.c
-  cli/cmd_export.c cli/cmd_report.c cli/cli_tune.c)
+  cli/cmd_export.c cli/cmd_report.c cli/cli_tune.c cli/cmd_archive.c cli/cmd_init.c)
 target_link_libraries(granpipe PRIVATE gp_exec gp_contours gp_warnings)
+# `granpipe archive` reads and writes tar files with libarchive (libarchive-dev).
+pkg_check_modules(LIBARCHIVE REQUIRED IMPORTED_TARGET libarchive)
+target_link_libraries(granpipe PRIVATE PkgConfig::LIBARCHIVE)
 # The XDMF exporter reads HDF5: a module `granpipe export` opens (dlopen), so that HDF5 and the
 # libraries it pulls in are not mapped into every granpipe process.
 find_package(HDF5 REQUIRED COMPONENTS C)

@@ -7,7 +7,7 @@ pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 
 add_library(gp_store STATIC
   store_util.c store_fs.c store_open.c store_schema.c store_events.c store_project.c store_rebuild.c
-  store_lookup.c store_preimage.c store_objects.c store_fingerprint.c store_verify.c store_gc.c store_query.c)
+  store_lookup.c store_preimage.c store_objects.c store_fingerprint.c store_verify.c store_gc.c store_query.c store_archive.c)
 target_include_directories(gp_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gp_store PUBLIC gp_util gp_stage_api SQLite::SQLite3 PkgConfig::JANSSON
                       PRIVATE gp_warnings)

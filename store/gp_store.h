@@ -173,6 +173,13 @@ enum gp_status gp_store_append_json(struct gp_store *s, const char *run_id, cons
                                     const char *task_key, struct json_t *payload, int64_t *seq_out,
                                     struct gp_store_err *err);
 
+/* As gp_store_append() with the event's time given (unix seconds, 0 <= time <= 1e12) instead
+ * of now: for events copied from another store (granpipe archive import), which keep the time
+ * they happened. Errors as gp_store_append(), and GP_EINVAL for a bad time. */
+enum gp_status gp_store_append_at(struct gp_store *s, double time, const char *run_id,
+                                  const char *kind, const char *task_key, const char *payload_json,
+                                  int64_t *seq_out, struct gp_store_err *err);
+
 /*
  * Group sync (for a coordinator that ingests many small artifacts): with `on`, the fsyncs of
  * gp_store_object_put() are deferred, and the next gp_store_commit() first flushes the store's
@@ -414,6 +421,39 @@ typedef void (*gp_store_gc_fn)(void *ctx, const char *sha256, uint64_t size);
 enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *opts,
                            gp_store_gc_fn fn, void *ctx, struct gp_store_gc_report *report,
                            struct gp_store_err *err);
+
+/* ---------------------------------------------------------------------------------------------
+ * Copying results between stores (store_archive.c; used by `granpipe archive import`)
+ * ------------------------------------------------------------------------------------------- */
+
+/*
+ * Is an event with exactly this time, run_id (NULL matches NULL), kind, task_key (NULL matches
+ * NULL) and payload text already in the log? *exists gets 1 or 0. This is how an import
+ * recognizes the events it (or an earlier import of the same archive) has already appended.
+ * One indexed query (events by task_key, or by kind). Works with any handle. Errors: GP_ESTORE.
+ */
+enum gp_status gp_store_event_exists(struct gp_store *s, double time, const char *run_id,
+                                     const char *kind, const char *task_key,
+                                     const char *payload_json, int *exists,
+                                     struct gp_store_err *err);
+
+/* Reads up to cap bytes into buf: returns the count, 0 at the end, -1 on error. */
+typedef long (*gp_store_read_fn)(void *ctx, void *buf, size_t cap);
+
+/*
+ * Add the object `hex` of `size` bytes from untrusted bytes read through fn: they are written
+ * to tmp/ (never through a link), fsynced, and re-read and hashed; only if they are exactly
+ * `size` bytes that hash to `hex` is the file hard-linked (linkat, which never replaces a file)
+ * to objects/xx/<hex> with mode 0444 and its fingerprint recorded. An object already there is
+ * never overwritten: if it holds that content *added is 0 (nothing to do); if not, GP_EFORMAT
+ * ("... already exists with other content ... never overwritten") and the store is unchanged.
+ * The temporary file is always removed. WRITE handles only (GP_EINVAL). Errors: GP_EINVAL (hex
+ * not 64 lower-case hex digits), GP_EFORMAT (the bytes are not that object: short, long or
+ * another hash; or the clash above), GP_EIO (file system or fn failed), GP_ESTORE.
+ */
+enum gp_status gp_store_object_import(struct gp_store *s, const char *hex, uint64_t size,
+                                      gp_store_read_fn fn, void *ctx, int *added,
+                                      struct gp_store_err *err);
 
 /* ---------------------------------------------------------------------------------------------
  * Read-only queries (store_query.c)

@@ -85,16 +85,16 @@ static int bind_opt_text(sqlite3_stmt *st, int i, const char *v)
 }
 
 /* Insert + project; the caller owns the transaction. */
-static enum gp_status append_in_txn(struct gp_store *s, const char *run_id, const char *kind,
-                                    const char *task_key, const char *text, json_t *payload,
-                                    int64_t *seq_out, struct gp_store_err *err)
+static enum gp_status append_in_txn(struct gp_store *s, double at, const char *run_id,
+                                    const char *kind, const char *task_key, const char *text,
+                                    json_t *payload, int64_t *seq_out, struct gp_store_err *err)
 {
     sqlite3_stmt *st = gp_store_stmt_(s, GP_ST_INSERT_EVENT,
                                       "INSERT INTO events(time, run_id, kind, task_key, payload) "
                                       "VALUES(?1, ?2, ?3, ?4, ?5)",
                                       err);
     if (!st) return GP_ESTORE;
-    double t = now_s();
+    double t = at >= 0 ? at : now_s();
     sqlite3_bind_double(st, 1, t);
     bind_opt_text(st, 2, run_id);
     sqlite3_bind_text(st, 3, kind, -1, SQLITE_STATIC);
@@ -110,7 +110,7 @@ static enum gp_status append_in_txn(struct gp_store *s, const char *run_id, cons
     return GP_OK;
 }
 
-static enum gp_status append(struct gp_store *s, const char *run_id, const char *kind,
+static enum gp_status append(struct gp_store *s, double at, const char *run_id, const char *kind,
                              const char *task_key, const char *text, json_t *payload,
                              int64_t *seq_out, struct gp_store_err *err)
 {
@@ -123,7 +123,7 @@ static enum gp_status append(struct gp_store *s, const char *run_id, const char 
         if (s->txn_failed)
             return gp_store_fail_(err, GP_ESTORE,
                                   "store: the transaction was rolled back after an earlier error");
-        st = append_in_txn(s, run_id, kind, task_key, text, payload, seq_out, err);
+        st = append_in_txn(s, at, run_id, kind, task_key, text, payload, seq_out, err);
         if (st != GP_OK) {
             /* a database failure part-way through: drop the whole batch, never half an event */
             if (!sqlite3_get_autocommit(s->db)) sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
@@ -132,16 +132,17 @@ static enum gp_status append(struct gp_store *s, const char *run_id, const char 
         return st;
     }
     if ((st = gp_store_exec_(s, "BEGIN IMMEDIATE", err)) != GP_OK) return st;
-    st = append_in_txn(s, run_id, kind, task_key, text, payload, seq_out, err);
+    st = append_in_txn(s, at, run_id, kind, task_key, text, payload, seq_out, err);
     if (st == GP_OK) st = gp_store_exec_(s, "COMMIT", err);
     if (st != GP_OK && !sqlite3_get_autocommit(s->db))
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
     return st;
 }
 
-enum gp_status gp_store_append(struct gp_store *s, const char *run_id, const char *kind,
-                               const char *task_key, const char *payload_json, int64_t *seq_out,
-                               struct gp_store_err *err)
+/* gp_store_append() at time `at` (unix seconds; < 0: now). */
+static enum gp_status append_text(struct gp_store *s, double at, const char *run_id,
+                                  const char *kind, const char *task_key, const char *payload_json,
+                                  int64_t *seq_out, struct gp_store_err *err)
 {
     if (!payload_json) return gp_store_fail_(err, GP_EINVAL, "store: NULL event payload");
     json_error_t je;
@@ -151,9 +152,25 @@ enum gp_status gp_store_append(struct gp_store *s, const char *run_id, const cha
         return gp_store_fail_(err, GP_EINVAL, "store: payload of %s event is not a JSON object%s%s",
                               kind ? kind : "(null)", payload ? "" : ": ", payload ? "" : je.text);
     }
-    enum gp_status st = append(s, run_id, kind, task_key, payload_json, payload, seq_out, err);
+    enum gp_status st = append(s, at, run_id, kind, task_key, payload_json, payload, seq_out, err);
     json_decref(payload);
     return st;
+}
+
+enum gp_status gp_store_append(struct gp_store *s, const char *run_id, const char *kind,
+                               const char *task_key, const char *payload_json, int64_t *seq_out,
+                               struct gp_store_err *err)
+{
+    return append_text(s, -1, run_id, kind, task_key, payload_json, seq_out, err);
+}
+
+enum gp_status gp_store_append_at(struct gp_store *s, double time, const char *run_id,
+                                  const char *kind, const char *task_key, const char *payload_json,
+                                  int64_t *seq_out, struct gp_store_err *err)
+{
+    if (!(time >= 0) || time > 1e12)
+        return gp_store_fail_(err, GP_EINVAL, "store: bad event time %g", time);
+    return append_text(s, time, run_id, kind, task_key, payload_json, seq_out, err);
 }
 
 enum gp_status gp_store_append_json(struct gp_store *s, const char *run_id, const char *kind,
@@ -165,7 +182,7 @@ enum gp_status gp_store_append_json(struct gp_store *s, const char *run_id, cons
                               kind ? kind : "(null)");
     char *text = gp_store_json_text_(payload);
     if (!text) return gp_store_fail_(err, GP_ENOMEM, "store: cannot encode the payload");
-    enum gp_status st = append(s, run_id, kind, task_key, text, payload, seq_out, err);
+    enum gp_status st = append(s, -1, run_id, kind, task_key, text, payload, seq_out, err);
     free(text);
     return st;
 }

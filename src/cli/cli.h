@@ -78,6 +78,8 @@ int cmd_design(int argc, char **argv);
 int cmd_export(int argc, char **argv);
 int cmd_report(int argc, char **argv);
 int cmd_worker(int argc, char **argv);
+int cmd_archive(int argc, char **argv);
+int cmd_init(int argc, char **argv);
 
 extern const struct gp_cli_command gp_cli_commands[];
 

@@ -27,6 +27,11 @@ const struct gp_cli_command gp_cli_commands[] = {
     {"export", cmd_export, "TASK --xdmf [-o FILE]",
      "an XDMF sidecar (ParaView, VisIt) for a task's H5MD trajectory"},
     {"report", cmd_report, "PIPELINE [-o FILE]", "the HTML page of a pipeline's report stage"},
+    {"archive", cmd_archive,
+     "export FILE.tar [TASK|PIPELINE...] [--without-large[=SIZE]] | import FILE.tar",
+     "results that travel: tasks, their lineage, events and artifacts in a tar file"},
+    {"init", cmd_init, "[FILE] [--force]",
+     "write a commented starter pipeline (default pipeline.yaml)"},
     {"worker", cmd_worker, "TASK|SPEC", "run one task of a Slurm job (used by --executor slurm)"},
     {NULL, NULL, NULL, NULL},
 };
