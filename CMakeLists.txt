@@ -29,7 +29,7 @@ foreach(part
     src/util store plugins src
     stages/dem/engine stages/mixture stages/dem stages/bin stages/fitflux stages/contours
     stages/validate stages/continuum stages/report
-    tests bench)
+    tests bench share)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
