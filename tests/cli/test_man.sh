@@ -10,7 +10,7 @@ n=$(echo "$cmds" | wc -l)
 [ "$(ls out/granpipe*.1 | wc -l)" = $((n + 1)) ] || fail "expected $((n + 1)) pages: $(ls out)"
 for c in $cmds; do
   MANWIDTH=100 man -l "out/granpipe-$c.1" > r.txt 2> e.txt || fail "man -l granpipe-$c.1: $(cat e.txt)"
-  grep -q "^NAME" r.txt && grep -q "granpipe-$c - " r.txt || fail "granpipe-$c.1 NAME: $(head -5 r.txt)"
+  grep -q "^NAME" r.txt && tr -s " " < r.txt | grep -q "granpipe-$c - " || fail "granpipe-$c.1 NAME: $(head -5 r.txt)"
   tr -s " " < r.txt | grep -q "usage: granpipe $c" || fail "granpipe-$c.1 lacks the usage: $(head -12 r.txt)"
   [ ! -s e.txt ] || fail "man warns on granpipe-$c.1: $(cat e.txt)"
 done
