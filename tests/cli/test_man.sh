@@ -14,7 +14,7 @@ for c in $cmds; do
   tr -s " " < r.txt | grep -q "usage: granpipe $c" || fail "granpipe-$c.1 lacks the usage: $(head -12 r.txt)"
   [ ! -s e.txt ] || fail "man warns on granpipe-$c.1: $(cat e.txt)"
 done
-MANWIDTH=100 man -l out/granpipe.1 | tr -s " " | grep -q "archive results that travel" || fail "granpipe.1 lacks the command list"
+MANWIDTH=100 man -l out/granpipe.1 | grep -A1 "^ *archive" | grep -q "results that travel" || fail "granpipe.1 lacks the command list"
 [ -f "$GP_BUILD_DIR/man/granpipe.1" ] || fail "the build made no man pages in $GP_BUILD_DIR/man"
 ok "$((n + 1)) man pages generated from --help; man -l renders each with NAME and usage"
 done_tests
