@@ -74,25 +74,34 @@ static int same_content(int dir_fd, const char *hex, uint64_t size)
 static enum gp_status copy_in(int fd, gp_store_read_fn fn, void *ctx, uint64_t limit,
                               uint64_t *n_out, const char *shown, struct gp_store_err *err)
 {
-    static char buf[1 << 16];
+    enum { CHUNK = 1 << 16 };
+    char *buf = malloc(CHUNK); /* not static: different handles may import from other threads */
+    if (!buf) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
     uint64_t n = 0;
+    enum gp_status st = GP_OK;
     for (;;) {
-        long got = fn(ctx, buf, sizeof buf);
-        if (got < 0) return gp_store_fail_(err, GP_EIO, "store: cannot read the object's bytes");
+        long got = fn(ctx, buf, CHUNK);
+        if (got < 0) {
+            st = gp_store_fail_(err, GP_EIO, "store: cannot read the object's bytes");
+            break;
+        }
         if (got == 0) break;
         n += (uint64_t)got;
         if (n > limit) break;
-        for (long off = 0; off < got;) {
+        for (long off = 0; off < got && st == GP_OK;) {
             ssize_t w = write(fd, buf + off, (size_t)(got - off));
             if (w < 0 && errno == EINTR) continue;
             if (w <= 0)
-                return gp_store_fail_(err, GP_EIO, "store: cannot write %s: %s", shown,
-                                      strerror(errno));
-            off += w;
+                st = gp_store_fail_(err, GP_EIO, "store: cannot write %s: %s", shown,
+                                    strerror(errno));
+            else
+                off += w;
         }
+        if (st != GP_OK) break;
     }
+    free(buf);
     *n_out = n;
-    return GP_OK;
+    return st;
 }
 
 enum gp_status gp_store_object_import(struct gp_store *s, const char *hex, uint64_t size,
