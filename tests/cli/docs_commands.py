@@ -107,17 +107,21 @@ def main():
     if not os.path.exists(link):
         os.symlink(gp, link)
     env = dict(os.environ, PATH=bindir + os.pathsep + os.environ["PATH"], GRANPIPE_NO_TTY="1")
-    # the store every file's commands start from: the quickstart's (--quickstart: WORK/quickstart
-    # holds a store the caller made with pipelines/quickstart.yaml), else a small mixture sweep
-    base = os.path.join(work, "quickstart", ".granpipe") if quick else os.path.join(work, "base", ".granpipe")
-    if not quick and not os.path.isdir(base):
+    # the store every file's commands start from: a small mixture sweep, run into a copy of the
+    # quickstart's store with --quickstart (WORK/quickstart holds the store the caller made with
+    # pipelines/quickstart.yaml)
+    base = os.path.join(work, "base", ".granpipe")
+    if not os.path.isdir(base):
         os.makedirs(os.path.dirname(base), exist_ok=True)
+        if quick:
+            qs = os.path.join(work, "quickstart", ".granpipe")
+            if not os.path.isdir(qs):
+                print(f"no quickstart store at {qs}")
+                return 1
+            shutil.copytree(qs, base, symlinks=True)
         open(os.path.join(os.path.dirname(base), "base.yaml"), "w").write(BASE)
         subprocess.run(["granpipe", "run", "base.yaml"], cwd=os.path.dirname(base), env=env, check=True,
                        capture_output=True)
-    if not os.path.isdir(base):
-        print(f"no store at {base}")
-        return 1
     docs = sorted(glob.glob(os.path.join(src, "docs", "*.md"))) + [os.path.join(src, "README.md")]
     failed, ran, listed = [], 0, []
     for doc in docs:
