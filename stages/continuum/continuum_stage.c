@@ -1,5 +1,5 @@
 /*
- * continuum_stage.c: the `continuum` stage. Drives the continuum core (SCIENCE.md §6) with the
+ * continuum_stage.c: the `continuum` stage. Drives the continuum core (docs/science.md §7) with the
  * fitted A, B of a `fit` artifact: heap steady solve (deposit in 50 bins, sigma_hat) or tumbler
  * run (core concentration series). With a `fields` input and from_fields = true, the heap's
  * delta, k, q0, L, d_s and c_bar (tumbler: r0, delta0, omega, d_s, c_bar) are taken from the

@@ -1,5 +1,5 @@
 /*
- * heap.c: the `dem.heap` stage (SCIENCE.md §2). A quasi-2D bounded heap: width W, feed zone
+ * heap.c: the `dem.heap` stage (docs/science.md §4). A quasi-2D bounded heap: width W, feed zone
  * 0 <= x <= W_f at the left, thickness T between frictional front and back walls (y = 0, T),
  * a bottom wall through (W, 0) inclined at beta rising towards the feed zone, a vertical
  * endwall at x = W (and one at x = 0). Particles are fed over the feed zone at the 2D bulk

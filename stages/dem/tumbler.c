@@ -1,6 +1,6 @@
 /*
- * tumbler.c: the `dem.tumbler` stage (SCIENCE.md §3). A half-filled drum of radius r0 about the
- * y axis, axial length L_y (periodic, or between flat frictional endwalls), with a wall of
+ * tumbler.c: the `dem.tumbler` stage (docs/science.md §5). A half-filled drum of radius r0 about
+ * the y axis, axial length L_y (periodic, or between flat frictional endwalls), with a wall of
  * fixed overlapping particles rotating at `rpm`. Filled from the species table (volume
  * concentration c_l), settled for `settle` s, then rotated for `rotations` revolutions; the
  * trajectory clock starts (t = 0) when rotation starts. Initial states: `mixed` (random) or
@@ -77,7 +77,7 @@ static const struct gp_preset tumbler_presets[] = {
      tumbler_paper},
     {"quick", "r0 = 3 cm, L_y = 1.2 cm, Froude number of the paper (15.8 rpm), 2 rev: minutes",
      tumbler_quick},
-    {"experiment", "15 cm drum, endwalls 1.2 cm apart (mu 0.5), 4.08 rpm (SCIENCE.md §3)",
+    {"experiment", "15 cm drum, endwalls 1.2 cm apart (mu 0.5), 4.08 rpm (docs/science.md §5)",
      tumbler_experiment},
     {0},
 };

@@ -3,7 +3,7 @@
  * R_d = d_l/d_s, the density ratio R_rho = rho_l/rho_s, the small-particle density rho_s and the
  * volume concentration c_l of large particles among the solids, it derives the species table that
  * the DEM stages fill their domains from: diameters, densities, masses, volume and number
- * fractions, and the particle counts that make up a given solid volume (SCIENCE.md §1–3).
+ * fractions, and the particle counts that make up a given solid volume (docs/science.md §2).
  *
  * Output `species` (JSON): {"schema": "granpipe.species/1", "c_l": .., "R_d": .., "R_rho": ..,
  * "solid_volume": .., "mean_diameter": .., "species": [{"name": "large", "diameter": ..,

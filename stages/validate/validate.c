@@ -1,7 +1,7 @@
 /*
  * validate.c: the `validate` stage. Checks a study against itself and against a user-supplied
  * reference table (CSV with columns R_d, R_rho, c_eq[, source]); no reference value is written
- * in code. Checks (SCIENCE.md §5), each with a stated tolerance parameter:
+ * in code. Checks (docs/science.md §8), each with a stated tolerance parameter:
  *   heap_sign      sign(sigma_hat) of each heap fields = sign(c_bar - c_eq) of its fit, when
  *                  |c_bar - c_eq| > sign_band (inside the band the check is skipped);
  *   tumbler_core   |c_core - c_eq| <= core_tol for each tumbler fields with an interior c_eq;

@@ -1,7 +1,7 @@
 /*
  * continuum_core.h: pure numerics of the continuum stage (no granpipe headers).
  *
- * Owns: the advection-diffusion-segregation model of SCIENCE.md §6 on two geometries,
+ * Owns: the advection-diffusion-segregation model of docs/science.md §7 on two geometries,
  *   - the bounded heap (§6.1): steady state in the rising, rotated frame, exponential velocity
  *     profile, solved exactly for the steady finite-volume equations by marching in x with a
  *     Newton solve per column (see docs/numerics.md);
@@ -43,7 +43,7 @@ enum gp_continuum_status {
 /* Static lower-case description of a status code. Thread-safe. */
 const char *gp_continuum_strerror(int status);
 
-#define GP_CONTINUUM_D_COEF 0.042 /* D = 0.042 gammadot dbar^2 (SCIENCE.md §6) */
+#define GP_CONTINUUM_D_COEF 0.042 /* D = 0.042 gammadot dbar^2 (docs/science.md §7) */
 
 /*
  * Engquist-Osher numerical flux of the cubic G(c) = g1 c + g2 c^2 + g3 c^3 between the state
@@ -61,7 +61,7 @@ double gp_continuum_eo_flux(double g1, double g2, double g3, double u, double v,
 struct gp_continuum_heap_params {
     double L;      /* flowing-layer length (x in [0, L]) */
     double delta;  /* flowing-layer thickness (z in [-delta, 0]) */
-    double k;      /* exponential decay constant of u(z) (SCIENCE.md §6.1, [R] 2.3) */
+    double k;      /* exponential decay constant of u(z) (docs/science.md §7.1, A9: 2.3) */
     double q0;     /* 2D flow rate entering the layer at x = 0 (area per time) */
     double d_s;    /* small-particle diameter */
     double R_d;    /* size ratio d_l/d_s (enters dbar only) */

@@ -1,5 +1,5 @@
 /*
- * continuum_heap.c: steady heap solver (SCIENCE.md §6.1).
+ * continuum_heap.c: steady heap solver (docs/science.md §7.1).
  *
  * Discretisation: cell-centred finite volumes on nx x nz cells over [0, L] x [-delta, 0]. Face
  * volume fluxes come from the stream function

@@ -1,5 +1,5 @@
 /*
- * continuum_tumbler.c: time-dependent half-full tumbler (SCIENCE.md §6.2).
+ * continuum_tumbler.c: time-dependent half-full tumbler (docs/science.md §7.2).
  *
  * Cartesian FV grid over [-r0, r0] x [-r0, 0]; a cell is active if any vertex is strictly inside
  * the drum. Face volume fluxes come from the stream function (so cells are exactly divergence
@@ -9,7 +9,7 @@
  *   outside the drum:             psi = omega r0^2/2
  * with delta(x) = delta0 sqrt(1 - x^2/r0^2). Continuity of psi at z = -delta(x) fixes the uniform
  * shear rate gammadot = omega (r0^2 - delta0^2)/delta0^2 exactly (the thin-layer estimate
- * omega r0^2/delta0^2 of SCIENCE.md §6.2 is its delta0 << r0 limit).
+ * omega r0^2/delta0^2 of docs/science.md §7.2 is its delta0 << r0 limit).
  * Advection: MUSCL-minmod upwind in x and z; segregation: Engquist-Osher flux of
  * d_s gammadot c(1-c)[A + B(1-c)] on z faces inside the layer; diffusion: central, z only, inside
  * the layer, D = D_coef gammadot dbar^2. Time stepping: SSP-RK2 (Heun) with

@@ -4,7 +4,7 @@
  * Owns: binning of pooled segregation-flux samples in c_l, the joint weighted linear least-squares
  * fit of Phi(c) = A c(1-c) + B c(1-c)^2, the equilibrium concentration c_eq = 1 + A/B with the
  * unidirectional labels, the concentration-averaged squared flux Phibar^2 (closed form and a
- * quadrature check) and the heap deposit statistic sigma_hat (SCIENCE.md §1, §2.3).
+ * quadrature check) and the heap deposit statistic sigma_hat (docs/science.md §4).
  *
  * Conventions for every function below:
  *   - Errors: an int status, GP_FITFLUX_OK (0) on success or a negative enum gp_fitflux_status.
@@ -40,7 +40,7 @@ const char *gp_fitflux_strerror(int status);
 /* Species tag of a flux sample. */
 enum gp_fitflux_species { GP_FITFLUX_LARGE = 0, GP_FITFLUX_SMALL = 1 };
 
-/* Default bin width in c_l (SCIENCE.md §2.3: "c_l bins 0.02 wide"). */
+/* Default bin width in c_l (docs/science.md §4: "c_l bins 0.02 wide"). */
 #define GP_FITFLUX_BIN_WIDTH 0.02
 
 /* One c_l bin of pooled, sign-corrected scaled flux. Bins are [lo, hi), the last one [lo, 1]. */
@@ -64,7 +64,7 @@ size_t gp_fitflux_nbins(double width);
  *   c_l[i]     local large-species volume concentration of sample i, in [0, 1]
  *   phi[i]     scaled flux of the sample's own species, phi_i / (gammadot d_s)
  *   species[i] GP_FITFLUX_LARGE or GP_FITFLUX_SMALL; a small sample contributes the point
- *              (c = c_l[i], -phi[i]) because phi_s = -phi_l (SCIENCE.md §1). May be NULL: all
+ *              (c = c_l[i], -phi[i]) because phi_s = -phi_l (docs/science.md §3). May be NULL: all
  * large. width      bin width (GP_FITFLUX_BIN_WIDTH for the paper's 0.02) bins       caller array
  * of gp_fitflux_nbins(width) entries, filled (empty bins have n = 0 and NaN means) Non-finite
  * samples and c_l outside [0, 1] are skipped; *n_used (may be NULL) receives the count kept.
@@ -123,7 +123,7 @@ struct gp_fitflux_ceq {
     double c_eq;  /* 1 + A/B when interior, else the label 0 or 1 (NaN for NONE) */
     int interior; /* 1 when kind == GP_FITFLUX_CEQ_INTERIOR */
     int stable;   /* interior and A > 0 (large rise above c_eq, sink below: the reversal of
-                     SCIENCE.md §1); 0 otherwise */
+                     docs/science.md §3); 0 otherwise */
     enum gp_fitflux_ceq_kind kind;
     double se; /* delta-method standard error of an interior c_eq from cov (0 if no cov) */
 };
@@ -134,7 +134,7 @@ struct gp_fitflux_ceq {
  */
 int gp_fitflux_ceq(double A, double B, const double cov[2][2], struct gp_fitflux_ceq *out);
 
-/* Phibar^2 = int_0^1 Phi(c)^2 dc = A^2/30 + A B/30 + B^2/105 (SCIENCE.md eq. 2). Thread-safe. */
+/* Phibar^2 = int_0^1 Phi(c)^2 dc = A^2/30 + A B/30 + B^2/105 (docs/science.md §3). Thread-safe. */
 double gp_fitflux_phibar2(double A, double B);
 
 /* Partial derivatives of Phibar^2 with respect to A and B (either pointer may be NULL). */
@@ -173,7 +173,7 @@ int gp_fitflux_ceq_samples(const double *c_l, const double *phi, const int *spec
                            double width, enum gp_fitflux_weight weight, struct gp_fitflux_fit *fit,
                            struct gp_fitflux_ceq *ceq);
 
-/* Heap deposit statistic (SCIENCE.md eq. 3). */
+/* Heap deposit statistic (docs/science.md §4). */
 #define GP_FITFLUX_SIGMA_NBINS 50
 
 struct gp_fitflux_sigma {

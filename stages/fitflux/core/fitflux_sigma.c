@@ -1,5 +1,5 @@
 /*
- * fitflux_sigma.c: the heap deposit statistic sigma_hat (SCIENCE.md eq. 3) from a binned profile
+ * fitflux_sigma.c: the heap deposit statistic sigma_hat (docs/science.md §4) from a binned profile
  * or from deposited particles. Shared with the continuum stage so both compute it identically.
  * Hand-written: a few sums, nothing GSL offers directly with NaN-skipping.
  */

@@ -72,7 +72,7 @@ const char *gp_dem_strerror(int status);
  * Parameters
  * ------------------------------------------------------------------------------------------- */
 enum gp_dem_integrator_kind {
-    GP_DEM_SYMPLECTIC_EULER = 0, /* v += a dt; x += v dt (the paper's scheme, SCIENCE.md §4) */
+    GP_DEM_SYMPLECTIC_EULER = 0, /* v += a dt; x += v dt (the paper's scheme, docs/science.md §6) */
     GP_DEM_VELOCITY_VERLET = 1   /* half kick, drift, force, half kick (LIGGGHTS nve/sphere) */
 };
 

@@ -19,7 +19,7 @@ static void run_slide(int integrator, double mu, double *vx, double *wy, double 
     int s = gp_dem_species_add(sim, 0.003, 4000);
     double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
     gp_dem_plane_add(sim, pt, nz, mu, NULL);
-    double r = 0.0015, kn = 4.984e7; /* k^_n of SCIENCE.md §4: equilibrium overlap g/k^_n */
+    double r = 0.0015, kn = 4.984e7; /* k^_n of docs/science.md §6: equilibrium overlap g/k^_n */
     double x[3] = {0, 0, r - 9.81 / kn}, v[3] = {1.0, 0, 0};
     uint32_t id;
     gp_dem_particle_add(sim, s, x, v, &id);
