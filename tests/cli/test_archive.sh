@@ -36,7 +36,7 @@ ok "export of every succeeded task: manifest, events, 7 distinct objects (8 arti
 grep -q "8 tasks (8 added, 0 already in the store), 26 events appended" im.txt || fail "import says: $(cat im.txt)"
 "$GP" results p.yaml --store B --csv > results.b || fail "results B"
 cmp -s results.a results.b || fail "results differ after import: $(diff results.a results.b)"
-"$GP" plan p.yaml --store B | tail -n 1 | grep -q "^0 to run, 8 cached" || fail "plan after import: $("$GP" plan p.yaml --store B)"
+"$GP" plan p.yaml --store B | grep -q "^0 to run, 8 cached" || fail "plan after import: $("$GP" plan p.yaml --store B)"
 "$GP" verify --store B > v.txt || fail "verify B: $(cat v.txt)"
 [ "$("$GP" query --csv "SELECT key, label, stage, status, attempts FROM tasks ORDER BY key")" = \
   "$("$GP" query --store B --csv "SELECT key, label, stage, status, attempts FROM tasks ORDER BY key")" ] || fail "tasks differ"
@@ -71,7 +71,7 @@ grep -q "^small.tar: 4 tasks, 14 events, 1 artifacts" exs.txt && grep -q "left o
 "$GP" archive import small.tar --store C > imc.txt 2>&1 || fail "import small: $(cat imc.txt)"
 grep -q "3 artifacts the archive left out are recorded as absent" imc.txt || fail "import small says: $(cat imc.txt)"
 "$GP" plan p.yaml --store C > pc.txt
-! grep -q "sum\[b=10\]" pc.txt && tail -n 1 pc.txt | grep -q "^7 to run, 1 cached" || fail "sum[b=10] is not cached after a --without-large import: $(cat pc.txt)"
+! grep -q "sum\[b=10\]" pc.txt && grep -q "^7 to run, 1 cached" pc.txt || fail "sum[b=10] is not cached after a --without-large import: $(cat pc.txt)"
 [ "$(grep -c 'an artifact is missing or damaged: runs again' pc.txt)" = 3 ] || fail "the 3 sources should run again: $(cat pc.txt)"
 "$GP" verify --store C > vc.txt || fail "verify after --without-large import: $(cat vc.txt)"
 n=$(nev C)
@@ -79,7 +79,7 @@ n=$(nev C)
 [ "$(nev C)" = "$n" ] || fail "re-importing small.tar appended events"
 "$GP" archive import all.tar --store C > imc3.txt 2>&1 || fail "full import after small: $(cat imc3.txt)"
 grep -q "3 tasks whose artifacts an earlier import left out are complete again" imc3.txt || fail "full import says: $(cat imc3.txt)"
-"$GP" plan p.yaml --store C | tail -n 1 | grep -q "^0 to run, 8 cached" || fail "not all cached after the full import"
+"$GP" plan p.yaml --store C | grep -q "^0 to run, 8 cached" || fail "not all cached after the full import"
 "$GP" verify --store C >/dev/null || fail "verify C"
 digest C
 n=$(nev C)

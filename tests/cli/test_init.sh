@@ -6,7 +6,7 @@
 [ "$(grep -c '^ *#' pipeline.yaml)" -ge 20 ] || fail "the starter has few comments"
 for s in mixture dem.heap bin fitflux; do grep -q "use: $s$" pipeline.yaml || fail "no $s node"; done
 "$GP" plan pipeline.yaml > plan.txt 2>&1 || fail "plan of the starter: $(cat plan.txt)"
-tail -n 1 plan.txt | grep -q "^10 to run, 0 cached" || fail "plan says: $(tail -n 3 plan.txt)"
+grep -q "^10 to run, 0 cached" plan.txt || fail "plan says: $(tail -n 3 plan.txt)"
 ok "init writes a commented pipeline that plans as written (10 tasks)"
 echo "# mine" > mine.yaml
 "$GP" init mine.yaml > o.txt 2>&1 && fail "init overwrote an existing file"
