@@ -1,5 +1,5 @@
 /*
- * h5md_write.c: the H5MD 1.1 trajectory (docs/formats.md `trajectory`, ECOSYSTEM.md §3.1) made
+ * h5md_write.c: the H5MD 1.1 trajectory (docs/formats.md `trajectory`) made
  * from the frame log, and the heap's `deposit` artifact. Positions and velocities stay float32
  * datasets, rounded to a stated quantum (DEM_TRAJ_*_DIGITS) and packed by HDF5's scale-offset
  * filter (D-scale) plus deflate, one chunk per frame and component; image (integer scale-offset),
