@@ -55,7 +55,7 @@ static int mkdirs(const char *path)
     return 0;
 }
 
-/* WAL needs shared memory that network file systems do not provide (ECOSYSTEM.md R4). */
+/* WAL needs shared memory that network file systems do not provide (docs/store.md). */
 static int is_network_fs(const char *dir)
 {
     struct statfs fs;

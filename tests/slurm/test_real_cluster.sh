@@ -1,4 +1,4 @@
-# A real one-node Slurm (slurmctld, slurmd, munge from Debian; docs/slurm.md, ECOSYSTEM §5.3):
+# A real one-node Slurm (slurmctld, slurmd, munge from Debian; docs/slurm.md):
 # start the daemons with a generated config, run a 20-task sweep on them (one task segfaults,
 # one exceeds its time limit, one is cancelled with scancel, the coordinator is killed with -9
 # and restarted mid-sweep), check the store, stop the daemons. Skips (exit 77) with a message
