@@ -58,7 +58,7 @@ static int make_log(const char *path, int poison)
         }
         /* values at and around small multiples of the quanta, where HDF5's float scale-offset
          * filter confuses values with a defined fill value of 0 */
-        for (size_t k = 0; k < 3 * n; k += 11) {
+        for (size_t k = 0; k + 1 < 3 * n; k += 11) {
             double j = (double)((int)(k / 11 % 13) - 6) / 2 + (urand() - 0.5) * 0.02;
             r->pos[k] = (float)(j * 1e-5);
             r->vel[k + 1] = (float)(j * 1e-4);
