@@ -24,6 +24,15 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
     return 0;
 }
 
+/* libhdf5 sizes some of its own allocations from the file it reads: a hostile file can ask for
+ * petabytes, which ASan aborts on by default. HDF5 treats a failed allocation as an error, which
+ * the fields reader must then report: that is the behaviour under test. */
+const char *__asan_default_options(void);
+const char *__asan_default_options(void)
+{
+    return "allocator_may_return_null=1";
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     if (size > 256 * 1024) return 0;
