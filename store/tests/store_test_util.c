@@ -119,3 +119,17 @@ char *st_planned(const char *stage, const char *label, double rho, const char *i
              stage, label, stage, rho, rho, rho, inputs);
     return buf;
 }
+
+void st_succeed(struct gp_store *s, const char *run, const char *key, const char *hex, size_t size)
+{
+    char ok[512];
+    snprintf(ok, sizeof ok,
+             "{\"artifacts\": [{\"port\": \"out\", \"sha256\": \"%s\", \"size\": %zu, "
+             "\"format\": \"json\"}], \"metrics\": [], \"wall_s\": 0.1}",
+             hex, size);
+    char *p = st_planned("bin", key, 1.0, NULL);
+    st_append(s, run, "task_planned", key, p);
+    free(p);
+    st_append(s, run, "task_started", key, "{\"attempt\": 1}");
+    st_append(s, run, "task_succeeded", key, ok);
+}

@@ -28,5 +28,7 @@ void st_append(struct gp_store *s, const char *run, const char *kind, const char
                const char *payload);
 /* A planned payload for a "sim" task with R_rho = rho and input keys (NULL: none). */
 char *st_planned(const char *stage, const char *label, double rho, const char *input);
+/* Plan, start and succeed task key (stage "bin") in run, with one artifact `out` (hex, size). */
+void st_succeed(struct gp_store *s, const char *run, const char *key, const char *hex, size_t size);
 
 #endif

@@ -24,17 +24,9 @@ static struct gp_store *fresh(char **dir)
 static void succeed(struct gp_store *s, const char *key, const char *hex, size_t size)
 {
     static int runs;
-    char ok[512], run[32];
+    char run[32];
     snprintf(run, sizeof run, "r%d", ++runs);
-    snprintf(ok, sizeof ok,
-             "{\"artifacts\": [{\"port\": \"out\", \"sha256\": \"%s\", \"size\": %zu, "
-             "\"format\": \"json\"}], \"metrics\": [], \"wall_s\": 0.1}",
-             hex, size);
-    char *p = st_planned("bin", key, 1.0, NULL);
-    st_append(s, run, "task_planned", key, p);
-    free(p);
-    st_append(s, run, "task_started", key, "{\"attempt\": 1}");
-    st_append(s, run, "task_succeeded", key, ok);
+    st_succeed(s, run, key, hex, size);
 }
 
 /* Overwrite the object in place with same-size text (same inode), then chmod it back to 0444;

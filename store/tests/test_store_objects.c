@@ -69,21 +69,6 @@ GP_TEST(put_hashes_dedups_and_checks)
     free(dir);
 }
 
-static void succeed(struct gp_store *s, const char *run, const char *key, const char *hex,
-                    size_t size)
-{
-    char ok[512];
-    snprintf(ok, sizeof ok,
-             "{\"artifacts\": [{\"port\": \"out\", \"sha256\": \"%s\", \"size\": %zu, "
-             "\"format\": \"json\"}], \"metrics\": [], \"wall_s\": 0.1}",
-             hex, size);
-    char *p = st_planned("bin", key, 1.0, NULL);
-    st_append(s, run, "task_planned", key, p);
-    free(p);
-    st_append(s, run, "task_started", key, "{\"attempt\": 1}");
-    st_append(s, run, "task_succeeded", key, ok);
-}
-
 struct kinds {
     int n[8];
 };
@@ -114,7 +99,7 @@ GP_TEST(verify_finds_corrupt_truncated_and_missing)
         char name[16];
         snprintf(name, sizeof name, "%d.json", i);
         GP_ASSERT_EQ_INT(st_put_text(s, name, texts[i], hex[i]), 0);
-        succeed(s, "r1", keys[i], hex[i], strlen(texts[i]));
+        st_succeed(s, "r1", keys[i], hex[i], strlen(texts[i]));
     }
     struct kinds k = {{0}};
     size_t n = 99;
@@ -153,10 +138,10 @@ GP_TEST(gc_keeps_what_is_asked)
     GP_ASSERT_EQ_INT(st_put_text(s, "2.json", "[22]", h2), 0);
     GP_ASSERT_EQ_INT(st_put_text(s, "3.json", "[333]", h3), 0);
     st_append(s, "old", "run_started", NULL, "{}");
-    succeed(s, "old", "k1", h1, 3);
-    succeed(s, "old", "k2", h2, 4);
+    st_succeed(s, "old", "k1", h1, 3);
+    st_succeed(s, "old", "k2", h2, 4);
     st_append(s, "new", "run_started", NULL, "{}");
-    succeed(s, "new", "k3", h3, 5);
+    st_succeed(s, "new", "k3", h3, 5);
     struct gp_store_err err;
     struct gp_store_gc_report rep;
     const char *keep[] = {"k1"};
@@ -191,7 +176,7 @@ GP_TEST(gc_keeps_what_is_asked)
     GP_ASSERT_EQ_INT(n, 0);
     /* the task reruns: it is a cache hit again */
     GP_ASSERT_EQ_INT(st_put_text(s, "2.json", "[22]", h2), 0);
-    succeed(s, "newer", "k2", h2, 4);
+    st_succeed(s, "newer", "k2", h2, 4);
     GP_ASSERT_EQ_INT(gp_store_task_lookup(s, "k2", &rec, &err), GP_OK);
     GP_ASSERT(rec.reusable);
     gp_store_task_rec_free(&rec);
@@ -229,9 +214,9 @@ GP_TEST(gc_keep_succeeded_removes_only_orphans)
     GP_ASSERT_EQ_INT(st_put_text(s, "2.json", "[22]", h2), 0);
     GP_ASSERT_EQ_INT(st_put_text(s, "3.json", "[333]", h3), 0); /* no task records it */
     st_append(s, "old", "run_started", NULL, "{}");
-    succeed(s, "old", "k1", h1, 3);
+    st_succeed(s, "old", "k1", h1, 3);
     st_append(s, "new", "run_started", NULL, "{}");
-    succeed(s, "new", "k2", h2, 4);
+    st_succeed(s, "new", "k2", h2, 4);
     struct gp_store_err err;
     struct gp_store_gc_report rep;
     struct seen seen = {0};
