@@ -285,8 +285,9 @@ static const struct gp_stage_desc bin_desc = {
     .name = "bin",
     .version = "1.0.0",
     /* 2: the deposit is binned by lab column; 3: /blocks for the bootstrap, totals summed over
-     * blocks (round-off), cell_volume and estimator attributes, volume defaults to overlap */
-    .cache_version = 3,
+     * blocks (round-off), cell_volume and estimator attributes, volume defaults to overlap; 4: the
+     * tumbler's c_core_se (metric and attribute) */
+    .cache_version = 4,
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC,
     .summary = "Eulerian fields, flux samples and deposit/core statistics from a DEM trajectory",

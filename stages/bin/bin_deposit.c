@@ -140,6 +140,17 @@ done:
     return rc;
 }
 
+/* Batch-means standard error of the core series' tail, blocks of half a drum revolution (the
+ * core concentration is correlated over a fraction of a revolution); NAN when that gives fewer
+ * than four blocks or the rotation rate is unknown. */
+static double core_batch_se(const double *c, const double *t, size_t n, double rev_per_s)
+{
+    if (n < 2 || !(rev_per_s > 0) || !(t[n - 1] > t[0])) return NAN;
+    double frame = (t[n - 1] - t[0]) / (double)(n - 1), se = NAN;
+    size_t block = (size_t)ceil(0.5 / rev_per_s / frame);
+    return gp_fitflux_batch_se(c, n, block, &se) == GP_FITFLUX_OK ? se : NAN;
+}
+
 int bin_tumbler_profile(const struct gp_host_api *api, struct gp_task *task, struct bin_out *o,
                         const double *vl, const double *vs, const double *core_t,
                         const double *core_c, size_t ncore)
@@ -177,5 +188,6 @@ int bin_tumbler_profile(const struct gp_host_api *api, struct gp_task *task, str
         if (isfinite(core_c[k])) s += core_c[k], n++;
     o->c_core = n ? s / (double)n : NAN;
     if (!n) api->log(task, GP_LOG_WARN, "no particle in the core sample: c_core unknown");
+    o->c_core_se = core_batch_se(core_c + first, core_t + first, ncore - first, w);
     return GP_OK;
 }

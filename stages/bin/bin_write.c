@@ -123,6 +123,7 @@ int bin_write(const struct gp_host_api *api, struct gp_task *task, struct bin_ou
         {"omega", tr->tumbler ? tr->omega : NAN},
         {"delta0", F->delta0},
         {"c_core", tr->tumbler ? o->c_core : NAN},
+        {"c_core_se", tr->tumbler ? o->c_core_se : NAN},
         {"core_z", cfg->core_z},
         {"profile_halfwidth", cfg->profile_halfwidth},
     };
@@ -145,6 +146,7 @@ int bin_write(const struct gp_host_api *api, struct gp_task *task, struct bin_ou
     metric(api, task, "k", F->k, "1");
     if (tr->tumbler) {
         metric(api, task, "c_core", o->c_core, "1");
+        if (isfinite(o->c_core_se)) metric(api, task, "c_core_se", o->c_core_se, "1");
         metric(api, task, "delta0", F->delta0, "m");
     }
     api->progress(task, 1.0, NULL);

@@ -20,7 +20,7 @@ struct bin_out {
     size_t n_dep_particles;
     size_t n_prof, n_core;
     double *prof_z, *prof_c, *core_t, *core_c, *core_rot;
-    double c_core;
+    double c_core, c_core_se; /* mean over the tail; batch-means standard error */
 };
 
 int bin_heap_deposit(const struct gp_host_api *api, struct gp_task *task, struct bin_out *o,

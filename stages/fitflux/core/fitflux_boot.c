@@ -1,7 +1,8 @@
 /*
  * fitflux_boot.c: the numerics of the c_eq bootstrap: the percentile interval and standard error
- * of a set of replicates (gsl_sort, gsl_stats) and the bin-fit-classify chain each replicate
- * runs. The resampling of time blocks is the stage's (fitflux_stage.c), which owns the fields I/O.
+ * of a set of replicates (gsl_sort, gsl_stats), the batch-means standard error of a correlated
+ * series, and the bin-fit-classify chain each replicate runs. The resampling of time blocks is the
+ * stage's (fitflux_stage.c), which owns the fields I/O.
  */
 #include "fitflux_core.h"
 
@@ -28,6 +29,26 @@ int gp_fitflux_interval(double *v, size_t n, double level, struct gp_fitflux_int
     out->se = gsl_stats_sd(v, 1, m);
     out->n = m;
     return GP_FITFLUX_OK;
+}
+
+int gp_fitflux_batch_se(const double *x, size_t n, size_t block, double *se)
+{
+    if (!x || !se || !block) return GP_FITFLUX_EINVAL;
+    size_t nb = n / block, k = 0;
+    if (nb < 4) return GP_FITFLUX_ENODATA;
+    double *m = malloc(nb * sizeof *m);
+    if (!m) return GP_FITFLUX_ENOMEM;
+    for (size_t b = 0; b < nb; b++) {
+        double s = 0;
+        size_t cnt = 0;
+        for (size_t j = b * block; j < (b + 1) * block; j++)
+            if (isfinite(x[j])) s += x[j], cnt++;
+        if (cnt) m[k++] = s / (double)cnt;
+    }
+    int rc = k >= 4 ? GP_FITFLUX_OK : GP_FITFLUX_ENODATA;
+    if (rc == GP_FITFLUX_OK) *se = gsl_stats_sd(m, 1, k) / sqrt((double)k);
+    free(m);
+    return rc;
 }
 
 int gp_fitflux_ceq_samples(const double *c_l, const double *phi, const int *species, size_t n,

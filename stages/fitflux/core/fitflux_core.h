@@ -165,6 +165,15 @@ struct gp_fitflux_interval {
 int gp_fitflux_interval(double *v, size_t n, double level, struct gp_fitflux_interval *out);
 
 /*
+ * Standard error of the mean of a correlated series x[0..n-1] by batch means: consecutive blocks
+ * of `block` values (the last partial block dropped; non-finite values skipped inside a block, a
+ * block without finite values dropped), SE = sd(block means) / sqrt(blocks). The blocks must be
+ * longer than the series' correlation time for the SE to hold. Errors: EINVAL (NULL, block 0),
+ * ENODATA (fewer than 4 usable blocks). Thread-safe.
+ */
+int gp_fitflux_batch_se(const double *x, size_t n, size_t block, double *se);
+
+/*
  * Convenience for bootstrap replicates: bins pooled samples (gp_fitflux_bin_samples with
  * `width`), fits the bins with `weight` and classifies c_eq. Errors as the functions it calls.
  * Not thread-safe (GSL error handler).

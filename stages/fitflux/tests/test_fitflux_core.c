@@ -1,5 +1,5 @@
-/* test_fitflux_core.c: binning, joint A/B fit, c_eq labels, Phibar^2, sigma_hat and the
- * bootstrap interval summary. */
+/* test_fitflux_core.c: binning, joint A/B fit, c_eq labels, Phibar^2, sigma_hat, the
+ * bootstrap interval summary and the batch-means standard error. */
 #include "fitflux_core.h"
 #include "gp_test.h"
 
@@ -225,8 +225,36 @@ GP_TEST(interval_of_known_values)
     GP_ASSERT_EQ_INT(gp_fitflux_interval(one, 2, 0.68, &iv), GP_FITFLUX_ENODATA);
 }
 
-GP_TEST_MAIN(interval_of_known_values, fit_recovers_reversal_count_weights,
-             fit_recovers_size_only_invvar_weights, fit_recovers_unweighted,
-             fit_exact_data_and_errors, binning_skips_bad_and_flips_small, ceq_labels,
-             phibar2_closed_form_vs_quadrature, sigma_uniform_is_zero, sigma_segregated_extremes,
-             sigma_from_particles)
+/* Batch means against the analytic variance of the mean: white noise, SE = sigma/sqrt(n); an AR(1)
+ * series x_k = phi x_{k-1} + e_k, SE -> sigma_x sqrt((1 + phi)/(1 - phi) / n) for blocks much
+ * longer than 1/(1 - phi), where the naive sd/sqrt(n) is low by sqrt(19) at phi = 0.9. The SE of
+ * an SE from b blocks is ~1/sqrt(2b): 40 blocks -> 11 %, checked at 25 %. */
+GP_TEST(batch_se_of_white_and_ar1_noise)
+{
+    enum { N = 40000 };
+    static double x[N];
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(r, 7);
+    double se = 0;
+    for (size_t i = 0; i < N; i++) x[i] = 2.0 + gsl_ran_gaussian(r, 0.5);
+    GP_ASSERT_EQ_INT(gp_fitflux_batch_se(x, N, 1000, &se), GP_FITFLUX_OK);
+    GP_ASSERT_REL(se, 0.5 / sqrt(N), 0.25);
+    const double phi = 0.9, sx = 0.5 / sqrt(1 - phi * phi);
+    x[0] = gsl_ran_gaussian(r, sx);
+    for (size_t i = 1; i < N; i++) x[i] = phi * x[i - 1] + gsl_ran_gaussian(r, 0.5);
+    GP_ASSERT_EQ_INT(gp_fitflux_batch_se(x, N, 1000, &se), GP_FITFLUX_OK);
+    GP_ASSERT_REL(se, sx * sqrt((1 + phi) / (1 - phi) / N), 0.25);
+    GP_ASSERT(se > 3 * sx / sqrt(N));
+    x[5] = NAN; /* a missing value inside a block is skipped */
+    GP_ASSERT_EQ_INT(gp_fitflux_batch_se(x, N, 1000, &se), GP_FITFLUX_OK);
+    GP_ASSERT(isfinite(se));
+    GP_ASSERT_EQ_INT(gp_fitflux_batch_se(x, 3999, 1000, &se), GP_FITFLUX_ENODATA);
+    GP_ASSERT_EQ_INT(gp_fitflux_batch_se(x, N, 0, &se), GP_FITFLUX_EINVAL);
+    gsl_rng_free(r);
+}
+
+GP_TEST_MAIN(interval_of_known_values, batch_se_of_white_and_ar1_noise,
+             fit_recovers_reversal_count_weights, fit_recovers_size_only_invvar_weights,
+             fit_recovers_unweighted, fit_exact_data_and_errors, binning_skips_bad_and_flips_small,
+             ceq_labels, phibar2_closed_form_vs_quadrature, sigma_uniform_is_zero,
+             sigma_segregated_extremes, sigma_from_particles)
