@@ -10,7 +10,7 @@ for f in "$P"/*.yaml; do
   "$GP" plan "$f" >"plan-$(basename "$f" .yaml).txt" 2>&1 || fail "plan of $(basename "$f"): $(tail -n 5 "plan-$(basename "$f" .yaml).txt")"
   n=$((n + 1))
 done
-for p in quickstart flux-fit phase-diagram phase-diagram-demo heap-sigma-map heap-profiles tumbler-ceq tumbler-start steel-glass; do
+for p in quickstart flux-fit phase-diagram phase-diagram-demo heap-sigma-map heap-profiles tumbler-ceq tumbler-start steel-glass validation; do
   [ -f "plan-$p.txt" ] || fail "pipelines/$p.yaml is missing"
 done
 ok "all $n pipelines/*.yaml plan"
@@ -34,4 +34,14 @@ ok "heap-sigma-map's grid holds (R_d, R_rho) = (1.5, 2) and (1.5, 4)"
 grep -q '^  run     map ' plan-phase-diagram-demo.txt || fail "phase-diagram-demo has no contours node"
 [ "$(grep -c '^  run     heap\[' plan-phase-diagram-demo.txt)" -le 27 ] || fail "phase-diagram-demo plans more than 27 heaps"
 ok "phase-diagram-demo: at most 27 quick heaps -> one contours table"
+for r in 2 1.5; do
+  [ "$(grep -c "^  run     heap\[R_d=$r,c_bar=" plan-validation.txt)" -ge 3 ] || fail "validation: fewer than 3 paper heaps at R_d $r"
+  grep -q "^  run     fit\[R_d=$r\]" plan-validation.txt && grep -q "^  run     qfit\[R_d=$r\]" plan-validation.txt \
+    || fail "validation: no paper and quick fit at R_d $r"
+done
+[ "$(grep -c '^  run     tumbler ' plan-validation.txt)" = 1 ] || fail "validation: not exactly one tumbler"
+vkey=$(awk '$2 == "tumbler" { print $3 }' plan-validation.txt)
+tkey=$(awk '$2 == "tumbler[init=mixed]" { print $3 }' plan-tumbler-start.txt)
+[ -n "$vkey" ] && [ "$vkey" = "$tkey" ] || fail "validation's tumbler ($vkey) is not tumbler-start's mixed drum ($tkey)"
+ok "validation: 3 paper heaps and a paper and quick fit per R_d; the tumbler is tumbler-start's mixed drum"
 done_tests
