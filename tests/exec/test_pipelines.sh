@@ -2,7 +2,7 @@
 # pipelines expand to what they promise: heap-profiles to paper heaps at (1.5, 4) for several
 # feeds, tumbler-start to a mixed and a segregated paper drum at (1.5, 4), heap-sigma-map to a
 # grid holding the paper's points (R_d 1.5; R_rho 2, 4), phase-diagram-demo to a contours table
-# from quick heaps. Planning only: nothing runs.
+# from quick heaps, validation to the runs of docs/validation.md. Planning only: nothing runs.
 . "$GP_TEST_SRC/lib.sh"
 P="$GP_TEST_SRC/../../pipelines"
 n=0
