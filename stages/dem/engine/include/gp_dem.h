@@ -66,7 +66,7 @@ const char *gp_dem_strerror(int status);
 #define GP_DEM_MAX_SPECIES 16
 #define GP_DEM_MAX_WALLS   16
 #define GP_DEM_MAX_MOTIONS 4
-#define GP_DEM_MAX_FEEDS   4
+#define GP_DEM_MAX_FEEDS   16
 
 /* ---------------------------------------------------------------------------------------------
  * Parameters
@@ -256,6 +256,13 @@ int gp_dem_feed_add(struct gp_dem *sim, const struct gp_dem_region *region,
 
 /* Stop (active = 0) or resume a feed. */
 int gp_dem_feed_active_set(struct gp_dem *sim, int feed, int active);
+
+/* Move a feed: its later insertions use `region` (copied; the rate, mix, velocity and the volume
+ * still to place are kept), e.g. a box that follows a rising free surface. The region is part
+ * of the feed's state, so a checkpoint keeps it. Call between steps (from a gp_dem_run callback
+ * too), like every function of a handle. GP_DEM_EINVAL for an unknown feed or an invalid region
+ * (unknown shape, empty box, bad cylinder); the feed is then unchanged. */
+int gp_dem_feed_region_set(struct gp_dem *sim, int feed, const struct gp_dem_region *region);
 
 /* Particles inserted so far by a feed (or -1 if there is no such feed). */
 long gp_dem_feed_inserted(const struct gp_dem *sim, int feed);

@@ -13,7 +13,7 @@
 #include <string.h>
 
 #define CK_MAGIC   "GPDEMCK1"
-#define CK_VERSION 1u
+#define CK_VERSION 2u /* 2: 16 feeds */
 
 struct ck {
     FILE *fp;

@@ -318,6 +318,15 @@ int gp_dem_feed_active_set(struct gp_dem *sim, int feed, int active)
     return GP_DEM_OK;
 }
 
+int gp_dem_feed_region_set(struct gp_dem *sim, int feed, const struct gp_dem_region *region)
+{
+    if (feed < 0 || feed >= sim->nfeeds) return gp__error(sim, GP_DEM_EINVAL, "no feed %d", feed);
+    int rc = region_check(sim, region);
+    if (rc) return rc;
+    sim->feeds[feed].region = *region;
+    return GP_DEM_OK;
+}
+
 long gp_dem_feed_inserted(const struct gp_dem *sim, int feed)
 {
     if (feed < 0 || feed >= sim->nfeeds) return -1;

@@ -2,11 +2,16 @@
  * test_insertion.c: insertion and freezing. A random fill of a cylinder region on a periodic
  * axis is overlap-free (periodic images included) with the requested count; a feed delivers the
  * requested solid-volume rate (within one particle volume) and species volume fraction (within
- * one large-particle volume); the freezing rule freezes buried slow particles only and
+ * one large-particle volume); a feed moved with gp_dem_feed_region_set inserts only in its new
+ * region, keeps its rate, rejects an invalid region unchanged and resumes from a checkpoint
+ * bit for bit; the freezing rule freezes buried slow particles only and
  * the inverse rule unfreezes them once they are near the surface again; removal by region works.
  */
 #include "gp_dem.h"
 #include "gp_test.h"
+
+#include <stdio.h>
+#include <string.h>
 
 static struct gp_dem *box_sim(int periodic_xy)
 {
@@ -78,6 +83,61 @@ GP_TEST(feed_rate_and_fraction)
     gp_dem_destroy(sim);
 }
 
+/* Positions of the particles with ID >= id0 all lie in the box [lo, hi] (centres). */
+static int ids_inside(const struct gp_dem *sim, uint32_t id0, const double lo[3],
+                      const double hi[3])
+{
+    const double *x = gp_dem_positions(sim);
+    const uint32_t *id = gp_dem_ids(sim);
+    int ok = 1;
+    for (size_t i = 0; i < gp_dem_count(sim); i++)
+        for (int k = 0; k < 3 && id[i] >= id0; k++)
+            ok &= x[3 * i + k] >= lo[k] && x[3 * i + k] <= hi[k];
+    return ok;
+}
+
+GP_TEST(feed_region_moves)
+{
+    struct gp_dem *sim = box_sim(1);
+    int a = gp_dem_species_add(sim, 0.002, 2500);
+    struct gp_dem_region r1 = {GP_DEM_REGION_BOX, {0, 0, 0.06}, {0.03, 0.03, 0.07}, 0, {0, 0}, 0};
+    struct gp_dem_region r2 = {GP_DEM_REGION_BOX, {0, 0, 0.01}, {0.03, 0.03, 0.02}, 0, {0, 0}, 0};
+    struct gp_dem_mix mix = {1, {a}, {1}, 0};
+    const double rate = 1e-6;
+    GP_ASSERT_EQ_INT(gp_dem_feed_add(sim, &r1, &mix, rate, 100, NULL, 0), 0);
+    gp_dem_run(sim, 1000, NULL, 0, NULL); /* 10 insertions at z 6-7 cm, falling (no floor) */
+    long n1 = gp_dem_feed_inserted(sim, 0);
+    GP_ASSERT(n1 > 0);
+    struct gp_dem_region bad = r2;
+    bad.hi[2] = bad.lo[2];
+    GP_ASSERT_EQ_INT(gp_dem_feed_region_set(sim, 0, &bad), GP_DEM_EINVAL);
+    GP_ASSERT_EQ_INT(gp_dem_feed_region_set(sim, 3, &r2), GP_DEM_EINVAL);
+    GP_ASSERT_EQ_INT(gp_dem_feed_region_set(sim, 0, &r2), GP_DEM_OK);
+    /* one insertion step (step 1100): every new particle is in r2 */
+    gp_dem_run(sim, 100, NULL, 0, NULL);
+    long n2 = gp_dem_feed_inserted(sim, 0);
+    GP_ASSERT(n2 > n1);
+    double lo[3] = {0, 0, 0.01}, hi[3] = {0.03, 0.03, 0.02};
+    GP_ASSERT(ids_inside(sim, (uint32_t)n1, lo, hi));
+    /* the rate is kept: 11 insertions of rate*100*dt, within one particle volume */
+    double vp = M_PI / 6 * 8e-9, want = rate * 1100 * 5e-5;
+    GP_ASSERT_ABS((double)n2 * vp, want, vp);
+    /* checkpoint, continue, and compare with a resumed copy */
+    const char *ck = "test_insertion_feed.ckpt";
+    GP_ASSERT_EQ_INT(gp_dem_checkpoint_write(sim, ck), GP_DEM_OK);
+    struct gp_dem *b = gp_dem_checkpoint_read(ck, 1, NULL);
+    GP_ASSERT(b != NULL);
+    gp_dem_run(sim, 400, NULL, 0, NULL);
+    gp_dem_run(b, 400, NULL, 0, NULL);
+    GP_ASSERT_EQ_INT(gp_dem_feed_inserted(b, 0), gp_dem_feed_inserted(sim, 0));
+    GP_ASSERT_EQ_INT(gp_dem_count(b), gp_dem_count(sim));
+    GP_ASSERT(memcmp(gp_dem_positions(b), gp_dem_positions(sim),
+                     3 * gp_dem_count(sim) * sizeof(double)) == 0);
+    remove(ck);
+    gp_dem_destroy(b);
+    gp_dem_destroy(sim);
+}
+
 GP_TEST(freeze_and_unfreeze)
 {
     struct gp_dem *sim = box_sim(1);
@@ -114,4 +174,4 @@ GP_TEST(freeze_and_unfreeze)
     gp_dem_destroy(sim);
 }
 
-GP_TEST_MAIN(fill_overlap_free, feed_rate_and_fraction, freeze_and_unfreeze)
+GP_TEST_MAIN(fill_overlap_free, feed_rate_and_fraction, feed_region_moves, freeze_and_unfreeze)
