@@ -27,22 +27,34 @@ int dem_species_read(const char *path, struct dem_species *sp, char *err, size_t
 struct dem_frame_hdr {
     double time;
     int64_t step;
-    uint32_t n; /* rows 0..n-1 exist (row = particle id) */
-    uint32_t pad;
+    uint32_t n;    /* rows 0..n-1 exist (row = particle id) */
+    uint32_t kind; /* DEM_FRAME_DENSE or DEM_FRAME_SPARSE */
 };
-/* Append the current state of the rows [0, n) (ids) to f: pos, vel float32[n][3], image
- * int32[n][3], frozen uint8[n]. Scratch buffers in *buf (grown as needed). */
+/* A dense frame (dem_framelog_append) holds every row [0, n): pos, vel float32[n][3], image
+ * int32[n][3], frozen uint8[n]. A sparse frame (dem_framelog_append_sparse, no periodic axes)
+ * holds uint32 na, nl, then the na rows archived since the previous frame (id uint32[na], pos
+ * float32[na][3]: fixed from then on, velocity 0, frozen 1), then the nl rows in the engine (id
+ * uint32[nl], pos, vel float32[nl][3], frozen uint8[nl]); every other row of [0, n) is 0 and
+ * every image 0. Both decode to the same rows for the same state (h5md_write.c). */
+enum { DEM_FRAME_DENSE = 0, DEM_FRAME_SPARSE = 1 };
 struct dem_rows {
     size_t cap, n;
     float *pos, *vel;
     int32_t *img;
     uint8_t *frozen;
+    uint32_t *id; /* sparse frames: the row of each entry */
 };
 void dem_rows_free(struct dem_rows *r);
 int dem_rows_gather(struct dem_rows *r, const struct gp_dem *sim, size_t nrows,
                     const double box_lo[3], const double box_len[3], const int periodic[3],
                     int32_t *images_state, double *last_wrapped);
 int dem_framelog_append(FILE *f, double time, int64_t step, const struct dem_rows *r);
+/* Append a sparse frame of nrows rows: the engine's particles with ID < nrows and the archive
+ * entries [*logged, a->n) (a may be NULL), then *logged = a->n. r is a scratch buffer. */
+struct dem_archive;
+int dem_framelog_append_sparse(FILE *f, double time, int64_t step, size_t nrows,
+                               const struct gp_dem *sim, const struct dem_archive *a,
+                               size_t *logged, struct dem_rows *r);
 
 /* ---- H5MD writer ---- */
 /* Stored precision of trajectory positions and velocities: values are rounded to the nearest
@@ -154,6 +166,8 @@ struct dem_loop {
     struct dem_rows rows;
     struct dem_surface_hist *fs;
     struct dem_archive *archive; /* heap: rows not in the engine any more (NULL: none) */
+    int sparse;                  /* sparse frames (no periodic axes): archived rows once */
+    size_t arch_logged;          /* archive entries already in the frame log */
     /* schedule */
     uint64_t step0;        /* engine step at which the stage clock starts (t = 0) */
     uint64_t nsteps_total; /* engine step count at the end */

@@ -68,6 +68,16 @@ static int loop_gather(struct dem_loop *L)
 
 int dem_loop_frame(struct dem_loop *L)
 {
+    if (L->sparse) {
+        uint64_t step = gp_dem_step_count(L->sim);
+        double t = (double)(step - L->step0) * gp_dem_params_get(L->sim)->dt;
+        if (dem_framelog_append_sparse(L->log, t, (int64_t)(step - L->step0), loop_rows(L), L->sim,
+                                       L->archive, &L->arch_logged, &L->rows))
+            return L->api->error(L->task, GP_EIO, "cannot append to the frame log '%s'",
+                                 L->log_path);
+        L->st.nframes++;
+        return GP_OK;
+    }
     if (loop_gather(L))
         return L->api->error(L->task, GP_ENOMEM, "out of memory for a trajectory frame");
     uint64_t step = gp_dem_step_count(L->sim);
@@ -181,11 +191,15 @@ static void loop_report_speed(struct dem_loop *L, uint64_t steps, const struct l
 
 int dem_loop_run(struct dem_loop *L)
 {
+    if (L->sparse && any_periodic(L))
+        return L->api->error(L->task, GP_EINTERNAL, "sparse frames need non-periodic axes");
     mkdir(L->scratch, 0777);
     snprintf(L->log_path, sizeof L->log_path, "%s/frames.log", L->scratch);
     L->log = fopen(L->log_path, L->st.gen ? "r+b" : "w+b");
     if (!L->log)
         return L->api->error(L->task, GP_EIO, "cannot open the frame log '%s'", L->log_path);
+    /* the archive only grows right before a frame, so a checkpoint has logged all of it */
+    L->arch_logged = L->archive ? L->archive->n : 0;
     if (L->st.gen) {
         if (ftruncate(fileno(L->log), (off_t)L->st.log_bytes) ||
             fseek(L->log, (long)L->st.log_bytes, SEEK_SET))

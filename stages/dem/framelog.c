@@ -3,7 +3,8 @@
  * task's scratch directory while the simulation runs (cheap, and truncatable to the last
  * checkpoint after a crash); h5md_write.c converts it to H5MD when the run ends. Rows are
  * particle IDs (the engine's insertion order), so a row is the same particle in every frame.
- * Periodic images are tracked per ID by dem_rows_gather from the wrapped coordinates.
+ * Periodic images are tracked per ID by dem_rows_gather from the wrapped coordinates. A heap
+ * writes sparse frames: a row archived out of the engine is fixed, so it is logged once.
  */
 #include "dem_int.h"
 
@@ -17,6 +18,7 @@ void dem_rows_free(struct dem_rows *r)
     free(r->vel);
     free(r->img);
     free(r->frozen);
+    free(r->id);
     memset(r, 0, sizeof *r);
 }
 
@@ -33,7 +35,9 @@ static int rows_reserve(struct dem_rows *r, size_t n)
     if (im) r->img = im;
     uint8_t *fz = realloc(r->frozen, cap);
     if (fz) r->frozen = fz;
-    if (!p || !v || !im || !fz) return -1;
+    uint32_t *id = realloc(r->id, cap * sizeof *id);
+    if (id) r->id = id;
+    if (!p || !v || !im || !fz || !id) return -1;
     r->cap = cap;
     return 0;
 }
@@ -77,7 +81,7 @@ int dem_rows_gather(struct dem_rows *r, const struct gp_dem *sim, size_t nrows,
 
 int dem_framelog_append(FILE *f, double time, int64_t step, const struct dem_rows *r)
 {
-    struct dem_frame_hdr h = {time, step, (uint32_t)r->n, 0};
+    struct dem_frame_hdr h = {time, step, (uint32_t)r->n, DEM_FRAME_DENSE};
     size_t n = r->n;
     if (fwrite(&h, sizeof h, 1, f) != 1) return -1;
     if (n &&
@@ -85,5 +89,48 @@ int dem_framelog_append(FILE *f, double time, int64_t step, const struct dem_row
          fwrite(r->vel, sizeof(float), 3 * n, f) != 3 * n ||
          fwrite(r->img, sizeof(int32_t), 3 * n, f) != 3 * n || fwrite(r->frozen, 1, n, f) != n))
         return -1;
+    return 0;
+}
+
+int dem_framelog_append_sparse(FILE *f, double time, int64_t step, size_t nrows,
+                               const struct gp_dem *sim, const struct dem_archive *a,
+                               size_t *logged, struct dem_rows *r)
+{
+    size_t n = gp_dem_count(sim), na = a && a->n > *logged ? a->n - *logged : 0;
+    if (rows_reserve(r, (n > na ? n : na) + 1)) return -1;
+    struct dem_frame_hdr h = {time, step, (uint32_t)nrows, DEM_FRAME_SPARSE};
+    if (fwrite(&h, sizeof h, 1, f) != 1) return -1;
+    for (size_t k = 0; k < na; k++) {
+        size_t q = *logged + k;
+        r->id[k] = a->id[q];
+        for (int c = 0; c < 3; c++) r->pos[3 * k + c] = (float)a->pos[3 * q + c];
+    }
+    uint32_t cnt[2] = {(uint32_t)na, 0};
+    const double *x = gp_dem_positions(sim), *v = gp_dem_velocities(sim);
+    const uint32_t *ids = gp_dem_ids(sim);
+    const uint8_t *kind = gp_dem_kinds(sim);
+    size_t nl = 0;
+    for (size_t i = 0; i < n; i++) nl += ids[i] < nrows;
+    cnt[1] = (uint32_t)nl;
+    if (fwrite(cnt, sizeof cnt[0], 2, f) != 2 ||
+        (na && (fwrite(r->id, sizeof(uint32_t), na, f) != na ||
+                fwrite(r->pos, sizeof(float), 3 * na, f) != 3 * na)))
+        return -1;
+    size_t o = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (ids[i] >= nrows) continue;
+        r->id[o] = ids[i];
+        for (int c = 0; c < 3; c++) {
+            r->pos[3 * o + c] = (float)x[3 * i + c];
+            r->vel[3 * o + c] = (float)v[3 * i + c];
+        }
+        r->frozen[o++] = kind[i] == GP_DEM_FROZEN;
+    }
+    if (nl &&
+        (fwrite(r->id, sizeof(uint32_t), nl, f) != nl ||
+         fwrite(r->pos, sizeof(float), 3 * nl, f) != 3 * nl ||
+         fwrite(r->vel, sizeof(float), 3 * nl, f) != 3 * nl || fwrite(r->frozen, 1, nl, f) != nl))
+        return -1;
+    *logged += na;
     return 0;
 }

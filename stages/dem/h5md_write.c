@@ -206,6 +206,41 @@ static int write_surface(hid_t f, const struct dem_surface_hist *fs)
     return rc;
 }
 
+/* Decode a sparse frame (dem_int.h) of n rows into r: archived rows (those of earlier frames
+ * in apos/aflag and this frame's) fixed with velocity 0 and frozen 1, the engine rows from the
+ * frame, every other row and every image 0. -1 if the frame is short or names a row >= n. */
+static int read_sparse(FILE *lf, size_t n, size_t N, struct dem_rows *r, float *apos,
+                       uint8_t *aflag, uint32_t *sid, float *spos, float *svel, uint8_t *sfz)
+{
+    uint32_t cnt[2];
+    if (fread(cnt, sizeof cnt[0], 2, lf) != 2 || cnt[0] > N || cnt[1] > n) return -1;
+    size_t na = cnt[0], nl = cnt[1];
+    if (fread(sid, sizeof *sid, na, lf) != na || fread(spos, sizeof *spos, 3 * na, lf) != 3 * na)
+        return -1;
+    for (size_t k = 0; k < na; k++) {
+        if (sid[k] >= n) return -1;
+        aflag[sid[k]] = 1;
+        memcpy(apos + 3 * (size_t)sid[k], spos + 3 * k, 3 * sizeof *spos);
+    }
+    if (fread(sid, sizeof *sid, nl, lf) != nl || fread(spos, sizeof *spos, 3 * nl, lf) != 3 * nl ||
+        fread(svel, sizeof *svel, 3 * nl, lf) != 3 * nl || fread(sfz, 1, nl, lf) != nl)
+        return -1;
+    memset(r->pos, 0, 3 * n * sizeof(float));
+    memset(r->vel, 0, 3 * n * sizeof(float));
+    memset(r->img, 0, 3 * n * sizeof(int32_t));
+    memset(r->frozen, 0, n);
+    for (size_t i = 0; i < n; i++)
+        if (aflag[i]) memcpy(r->pos + 3 * i, apos + 3 * i, 3 * sizeof(float)), r->frozen[i] = 1;
+    for (size_t k = 0; k < nl; k++) {
+        size_t i = sid[k];
+        if (i >= n) return -1;
+        memcpy(r->pos + 3 * i, spos + 3 * k, 3 * sizeof(float));
+        memcpy(r->vel + 3 * i, svel + 3 * k, 3 * sizeof(float));
+        r->frozen[i] = sfz[k];
+    }
+    return 0;
+}
+
 int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
                    const struct dem_h5_meta *m, const struct dem_surface_hist *fs, char *err,
                    size_t esz)
@@ -231,9 +266,15 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
     r.img = malloc((N + 1) * 3 * sizeof(int32_t));
     r.frozen = malloc(N + 1);
     int32_t *ids = malloc((N + 1) * sizeof *ids);
+    /* sparse frames: the archived rows so far, and one frame's entries */
+    float *apos = malloc((N + 1) * 3 * sizeof *apos), *spos = malloc((N + 1) * 3 * sizeof *spos);
+    float *svel = malloc((N + 1) * 3 * sizeof *svel);
+    uint8_t *aflag = calloc(N + 1, 1), *sfz = malloc(N + 1);
+    uint32_t *sid = malloc((N + 1) * sizeof *sid);
     hid_t pos = -1, vel = -1, img = -1, idd = -1, frz = -1;
     hid_t ga = -1, gp = -1, gpos = -1, gvel = -1, gimg = -1, gid = -1, gfrz = -1, box = -1;
-    if (!steps || !times || !r.pos || !r.vel || !r.img || !r.frozen || !ids) {
+    if (!steps || !times || !r.pos || !r.vel || !r.img || !r.frozen || !ids || !apos || !spos ||
+        !svel || !aflag || !sfz || !sid) {
         snprintf(err, esz, "out of memory for %zu particles", N);
         goto done;
     }
@@ -282,9 +323,16 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
             goto done;
         }
         size_t n = h.n;
-        if (fread(r.pos, sizeof(float), 3 * n, lf) != 3 * n ||
-            fread(r.vel, sizeof(float), 3 * n, lf) != 3 * n ||
-            fread(r.img, sizeof(int32_t), 3 * n, lf) != 3 * n || fread(r.frozen, 1, n, lf) != n) {
+        if (h.kind == DEM_FRAME_SPARSE) {
+            if (read_sparse(lf, n, N, &r, apos, aflag, sid, spos, svel, sfz)) {
+                snprintf(err, esz, "frame log '%s' is truncated or corrupt at frame %zu", log_path,
+                         t);
+                goto done;
+            }
+        } else if (h.kind != DEM_FRAME_DENSE || fread(r.pos, sizeof(float), 3 * n, lf) != 3 * n ||
+                   fread(r.vel, sizeof(float), 3 * n, lf) != 3 * n ||
+                   fread(r.img, sizeof(int32_t), 3 * n, lf) != 3 * n ||
+                   fread(r.frozen, 1, n, lf) != n) {
             snprintf(err, esz, "frame log '%s' is truncated at frame %zu", log_path, t);
             goto done;
         }
@@ -343,6 +391,7 @@ done:;
     free(steps);
     free(times);
     free(ids);
+    free(apos), free(spos), free(svel), free(aflag), free(sfz), free(sid);
     dem_rows_free(&r);
     return rc;
 }

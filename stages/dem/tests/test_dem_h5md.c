@@ -8,7 +8,9 @@
  * is within quantum/2 (plus float32 rounding) of what was logged and on the grid of multiples of
  * the quantum (zero stays zero); image, id (-1 for rows not yet inserted) and frozen are exact;
  * the scale-offset and deflate filters are on and the positions take under 1/2 of their raw
- * bytes. A non-finite position is refused with an error.
+ * bytes. A non-finite position is refused with an error. A sparse frame log (the heap's:
+ * archived rows once, then the engine's rows) of an engine run with a growing archive gives a
+ * trajectory byte-identical to the dense log of the same states, at a fraction of its bytes.
  */
 #include "dem_int.h"
 #include "gp_test.h"
@@ -217,4 +219,103 @@ GP_TEST(non_finite_value_refused)
     unlink(out), unlink(log), rmdir(dir);
 }
 
-GP_TEST_MAIN(round_trip_within_quantum, non_finite_value_refused)
+/* Do two trajectories of 6 frames and n rows hold the same values, bit for bit? */
+static int same_datasets(const char *a, const char *b, size_t n)
+{
+    static const char *const el[] = {"position", "velocity", "image", "id", "frozen"};
+    static const size_t comp[] = {3, 3, 3, 1, 1}, sz[] = {4, 4, 4, 4, 1};
+    hid_t fa = H5Fopen(a, H5F_ACC_RDONLY, H5P_DEFAULT),
+          fb = H5Fopen(b, H5F_ACC_RDONLY, H5P_DEFAULT);
+    int same = fa >= 0 && fb >= 0;
+    for (int e = 0; e < 5 && same; e++) {
+        char path[96];
+        snprintf(path, sizeof path, "/particles/all/%s/value", el[e]);
+        hid_t mt = e < 2 ? H5T_NATIVE_FLOAT : e < 4 ? H5T_NATIVE_INT32 : H5T_NATIVE_UINT8;
+        size_t cnt = 6 * n * comp[e];
+        float *x = read_all(fa, path, mt, sz[e], cnt), *y = read_all(fb, path, mt, sz[e], cnt);
+        same = x && y && memcmp(x, y, cnt * sz[e]) == 0;
+        if (!same) printf("%s differs\n", el[e]);
+        free(x), free(y);
+    }
+    if (fa >= 0) H5Fclose(fa);
+    if (fb >= 0) H5Fclose(fb);
+    return same;
+}
+
+GP_TEST(sparse_log_same_trajectory)
+{
+    char dir[] = "/tmp/gp_h5md_XXXXXX", dl[256], sl[256], dh[256], sh[256], err[512] = "";
+    GP_ASSERT(mkdtemp(dir) != NULL);
+    snprintf(dl, sizeof dl, "%s/dense.log", dir), snprintf(sl, sizeof sl, "%s/sparse.log", dir);
+    snprintf(dh, sizeof dh, "%s/dense.h5", dir), snprintf(sh, sizeof sh, "%s/sparse.h5", dir);
+    struct gp_dem_params p;
+    gp_dem_params_default(&p);
+    p.nthreads = 1;
+    p.box_lo[0] = p.box_lo[1] = p.box_lo[2] = 0, p.box_hi[0] = p.box_hi[1] = p.box_hi[2] = 0.04;
+    struct gp_dem *sim = gp_dem_create(&p, NULL);
+    GP_ASSERT(sim != NULL);
+    int sp0 = gp_dem_species_add(sim, 0.003, 2500);
+    double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
+    gp_dem_plane_add(sim, pt, nz, 0.4, NULL);
+    struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0}, {0.04, 0.04, 0.04}, 0, {0, 0}, 0};
+    struct gp_dem_mix mix = {1, {sp0}, {1}, 0};
+    GP_ASSERT_EQ_INT(gp_dem_fill(sim, &reg, &mix, 400, 0, NULL, NULL), GP_DEM_OK);
+    /* the archive: rows that left the engine (IDs past the engine's), growing every frame */
+    enum { NA = 6 * 50 };
+    uint32_t aid[NA];
+    double apos[3 * NA], arad[NA];
+    uint8_t asp[NA];
+    struct dem_archive ar = {0, NA, aid, apos, arad, asp};
+    FILE *fd = fopen(dl, "wb"), *fs = fopen(sl, "wb");
+    GP_ASSERT(fd && fs);
+    struct dem_rows rd = {0}, rs = {0};
+    size_t logged = 0, ne = gp_dem_count(sim);
+    double zero[3] = {0, 0, 0};
+    for (size_t t = 0; t < 6; t++) {
+        gp_dem_run(sim, 200, NULL, 0, NULL);
+        for (size_t k = 0; k < 50 * (t % 3 != 1); k++, ar.n++) {
+            aid[ar.n] = (uint32_t)(ne + ar.n);
+            for (int c = 0; c < 3; c++) apos[3 * ar.n + c] = 0.04 * urand();
+            arad[ar.n] = 0.0015, asp[ar.n] = 0;
+        }
+        size_t nrows = ne + ar.n;
+        /* dense: what dem_loop.c's gather writes */
+        GP_ASSERT(dem_rows_gather(&rd, sim, nrows, zero, zero, (int[3]){0, 0, 0}, NULL, NULL) == 0);
+        for (size_t k = 0; k < ar.n; k++) {
+            for (int c = 0; c < 3; c++) rd.pos[3 * aid[k] + c] = (float)apos[3 * k + c];
+            for (int c = 0; c < 3; c++) rd.vel[3 * aid[k] + c] = 0;
+            rd.frozen[aid[k]] = 1;
+        }
+        GP_ASSERT(dem_framelog_append(fd, 0.01 * (double)t, (int64_t)(200 * t), &rd) == 0);
+        GP_ASSERT(dem_framelog_append_sparse(fs, 0.01 * (double)t, (int64_t)(200 * t), nrows, sim,
+                                             &ar, &logged, &rs) == 0);
+        GP_ASSERT_EQ_INT(logged, ar.n);
+    }
+    long bd = ftell(fd), bs = ftell(fs);
+    fclose(fd), fclose(fs);
+    printf("sparse log %ld bytes, dense %ld (%.2f)\n", bs, bd, (double)bs / (double)bd);
+    GP_ASSERT(bs < 0.8 * bd);
+    size_t n = ne + ar.n;
+    int32_t *spc = calloc(n, sizeof *spc);
+    float *dia = calloc(n, sizeof *dia);
+    struct dem_h5_meta m = {0};
+    m.stage = "dem.heap", m.task_key = "", m.host_version = "test", m.heap = 1;
+    m.edges[0] = m.edges[1] = m.edges[2] = 0.04;
+    m.boundary[0] = m.boundary[1] = m.boundary[2] = "none";
+    m.n = n, m.species = spc, m.diameter = dia;
+    GP_ASSERT_MSG(dem_h5md_write(dh, dl, 6, &m, NULL, err, sizeof err) == 0, "%s", err);
+    GP_ASSERT_MSG(dem_h5md_write(sh, sl, 6, &m, NULL, err, sizeof err) == 0, "%s", err);
+    /* the same datasets bit for bit (the files' bytes may differ: HDF5's scale-offset header
+     * carries unset padding bytes) */
+    GP_ASSERT_EQ_INT(same_datasets(dh, sh, n), 1);
+    /* a sparse log cut short is refused */
+    GP_ASSERT(truncate(sl, bs - 7) == 0);
+    GP_ASSERT(dem_h5md_write(sh, sl, 6, &m, NULL, err, sizeof err) != 0);
+    GP_ASSERT_CONTAINS(err, "truncated");
+    free(spc), free(dia);
+    dem_rows_free(&rd), dem_rows_free(&rs);
+    gp_dem_destroy(sim);
+    unlink(dh), unlink(sh), unlink(dl), unlink(sl), rmdir(dir);
+}
+
+GP_TEST_MAIN(round_trip_within_quantum, non_finite_value_refused, sparse_log_same_trajectory)
