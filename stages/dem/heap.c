@@ -3,8 +3,9 @@
  * 0 <= x <= W_f at the left, thickness T between frictional front and back walls (y = 0, T),
  * a bottom wall through (W, 0) inclined at beta rising towards the feed zone, a vertical
  * endwall at x = W (and one at x = 0). Particles are fed over the feed zone at the 2D bulk
- * rate q (solid volume rate feed_phi q T, species by volume at the table's c_l) from one of
- * four stacked feed regions, the lowest one at least feed_gap above the surface. Particles
+ * rate q (solid volume rate feed_phi q T, species by volume at the table's c_l) from boxes
+ * over columns of the feed zone that follow the surface below them (heap_feed_follow), so a
+ * particle falls a few d_l and lands gently. Particles
  * deep below the free surface and at rest are frozen (engine freezing rule), so the cost per
  * simulated second follows the flowing layer. The free surface is sampled at every frame.
  * Outputs: `trajectory` (H5MD with /observables/free_surface), `deposit`, metrics.
@@ -14,9 +15,11 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
 #include <time.h>
 
-#define NFEED 4
+#define MAX_FEED_COLS 16 /* GP_DEM_MAX_FEEDS */
 
 struct heap_cfg {
     double W, W_f, T, beta_deg, q, feed_phi, duration;
@@ -27,6 +30,18 @@ struct heap_cfg {
     struct dem_numerics num;
 };
 
+/* Arrival of fed particles on the surface (metrics impact_*, bounced): a particle is falling
+ * from its insertion until its vertical velocity first gains more than half of what free fall
+ * would give over a hook interval; its speed at the interval before is its impact speed. */
+struct heap_impact {
+    size_t cap, seen;  /* per-ID state for IDs < cap; IDs < seen have been seen */
+    float *vz, *speed; /* at the last hook */
+    float *z0;         /* centre height when first seen */
+    float *t0;         /* time when first seen */
+    uint8_t *state;    /* 0 falling, 1 landed, 2 landed and counted as bounced; bit 4: resumed */
+    double n, sum_v, max_v, max_fall, sum_fall, bounced;
+};
+
 struct heap {
     const struct gp_host_api *api;
     struct gp_task *task;
@@ -35,10 +50,12 @@ struct heap {
     struct dem_loop L;
     struct dem_surface_hist fs;
     struct dem_archive ar;
-    double beta, z_top, feed_lo[NFEED], feed_thick;
-    int feed[NFEED];
+    double beta, z_top, feed_gap, feed_thick;
+    int nfeed; /* feed columns of equal width over 0 <= x <= W_f; feed k is engine feed k */
+    struct heap_impact imp;
+    int resumed; /* 1 until the first hook after a resume */
     /* cost bookkeeping for the benchmark: wall/simulated time in two windows */
-    double win_wall[2], win_cpu[2], win_n[2];
+    double win_wall[2], win_cpu[2], win_n[2], win_mob[2];
     int64_t win_steps[2];
     double last_wall, last_cpu;
 };
@@ -59,9 +76,9 @@ static const struct gp_param_spec heap_params[] = {
      "solid fraction of the deposit: solid feed rate = feed_phi q T"},
     {"duration", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "60", 0, 1e5, "s", NULL, OFF(duration),
      "simulated feeding time"},
-    {"feed_gap", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.01", 0, 1, "m", NULL, OFF(feed_gap),
-     "minimum height of the active feed region above the free surface"},
-    {"feed_v", GP_PARAM_DOUBLE, 0, "0.3", 0, 10, "m s-1", NULL, OFF(feed_v),
+    {"feed_gap", GP_PARAM_DOUBLE, 0, "0", 0, 1, "m", NULL, OFF(feed_gap),
+     "gap between the surface below a feed column and its insertion box (0: d_l)"},
+    {"feed_v", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "0.15", 0, 10, "m s-1", NULL, OFF(feed_v),
      "downward speed of inserted particles"},
     {"freeze_depth", GP_PARAM_DOUBLE, 0, "0.03", 0, 10, "m", NULL, OFF(freeze_depth),
      "freeze particles deeper than this below the free surface (0: never freeze)"},
@@ -82,9 +99,9 @@ static const struct gp_param_spec heap_params[] = {
 static const char *const heap_paper[] = {"W=0.5",        "W_f=0.033",   "T=0.012",
                                          "q=2e-3",       "duration=60", "freeze_depth=0.03",
                                          "frame_dt=0.1", NULL};
-static const char *const heap_quick[] = {"W=0.08",         "W_f=0.012",     "T=0.0075",
-                                         "q=3.2e-4",       "duration=8",    "freeze_depth=0.012",
-                                         "feed_gap=0.008", "frame_dt=0.05", NULL};
+static const char *const heap_quick[] = {"W=0.08",        "W_f=0.012",  "T=0.0075",
+                                         "q=3.2e-4",      "duration=8", "freeze_depth=0.012",
+                                         "frame_dt=0.05", NULL};
 static const struct gp_preset heap_presets[] = {
     {"paper", "the paper's heap: W = 50 cm, W_f = 3.3 cm, q = 20 cm2/s, T = 1.2 cm, 60 s",
      heap_paper},
@@ -126,12 +143,18 @@ static int heap_create(const struct gp_host_api *api, struct gp_task *task, cons
     return GP_OK;
 }
 
+static void impact_free(struct heap_impact *m)
+{
+    free(m->vz), free(m->speed), free(m->z0), free(m->t0), free(m->state);
+}
+
 static void heap_destroy(void *state)
 {
     struct heap *h = state;
     dem_loop_release(&h->L);
     dem_surface_free(&h->fs);
     dem_archive_free(&h->ar);
+    impact_free(&h->imp);
     h->api->free(h->task, h);
 }
 
@@ -146,9 +169,113 @@ static void heap_geometry(struct heap *h)
     const struct heap_cfg *c = h->cfg;
     h->beta = c->beta_deg * M_PI / 180;
     double z_b0 = c->W * tan(h->beta), rise = 1.5 * c->q / c->W * c->duration + 0.1 * z_b0;
-    h->feed_thick = 4 * h->sp.d[0];
-    for (int k = 0; k < NFEED; k++) h->feed_lo[k] = z_b0 + c->feed_gap + k * rise / (NFEED - 1);
-    h->z_top = h->feed_lo[NFEED - 1] + h->feed_thick + 0.02;
+    h->feed_gap = c->feed_gap > 0 ? c->feed_gap : h->sp.d[0];
+    h->feed_thick = 2 * h->sp.d[0];
+    /* feed columns about 2 d_l wide (at least 1.2 d_l, so a large particle fits with room) */
+    int nc = (int)ceil(c->W_f / (2 * h->sp.d[0]) - 1e-9), nmax = (int)(c->W_f / (1.2 * h->sp.d[0]));
+    nc = nc > nmax ? nmax : nc;
+    h->nfeed = nc < 1 ? 1 : nc > MAX_FEED_COLS ? MAX_FEED_COLS : nc;
+    h->z_top = z_b0 + c->feed_gap + rise + 4 * h->sp.d[0] + 0.02;
+}
+
+/* Move each feed column's box to feed_gap above the highest particle top (z + r) with its
+ * centre over the column, or the bottom wall's highest point there. Particles falling from a
+ * feed (moving down faster than feed_v / 2) are not the surface. */
+static int heap_feed_follow(struct heap *h, struct gp_dem *sim)
+{
+    const struct heap_cfg *c = h->cfg;
+    int nc = h->nfeed;
+    double w = c->W_f / nc, top[MAX_FEED_COLS], vcut = -0.5 * c->feed_v;
+    for (int k = 0; k < nc; k++) top[k] = (c->W - k * w) * tan(h->beta);
+    const double *x = gp_dem_positions(sim), *v = gp_dem_velocities(sim), *r = gp_dem_radii(sim);
+    for (size_t i = 0, n = gp_dem_count(sim); i < n; i++) {
+        double px = x[3 * i];
+        if (px < 0 || px >= c->W_f || v[3 * i + 2] < vcut) continue;
+        int k = (int)(px / w);
+        k = k >= nc ? nc - 1 : k;
+        if (x[3 * i + 2] + r[i] > top[k]) top[k] = x[3 * i + 2] + r[i];
+    }
+    for (int k = 0; k < nc; k++) {
+        double hi = fmin(top[k] + h->feed_gap + h->feed_thick, h->z_top - 0.5 * h->sp.d[0]);
+        struct gp_dem_region reg = {GP_DEM_REGION_BOX,
+                                    {k * w, 0, hi - h->feed_thick},
+                                    {(k + 1) * w, c->T, hi},
+                                    0,
+                                    {0, 0},
+                                    0};
+        if (gp_dem_feed_region_set(sim, k, &reg) < 0)
+            return h->api->error(h->task, GP_EINTERNAL, "cannot move feed %d: %s", k,
+                                 gp_dem_errmsg(sim));
+    }
+    return GP_OK;
+}
+
+static int impact_grow(struct heap_impact *m, size_t n)
+{
+    if (n <= m->cap) return 0;
+    size_t cap = m->cap ? m->cap : 4096;
+    while (cap < n) cap *= 2;
+    float **f[4] = {&m->vz, &m->speed, &m->z0, &m->t0};
+    for (int k = 0; k < 4; k++) {
+        float *p = realloc(*f[k], cap * sizeof *p);
+        if (!p) return -1;
+        *f[k] = p;
+    }
+    uint8_t *s = realloc(m->state, cap);
+    if (!s) return -1;
+    m->state = s;
+    m->cap = cap;
+    return 0;
+}
+
+/* Per hook: follow each fed particle from when it is first seen until it lands (impact speed
+ * and fall height), and count those found more than d_l above the surface downstream of
+ * W_f + 3 d_l within 0.2 s of their insertion (bounced). After a resume the particles that
+ * exist are not followed. The sums are kept in the checkpoint state (aux). */
+static int heap_impact_track(struct heap *h, struct dem_loop *L, double t, int resumed)
+{
+    struct heap_impact *m = &h->imp;
+    const struct heap_cfg *c = h->cfg;
+    struct gp_dem *sim = L->sim;
+    size_t nrows = gp_dem_count(sim) + h->ar.n;
+    if (impact_grow(m, nrows + 1)) return -1;
+    const double *x = gp_dem_positions(sim), *v = gp_dem_velocities(sim);
+    const uint32_t *ids = gp_dem_ids(sim);
+    double dth = (double)L->every * c->num.dt, g = 9.81, dl = h->sp.d[0];
+    const double *row = h->fs.n ? h->fs.height + (h->fs.n - 1) * h->fs.k : NULL;
+    double sdx = c->W / (double)h->fs.k;
+    for (size_t i = 0, n = gp_dem_count(sim); i < n; i++) {
+        uint32_t id = ids[i];
+        const double *xi = x + 3 * i, *vi = v + 3 * i;
+        float sp = (float)sqrt(vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2]);
+        if (id >= m->seen) {
+            m->state[id] = resumed ? 16 : 0;
+            m->vz[id] = (float)vi[2], m->speed[id] = sp, m->z0[id] = (float)xi[2];
+            m->t0[id] = (float)t;
+            continue;
+        }
+        uint8_t *st = &m->state[id];
+        if (*st & 16) continue;
+        if (*st == 0) {
+            if (vi[2] - m->vz[id] > -0.5 * g * dth) {
+                double fall = m->z0[id] - xi[2];
+                m->n += 1, m->sum_v += m->speed[id], m->sum_fall += fall;
+                m->max_v = fmax(m->max_v, m->speed[id]), m->max_fall = fmax(m->max_fall, fall);
+                *st = 1;
+            } else {
+                m->vz[id] = (float)vi[2], m->speed[id] = sp;
+            }
+        }
+        if (*st != 2 && row && t - m->t0[id] <= 0.2 && xi[0] > c->W_f + 3 * dl) {
+            long col = (long)(xi[0] / sdx);
+            if (col >= 0 && col < (long)h->fs.k && isfinite(row[col]) && xi[2] > row[col] + dl)
+                *st = 2, m->bounced += 1;
+        }
+    }
+    if (nrows > m->seen) m->seen = nrows;
+    double acc[6] = {m->n, m->sum_v, m->max_v, m->max_fall, m->sum_fall, m->bounced};
+    memcpy(L->st.aux, acc, sizeof acc);
+    return 0;
 }
 
 static int heap_build(struct heap *h)
@@ -186,19 +313,17 @@ static int heap_build(struct heap *h)
     double nexp = solid_rate(c) * c->duration / vp;
     gp_dem_reserve(sim, (size_t)(1.1 * nexp) + 1000);
     struct gp_dem_mix mix = {2, {sl, ss}, {h->sp.c_l, 1 - h->sp.c_l}, 0};
-    double v0[3] = {0, 0, -c->feed_v}, r = 0.5 * h->sp.d[0];
-    for (int k = 0; k < NFEED; k++) {
-        struct gp_dem_region reg = {GP_DEM_REGION_BOX,
-                                    {r, r, h->feed_lo[k]},
-                                    {c->W_f - r, c->T - r, h->feed_lo[k] + h->feed_thick},
-                                    0,
-                                    {0, 0},
-                                    0};
-        h->feed[k] = gp_dem_feed_add(sim, &reg, &mix, solid_rate(c), (int)c->feed_every, v0, 0);
-        if (h->feed[k] < 0)
+    double v0[3] = {0, 0, -c->feed_v};
+    for (int k = 0; k < h->nfeed; k++) {
+        /* placed by heap_feed_follow before the first insertion */
+        struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0}, {c->W_f, c->T, 1}, 0, {0, 0}, 0};
+        int f =
+            gp_dem_feed_add(sim, &reg, &mix, solid_rate(c) / h->nfeed, (int)c->feed_every, v0, 0);
+        if (f != k)
             return api->error(h->task, GP_EINVAL, "cannot add feed %d: %s", k, gp_dem_errmsg(sim));
-        if (k > 0) gp_dem_feed_active_set(sim, h->feed[k], 0);
     }
+    int rc = heap_feed_follow(h, sim);
+    if (rc != GP_OK) return rc;
     if (c->freeze_depth > 0) {
         struct gp_dem_freeze_rule fr = {
             1, (int)c->feed_every, 2 * h->sp.d[0], c->freeze_depth, c->freeze_v, c->freeze_t, 0};
@@ -277,7 +402,8 @@ static double heap_cpu_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Per block: at frame steps sample the surface and move the feed up when it comes close. */
+/* Per block: move the feed columns to the surface below them and follow the fed particles; at
+ * frame steps sample the surface and archive the deep deposit. */
 static int heap_hook(struct dem_loop *L, void *user)
 {
     struct heap *h = user;
@@ -293,10 +419,16 @@ static int heap_hook(struct dem_loop *L, void *user)
             h->win_cpu[w] += cpu - h->last_cpu;
             h->win_steps[w] += (int64_t)L->every;
             h->win_n[w] += (double)gp_dem_count(L->sim) * (double)L->every;
+            h->win_mob[w] += (double)gp_dem_count_kind(L->sim, GP_DEM_MOBILE) * (double)L->every;
         }
     }
     h->last_wall = now;
     h->last_cpu = cpu;
+    int rc = heap_feed_follow(h, L->sim);
+    if (rc != GP_OK) return rc;
+    if (heap_impact_track(h, L, t, h->resumed))
+        return h->api->error(h->task, GP_ENOMEM, "out of memory for the impact statistics");
+    h->resumed = 0;
     if (step % L->frame_every) return GP_OK;
     if (dem_surface_sample(&h->fs, L->sim, t, c->W, c->W_f, 2 * h->sp.d[0]))
         return h->api->error(h->task, GP_ENOMEM, "out of memory for the free surface");
@@ -305,17 +437,7 @@ static int heap_hook(struct dem_loop *L, void *user)
         h->fs.angle[s] = s ? h->fs.angle[s - 1] : h->beta;
         h->fs.icpt[s] = s ? h->fs.icpt[s - 1] : (c->W - c->W_f) * tan(h->beta);
     }
-    int rc = heap_archive(h);
-    if (rc != GP_OK) return rc;
-    double z0 = h->fs.icpt[s] + tan(h->fs.angle[s]) * c->W_f; /* surface line at x = 0 */
-    int active = 0;
-    for (int k = 0; k < NFEED; k++)
-        if (z0 + c->feed_gap > h->feed_lo[k]) active = k + 1 < NFEED ? k + 1 : k;
-    for (int k = 0; k < NFEED; k++)
-        if (gp_dem_feed_active_set(L->sim, h->feed[k], k == active) < 0)
-            return h->api->error(h->task, GP_EINTERNAL, "feed switch failed: %s",
-                                 gp_dem_errmsg(L->sim));
-    return GP_OK;
+    return heap_archive(h);
 }
 
 static double lsq_slope(const double *x, const double *y, size_t a, size_t b)
@@ -459,7 +581,7 @@ static int heap_outputs(struct heap *h)
     free(zm);
     if (isfinite(vr_icpt)) api->metric(h->task, "v_r_intercept", vr_icpt, "m s-1");
     long fed = 0;
-    for (int k = 0; k < NFEED; k++) fed += gp_dem_feed_inserted(L->sim, h->feed[k]);
+    for (int k = 0; k < h->nfeed; k++) fed += gp_dem_feed_inserted(L->sim, k);
     double fed_expected = solid_rate(c) * t_end;
     api->metric(h->task, "particles", (double)n, "1");
     api->metric(h->task, "fed", (double)fed, "1");
@@ -470,6 +592,17 @@ static int heap_outputs(struct heap *h)
     api->metric(h->task, "feed_volume_ratio", (vol[0] + vol[1]) / fed_expected, "1");
     api->metric(h->task, "deposit_c_l", vol[0] / (vol[0] + vol[1]), "1");
     api->metric(h->task, "sim_time", t_end, "s");
+    const struct heap_impact *im = &h->imp;
+    if (im->n > 0) {
+        api->metric(h->task, "impact_n", im->n, "1");
+        api->metric(h->task, "impact_v_mean", im->sum_v / im->n, "m s-1");
+        api->metric(h->task, "impact_v_max", im->max_v, "m s-1");
+        api->metric(h->task, "fall_mean", im->sum_fall / im->n, "m");
+        api->metric(h->task, "fall_max", im->max_fall, "m");
+        api->metric(h->task, "bounced", im->bounced, "1");
+        api->metric(h->task, "bounced_fraction", im->bounced / im->n, "1");
+    }
+    api->metric(h->task, "feed_columns", h->nfeed, "1");
     api->metric(h->task, "repose_angle_deg", am * 180 / M_PI, "deg");
     if (isfinite(vr)) {
         api->metric(h->task, "v_r", vr, "m s-1");
@@ -490,6 +623,8 @@ static int heap_outputs(struct heap *h)
                     "1");
         api->metric(h->task, k ? "cpu_per_s_late" : "cpu_per_s_early", h->win_cpu[k] / simt, "1");
         api->metric(h->task, k ? "n_late" : "n_early", h->win_n[k] / (double)h->win_steps[k], "1");
+        api->metric(h->task, k ? "mobile_late" : "mobile_early",
+                    h->win_mob[k] / (double)h->win_steps[k], "1");
     }
     if (h->win_steps[0] > 0 && h->win_steps[1] > 0 && h->win_cpu[0] > 0)
         api->metric(h->task, "cpu_ratio_late_early",
@@ -504,6 +639,26 @@ static int heap_outputs(struct heap *h)
     api->metric(h->task, "steps", (double)gp_dem_step_count(L->sim), "1");
     api->metric(h->task, "frames", (double)L->st.nframes, "1");
     api->metric(h->task, "wall_s", L->st.wall_used, "s");
+    api->metric(h->task, "cpu_s", heap_cpu_now(), "s");
+    struct gp_dem_stats est;
+    gp_dem_stats_get(L->sim, &est);
+    api->metric(h->task, "rebuilds", (double)est.rebuilds, "1");
+    if (est.wall_step > 0)
+        api->metric(h->task, "rebuild_share", est.wall_rebuild / est.wall_step, "1");
+    struct stat lst;
+    if (stat(L->log_path, &lst) == 0)
+        api->metric(h->task, "frame_log_bytes", (double)lst.st_size, "B");
+    struct rusage ru;
+    if (getrusage(RUSAGE_SELF, &ru) == 0)
+        api->metric(h->task, "peak_rss_bytes", 1024.0 * (double)ru.ru_maxrss, "B");
+    /* the engine's steady share of a long heap: surface to archive depth over the width */
+    double adepth = c->archive_depth > 0 ? c->archive_depth : 2 * c->freeze_depth;
+    if (c->freeze_depth > 0 && isfinite(phi) && h->fs.n) {
+        double vl = M_PI / 6 * pow(h->sp.d[0], 3), vs = M_PI / 6 * pow(h->sp.d[1], 3);
+        double vm = 1 / (h->sp.c_l / vl + (1 - h->sp.c_l) / vs); /* mean particle volume */
+        double nb = c->W / cos(am) * adepth * c->T * phi / vm;
+        api->metric(h->task, "engine_band", nb, "1");
+    }
     return GP_OK;
 }
 
@@ -521,7 +676,13 @@ static int heap_run(void *state)
     L->archive = &h->ar;
     int rc = dem_resume(L, &h->fs);
     if (rc < 0) return -rc;
-    for (int k = 0; k < NFEED; k++) h->feed[k] = k; /* feeds are added in order 0..3 */
+    if (rc == 1) {
+        double acc[6];
+        memcpy(acc, L->st.aux, sizeof acc);
+        h->imp.n = acc[0], h->imp.sum_v = acc[1], h->imp.max_v = acc[2];
+        h->imp.max_fall = acc[3], h->imp.sum_fall = acc[4], h->imp.bounced = acc[5];
+        h->resumed = 1;
+    }
     if (rc == 0) {
         dem_ckpt_clear(L->scratch);
         h->fs.n = 0;
@@ -536,6 +697,7 @@ static int heap_run(void *state)
     L->step0 = 0;
     L->box_len[0] = c->W, L->box_len[1] = c->T, L->box_len[2] = h->z_top;
     L->nrows_fixed = 0;
+    L->sparse = 1; /* archived rows are logged once */
     L->ckpt_wall = 60 * c->num.checkpoint_min;
     L->fs = &h->fs;
     L->hook = heap_hook, L->user = h;
@@ -552,7 +714,7 @@ const struct gp_stage_desc dem_heap_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "dem.heap",
     .version = "1.0.0",
-    .cache_version = 3, /* 2: UTF-8 string attributes; 3: positions, velocities quantized */
+    .cache_version = 4, /* 2: UTF-8 strings; 3: quantized; 4: gentle feed following the surface */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC | GP_STAGE_USES_RNG, /* for any thread count */
     .summary = "DEM of a quasi-2D bounded heap (paper §2): trajectory, free surface, deposit",

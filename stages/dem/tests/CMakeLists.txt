@@ -1,7 +1,7 @@
 # stages/dem/tests: the DEM stages through the mock host (tests/mock) on small or quick setups.
 # Labels: dem (all); dem-slow (the heavier ones, skipped by the sanitizer build).
 
-foreach(t tumbler heap checkpoint segregation)
+foreach(t tumbler heap heap_feed checkpoint segregation)
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_dem_${t}.c)
     continue()
   endif()

@@ -31,7 +31,6 @@ static const char *const heap_ov[] = {"W=0.05",
                                       "freeze_depth=0.006",
                                       "freeze_t=0.05",
                                       "archive_depth=0.009",
-                                      "feed_gap=0.008",
                                       "checkpoint_min=0.02",
                                       NULL};
 

@@ -21,8 +21,8 @@ GP_TEST(heap_rise_angle_mass)
     const char *sp = gp_mock_path(m, "species.json", 0);
     dem_test_species(sp, 3e-3, 2, 4, 0.5);
     gp_mock_input(m, "species", sp, NULL, 0);
-    const char *ov[] = {"W=0.06",     "W_f=0.01",           "T=0.0075",       "q=2.4e-4",
-                        "duration=6", "freeze_depth=0.012", "feed_gap=0.008", NULL};
+    const char *ov[] = {"W=0.06",     "W_f=0.01",           "T=0.0075", "q=2.4e-4",
+                        "duration=6", "freeze_depth=0.012", NULL};
     int rc = gp_mock_run(m, "dem:dem.heap", ov);
     GP_ASSERT_MSG(rc == GP_OK, "run failed: %s", gp_mock_error(m));
     double ratio = gp_mock_metric(m, "v_r_ratio_bulk"),

@@ -18,8 +18,8 @@ static double downstream_excess(double R_d, double R_rho, const char *tag)
     const char *sp = gp_mock_path(m, "species.json", 0);
     dem_test_species(sp, 3e-3, R_d, R_rho, 0.5);
     gp_mock_input(m, "species", sp, NULL, 0);
-    const char *ov[] = {"W=0.06",     "W_f=0.01",           "T=0.0075",       "q=2.4e-4",
-                        "duration=5", "freeze_depth=0.012", "feed_gap=0.008", NULL};
+    const char *ov[] = {"W=0.06",     "W_f=0.01",           "T=0.0075", "q=2.4e-4",
+                        "duration=5", "freeze_depth=0.012", NULL};
     int rc = gp_mock_run(m, "dem:dem.heap", ov);
     if (rc != GP_OK) {
         printf("run failed: %s\n", gp_mock_error(m));
