@@ -32,10 +32,11 @@ struct dem_frame_hdr {
 };
 /* A dense frame (dem_framelog_append) holds every row [0, n): pos, vel float32[n][3], image
  * int32[n][3], frozen uint8[n]. A sparse frame (dem_framelog_append_sparse, no periodic axes)
- * holds uint32 na, nl, then the na rows archived since the previous frame (id uint32[na], pos
- * float32[na][3]: fixed from then on, velocity 0, frozen 1), then the nl rows in the engine (id
- * uint32[nl], pos, vel float32[nl][3], frozen uint8[nl]); every other row of [0, n) is 0 and
- * every image 0. Both decode to the same rows for the same state (h5md_write.c). */
+ * holds uint32 na, nl, then the na rows fixed since they were last logged (frozen in the engine
+ * or archived out of it: id uint32[na], pos float32[na][3]; velocity 0, frozen 1 from then on),
+ * then the nl mobile rows (id uint32[nl], pos, vel float32[nl][3], frozen uint8[nl]), which
+ * override a row's fixed state for this frame; every other row of [0, n) is 0 and every image
+ * 0. Both decode to the same rows for the same state (h5md_write.c). */
 enum { DEM_FRAME_DENSE = 0, DEM_FRAME_SPARSE = 1 };
 struct dem_rows {
     size_t cap, n;
@@ -49,12 +50,21 @@ int dem_rows_gather(struct dem_rows *r, const struct gp_dem *sim, size_t nrows,
                     const double box_lo[3], const double box_len[3], const int periodic[3],
                     int32_t *images_state, double *last_wrapped);
 int dem_framelog_append(FILE *f, double time, int64_t step, const struct dem_rows *r);
-/* Append a sparse frame of nrows rows: the engine's particles with ID < nrows and the archive
- * entries [*logged, a->n) (a may be NULL), then *logged = a->n. r is a scratch buffer. */
+/* Which rows a sparse log holds as fixed (flag per row ID, grown as needed). */
+struct dem_fixed {
+    size_t cap;
+    uint8_t *flag;
+};
+/* Append a sparse frame of nrows rows: frozen engine particles and archive entries (a may be
+ * NULL) not yet fixed in *fx, then the mobile ones with ID < nrows; updates *fx. r is a scratch
+ * buffer. 0 or -1 (write error, out of memory). */
 struct dem_archive;
 int dem_framelog_append_sparse(FILE *f, double time, int64_t step, size_t nrows,
                                const struct gp_dem *sim, const struct dem_archive *a,
-                               size_t *logged, struct dem_rows *r);
+                               struct dem_fixed *fx, struct dem_rows *r);
+/* Rebuild *fx from the first nframes frames of a sparse log (a resume), leaving f at the end of
+ * them. 0 or -1 (short or corrupt log, out of memory). */
+int dem_framelog_fixed_scan(FILE *f, size_t nframes, struct dem_fixed *fx);
 
 /* ---- H5MD writer ---- */
 /* Stored precision of trajectory positions and velocities: values are rounded to the nearest
@@ -166,8 +176,8 @@ struct dem_loop {
     struct dem_rows rows;
     struct dem_surface_hist *fs;
     struct dem_archive *archive; /* heap: rows not in the engine any more (NULL: none) */
-    int sparse;                  /* sparse frames (no periodic axes): archived rows once */
-    size_t arch_logged;          /* archive entries already in the frame log */
+    int sparse;                  /* sparse frames (no periodic axes): fixed rows once */
+    struct dem_fixed fixed;      /* sparse frames: rows logged as fixed */
     /* schedule */
     uint64_t step0;        /* engine step at which the stage clock starts (t = 0) */
     uint64_t nsteps_total; /* engine step count at the end */

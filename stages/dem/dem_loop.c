@@ -72,7 +72,7 @@ int dem_loop_frame(struct dem_loop *L)
         uint64_t step = gp_dem_step_count(L->sim);
         double t = (double)(step - L->step0) * gp_dem_params_get(L->sim)->dt;
         if (dem_framelog_append_sparse(L->log, t, (int64_t)(step - L->step0), loop_rows(L), L->sim,
-                                       L->archive, &L->arch_logged, &L->rows))
+                                       L->archive, &L->fixed, &L->rows))
             return L->api->error(L->task, GP_EIO, "cannot append to the frame log '%s'",
                                  L->log_path);
         L->st.nframes++;
@@ -198,10 +198,9 @@ int dem_loop_run(struct dem_loop *L)
     L->log = fopen(L->log_path, L->st.gen ? "r+b" : "w+b");
     if (!L->log)
         return L->api->error(L->task, GP_EIO, "cannot open the frame log '%s'", L->log_path);
-    /* the archive only grows right before a frame, so a checkpoint has logged all of it */
-    L->arch_logged = L->archive ? L->archive->n : 0;
     if (L->st.gen) {
         if (ftruncate(fileno(L->log), (off_t)L->st.log_bytes) ||
+            (L->sparse && dem_framelog_fixed_scan(L->log, L->st.nframes, &L->fixed)) ||
             fseek(L->log, (long)L->st.log_bytes, SEEK_SET))
             return L->api->error(L->task, GP_EIO, "cannot rewind the frame log '%s'", L->log_path);
     }
@@ -243,6 +242,8 @@ void dem_loop_release(struct dem_loop *L)
     L->img = NULL;
     L->last_wrapped = NULL;
     dem_rows_free(&L->rows);
+    free(L->fixed.flag);
+    L->fixed.flag = NULL, L->fixed.cap = 0;
     if (L->sim) gp_dem_destroy(L->sim);
     L->sim = NULL;
 }

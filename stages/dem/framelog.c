@@ -92,45 +92,109 @@ int dem_framelog_append(FILE *f, double time, int64_t step, const struct dem_row
     return 0;
 }
 
+static int fixed_grow(struct dem_fixed *fx, size_t n)
+{
+    if (n <= fx->cap) return 0;
+    size_t cap = fx->cap ? fx->cap : 4096;
+    while (cap < n) cap *= 2;
+    uint8_t *p = realloc(fx->flag, cap);
+    if (!p) return -1;
+    memset(p + fx->cap, 0, cap - fx->cap);
+    fx->flag = p;
+    fx->cap = cap;
+    return 0;
+}
+
 int dem_framelog_append_sparse(FILE *f, double time, int64_t step, size_t nrows,
                                const struct gp_dem *sim, const struct dem_archive *a,
-                               size_t *logged, struct dem_rows *r)
+                               struct dem_fixed *fx, struct dem_rows *r)
 {
-    size_t n = gp_dem_count(sim), na = a && a->n > *logged ? a->n - *logged : 0;
-    if (rows_reserve(r, (n > na ? n : na) + 1)) return -1;
+    size_t n = gp_dem_count(sim), nar = a ? a->n : 0;
+    if (rows_reserve(r, n + nar + 1) || fixed_grow(fx, nrows + 1)) return -1;
     struct dem_frame_hdr h = {time, step, (uint32_t)nrows, DEM_FRAME_SPARSE};
-    if (fwrite(&h, sizeof h, 1, f) != 1) return -1;
-    for (size_t k = 0; k < na; k++) {
-        size_t q = *logged + k;
-        r->id[k] = a->id[q];
-        for (int c = 0; c < 3; c++) r->pos[3 * k + c] = (float)a->pos[3 * q + c];
-    }
-    uint32_t cnt[2] = {(uint32_t)na, 0};
     const double *x = gp_dem_positions(sim), *v = gp_dem_velocities(sim);
     const uint32_t *ids = gp_dem_ids(sim);
     const uint8_t *kind = gp_dem_kinds(sim);
-    size_t nl = 0;
-    for (size_t i = 0; i < n; i++) nl += ids[i] < nrows;
-    cnt[1] = (uint32_t)nl;
-    if (fwrite(cnt, sizeof cnt[0], 2, f) != 2 ||
-        (na && (fwrite(r->id, sizeof(uint32_t), na, f) != na ||
-                fwrite(r->pos, sizeof(float), 3 * na, f) != 3 * na)))
-        return -1;
-    size_t o = 0;
+    size_t na = 0, nl = 0;
+    /* fixed rows first (id, position), then the mobile rows from the end of the buffers */
+    for (size_t q = 0; q < nar; q++) {
+        uint32_t id = a->id[q];
+        if (id >= nrows || fx->flag[id]) continue;
+        fx->flag[id] = 1;
+        r->id[na] = id;
+        for (int c = 0; c < 3; c++) r->pos[3 * na + c] = (float)a->pos[3 * q + c];
+        na++;
+    }
     for (size_t i = 0; i < n; i++) {
-        if (ids[i] >= nrows) continue;
-        r->id[o] = ids[i];
+        uint32_t id = ids[i];
+        if (id >= nrows || kind[i] != GP_DEM_FROZEN || fx->flag[id]) continue;
+        fx->flag[id] = 1;
+        r->id[na] = id;
+        for (int c = 0; c < 3; c++) r->pos[3 * na + c] = (float)x[3 * i + c];
+        na++;
+    }
+    for (size_t i = 0; i < n; i++) {
+        uint32_t id = ids[i];
+        if (id >= nrows || kind[i] == GP_DEM_FROZEN) continue;
+        fx->flag[id] = 0;
+        size_t o = na + nl++;
+        r->id[o] = id;
         for (int c = 0; c < 3; c++) {
             r->pos[3 * o + c] = (float)x[3 * i + c];
             r->vel[3 * o + c] = (float)v[3 * i + c];
         }
-        r->frozen[o++] = kind[i] == GP_DEM_FROZEN;
+        r->frozen[o] = 0;
     }
-    if (nl &&
-        (fwrite(r->id, sizeof(uint32_t), nl, f) != nl ||
-         fwrite(r->pos, sizeof(float), 3 * nl, f) != 3 * nl ||
-         fwrite(r->vel, sizeof(float), 3 * nl, f) != 3 * nl || fwrite(r->frozen, 1, nl, f) != nl))
+    uint32_t cnt[2] = {(uint32_t)na, (uint32_t)nl};
+    if (fwrite(&h, sizeof h, 1, f) != 1 || fwrite(cnt, sizeof cnt[0], 2, f) != 2 ||
+        (na && (fwrite(r->id, sizeof(uint32_t), na, f) != na ||
+                fwrite(r->pos, sizeof(float), 3 * na, f) != 3 * na)) ||
+        (nl && (fwrite(r->id + na, sizeof(uint32_t), nl, f) != nl ||
+                fwrite(r->pos + 3 * na, sizeof(float), 3 * nl, f) != 3 * nl ||
+                fwrite(r->vel + 3 * na, sizeof(float), 3 * nl, f) != 3 * nl ||
+                fwrite(r->frozen + na, 1, nl, f) != nl)))
         return -1;
-    *logged += na;
     return 0;
+}
+
+int dem_framelog_fixed_scan(FILE *f, size_t nframes, struct dem_fixed *fx)
+{
+    uint32_t *id = NULL;
+    size_t cap = 0;
+    int rc = 0;
+    if (fseek(f, 0, SEEK_SET)) return -1;
+    for (size_t t = 0; t < nframes && !rc; t++) {
+        struct dem_frame_hdr h;
+        uint32_t cnt[2];
+        if (fread(&h, sizeof h, 1, f) != 1 || h.kind != DEM_FRAME_SPARSE ||
+            fread(cnt, sizeof cnt[0], 2, f) != 2 || fixed_grow(fx, (size_t)h.n + 1)) {
+            rc = -1;
+            break;
+        }
+        for (int part = 0; part < 2 && !rc; part++) {
+            size_t m = cnt[part];
+            if (m > cap) {
+                uint32_t *p = realloc(id, m * sizeof *id);
+                if (!p) {
+                    rc = -1;
+                    break;
+                }
+                id = p, cap = m;
+            }
+            if (fread(id, sizeof *id, m, f) != m) {
+                rc = -1;
+                break;
+            }
+            for (size_t k = 0; k < m; k++) {
+                if (id[k] >= h.n)
+                    rc = -1;
+                else
+                    fx->flag[id[k]] = part == 0;
+            }
+            long skip = (long)(part == 0 ? 12 * m : 25 * m);
+            if (!rc && skip && fseek(f, skip, SEEK_CUR)) rc = -1;
+        }
+    }
+    free(id);
+    return rc;
 }

@@ -658,6 +658,7 @@ static int heap_outputs(struct heap *h)
         double vm = 1 / (h->sp.c_l / vl + (1 - h->sp.c_l) / vs); /* mean particle volume */
         double nb = c->W / cos(am) * adepth * c->T * phi / vm;
         api->metric(h->task, "engine_band", nb, "1");
+        api->metric(h->task, "mobile_band", nb * c->freeze_depth / adepth, "1");
     }
     return GP_OK;
 }

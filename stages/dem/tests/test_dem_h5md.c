@@ -9,8 +9,10 @@
  * the quantum (zero stays zero); image, id (-1 for rows not yet inserted) and frozen are exact;
  * the scale-offset and deflate filters are on and the positions take under 1/2 of their raw
  * bytes. A non-finite position is refused with an error. A sparse frame log (the heap's:
- * archived rows once, then the engine's rows) of an engine run with a growing archive gives a
- * trajectory byte-identical to the dense log of the same states, at a fraction of its bytes.
+ * rows fixed once, frozen or archived, then the mobile rows) of an engine run with particles
+ * freezing, one thawing and freezing again, and a growing archive, gives the same datasets bit
+ * for bit as the dense log of the same states, at a fraction of its bytes; a resume's scan of
+ * the log finds the same fixed rows.
  */
 #include "dem_int.h"
 #include "gp_test.h"
@@ -269,10 +271,16 @@ GP_TEST(sparse_log_same_trajectory)
     FILE *fd = fopen(dl, "wb"), *fs = fopen(sl, "wb");
     GP_ASSERT(fd && fs);
     struct dem_rows rd = {0}, rs = {0};
-    size_t logged = 0, ne = gp_dem_count(sim);
+    struct dem_fixed fx = {0};
+    size_t ne = gp_dem_count(sim);
     double zero[3] = {0, 0, 0};
     for (size_t t = 0; t < 6; t++) {
         gp_dem_run(sim, 200, NULL, 0, NULL);
+        /* freeze 20 particles per frame; particle 0 thaws at frame 3 and freezes again at 5 */
+        for (uint32_t id = (uint32_t)(20 * t); id < 20 * t + 20; id++)
+            GP_ASSERT_EQ_INT(gp_dem_particle_kind_set(sim, id, GP_DEM_FROZEN), GP_DEM_OK);
+        if (t == 3 || t == 5)
+            gp_dem_particle_kind_set(sim, 0, t == 3 ? GP_DEM_MOBILE : GP_DEM_FROZEN);
         for (size_t k = 0; k < 50 * (t % 3 != 1); k++, ar.n++) {
             aid[ar.n] = (uint32_t)(ne + ar.n);
             for (int c = 0; c < 3; c++) apos[3 * ar.n + c] = 0.04 * urand();
@@ -288,11 +296,22 @@ GP_TEST(sparse_log_same_trajectory)
         }
         GP_ASSERT(dem_framelog_append(fd, 0.01 * (double)t, (int64_t)(200 * t), &rd) == 0);
         GP_ASSERT(dem_framelog_append_sparse(fs, 0.01 * (double)t, (int64_t)(200 * t), nrows, sim,
-                                             &ar, &logged, &rs) == 0);
-        GP_ASSERT_EQ_INT(logged, ar.n);
+                                             &ar, &fx, &rs) == 0);
     }
     long bd = ftell(fd), bs = ftell(fs);
     fclose(fd), fclose(fs);
+    /* a resume rebuilds the fixed rows from the log */
+    struct dem_fixed fy = {0};
+    FILE *fr = fopen(sl, "rb");
+    GP_ASSERT(fr && dem_framelog_fixed_scan(fr, 6, &fy) == 0 && ftell(fr) == bs);
+    fclose(fr);
+    size_t nfix = 0;
+    for (size_t i = 0; i < ne + ar.n; i++) {
+        GP_ASSERT_EQ_INT(fy.flag[i], fx.flag[i]);
+        nfix += fx.flag[i];
+    }
+    GP_ASSERT_EQ_INT(nfix, 120 + ar.n);
+    free(fx.flag), free(fy.flag);
     printf("sparse log %ld bytes, dense %ld (%.2f)\n", bs, bd, (double)bs / (double)bd);
     GP_ASSERT(bs < 0.8 * bd);
     size_t n = ne + ar.n;
