@@ -86,8 +86,8 @@ static const struct gp_param_spec heap_params[] = {
      "... whose speed stays below this ..."},
     {"freeze_t", GP_PARAM_DOUBLE, 0, "0.1", 0, 100, "s", NULL, OFF(freeze_t), "... for this long"},
     {"archive_depth", GP_PARAM_DOUBLE, 0, "0", 0, 10, "m", NULL, OFF(archive_depth),
-     "frozen particles deeper than this leave the engine for a fixed archive (0: 2 "
-     "freeze_depth; none without freezing)"},
+     "frozen particles deeper than this leave the engine for a fixed archive (0: "
+     "freeze_depth + 2 d_l; none without freezing)"},
     {"station_dx", GP_PARAM_DOUBLE, 0, "0", 0, 1, "m", NULL, OFF(station_dx),
      "width of the free-surface stations (0: 2 d_l)"},
     {"feed_every", GP_PARAM_INT, 0, "400", 1, 1e6, "1", NULL, OFF(feed_every),
@@ -334,6 +334,14 @@ static int heap_build(struct heap *h)
     return GP_OK;
 }
 
+/* Archive depth: the parameter, or freeze_depth + 2 d_l: frozen particles never move, so a
+ * frozen layer two large diameters thick is a fixed floor for anything mobile above it. */
+static double heap_archive_depth(const struct heap *h)
+{
+    const struct heap_cfg *c = h->cfg;
+    return c->archive_depth > 0 ? c->archive_depth : c->freeze_depth + 2 * h->sp.d[0];
+}
+
 /* Move frozen particles deeper than archive_depth below their station's surface out of the
  * engine (they are fixed obstacles under a frozen layer no mobile particle reaches; keeping
  * them costs neighbour-list work every rebuild). A column with a mobile particle below the
@@ -341,7 +349,7 @@ static int heap_build(struct heap *h)
 static int heap_archive(struct heap *h)
 {
     const struct heap_cfg *c = h->cfg;
-    double depth = c->archive_depth > 0 ? c->archive_depth : 2 * c->freeze_depth;
+    double depth = heap_archive_depth(h);
     if (c->freeze_depth <= 0 || depth <= 0 || h->fs.n == 0) return GP_OK;
     struct gp_dem *sim = h->L.sim;
     size_t k = h->fs.k, n = gp_dem_count(sim), na0 = h->ar.n;
@@ -652,7 +660,7 @@ static int heap_outputs(struct heap *h)
     if (getrusage(RUSAGE_SELF, &ru) == 0)
         api->metric(h->task, "peak_rss_bytes", 1024.0 * (double)ru.ru_maxrss, "B");
     /* the engine's steady share of a long heap: surface to archive depth over the width */
-    double adepth = c->archive_depth > 0 ? c->archive_depth : 2 * c->freeze_depth;
+    double adepth = heap_archive_depth(h);
     if (c->freeze_depth > 0 && isfinite(phi) && h->fs.n) {
         double vl = M_PI / 6 * pow(h->sp.d[0], 3), vs = M_PI / 6 * pow(h->sp.d[1], 3);
         double vm = 1 / (h->sp.c_l / vl + (1 - h->sp.c_l) / vs); /* mean particle volume */
