@@ -19,6 +19,7 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
 endif()
 
 find_package(OpenMP REQUIRED COMPONENTS C)
+find_package(GSL REQUIRED) # the order measures of tests/order_bed.h (spherical harmonics)
 
 add_library(gp_dem STATIC
   src/sim.c src/contact.c src/walls.c src/cells.c src/integrate.c src/step.c
@@ -38,6 +39,13 @@ target_link_libraries(gp_dem_bench PRIVATE gp_dem gp_warnings)
 target_compile_options(gp_dem_bench PRIVATE -O2)
 target_compile_definitions(gp_dem_bench PRIVATE _DEFAULT_SOURCE)
 set_target_properties(gp_dem_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+# Ordering of a deposited R_d = 1 bed against the size spread (bench/size-spread runs it).
+add_executable(gp_dem_order bench/gp_dem_order.c)
+target_include_directories(gp_dem_order PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+target_link_libraries(gp_dem_order PRIVATE gp_dem GSL::gsl gp_warnings)
+target_compile_options(gp_dem_order PRIVATE -O2)
+target_compile_definitions(gp_dem_order PRIVATE _DEFAULT_SOURCE)
+set_target_properties(gp_dem_order PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 if(BUILD_TESTING)
   # The tests that run 2 OpenMP threads (the rest run 1) reserve 2 of ctest's -j slots.
@@ -55,4 +63,9 @@ if(BUILD_TESTING)
       target_include_directories(test_dem_${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
     endif()
   endforeach()
+  # the size spread: bounds, mass, contact time, cells, and the ordering of tests/order_bed.h
+  # (one thread, but the checkpoint resume runs on 2)
+  gp_add_test(test_dem_spread tests/test_spread.c LIBS gp_dem GSL::gsl LABELS dem TIMEOUT 900
+              PROCESSORS 2)
+  target_compile_definitions(test_dem_spread PRIVATE _DEFAULT_SOURCE)
 endif()

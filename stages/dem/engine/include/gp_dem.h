@@ -136,10 +136,26 @@ const struct gp_dem_params *gp_dem_params_get(const struct gp_dem *sim);
  * negative status (GP_DEM_EFULL after GP_DEM_MAX_SPECIES). Add all species before particles. */
 int gp_dem_species_add(struct gp_dem *sim, double diameter, double density);
 
-/* Number of species; diameter and density of species s (0 if out of range). */
+/* Give species s a size spread: each particle the engine inserts (gp_dem_fill, feeds) draws its
+ * diameter uniformly from d (1 - f) .. d (1 + f), d the species diameter (the mean), from the
+ * handle's RNG (deterministic for a seed, the same for every thread count; f = 0, the default,
+ * draws nothing). 0 <= f < 0.5. Its mass and moment of inertia follow from its own diameter
+ * (gp_dem_sphere_mass); the cell grid, skin default and force units use the largest diameter,
+ * d (1 + f). Call it before the first step or insertion; on a running sim it fails
+ * (GP_DEM_EINVAL) unless the largest diameter still fits the cell grid. */
+int gp_dem_species_spread_set(struct gp_dem *sim, int s, double f);
+
+/* Number of species; diameter (the mean, nominal one), density and size spread f of species s
+ * (0 if out of range). */
 int gp_dem_species_count(const struct gp_dem *sim);
 double gp_dem_species_diameter(const struct gp_dem *sim, int s);
 double gp_dem_species_density(const struct gp_dem *sim, int s);
+double gp_dem_species_spread(const struct gp_dem *sim, int s);
+
+/* Mass [kg] and moment of inertia about a diameter [kg m^2] of a solid sphere of the given
+ * radius and density: m = 4/3 pi r^3 rho, I = 2/5 m r^2 (the engine's only formula for both).
+ * Either output may be NULL. Thread-safe. */
+void gp_dem_sphere_mass(double radius, double density, double *mass, double *inertia);
 
 enum gp_dem_kind {
     GP_DEM_MOBILE = 0, /* integrated */
@@ -151,6 +167,11 @@ enum gp_dem_kind {
  * *id (if non-NULL) receives its ID. Overlaps are not checked. */
 int gp_dem_particle_add(struct gp_dem *sim, int s, const double x[3], const double v[3],
                         uint32_t *id);
+
+/* As gp_dem_particle_add, with the particle's own diameter, which must lie within the species'
+ * range d (1 +- f) (GP_DEM_EINVAL otherwise; with f = 0 only d itself, up to 1e-12 relative). */
+int gp_dem_particle_add_sized(struct gp_dem *sim, int s, double diameter, const double x[3],
+                              const double v[3], uint32_t *id);
 
 /* Set the kinematic kind of the particle with ID `id` (mobile <-> frozen). A particle made frozen
  * gets zero velocity and spin. Driven particles are made by gp_dem_drum_add only. */
@@ -237,8 +258,11 @@ struct gp_dem_mix {
 
 /* Overlap-free random fill (random sequential addition) of `region`: whole spheres inside it, not
  * overlapping any existing particle (periodic images included). The count is `n`, or if n == 0,
- * the count that makes solid fraction `phi` of the region's volume. v0 (NULL = 0) is the initial
- * velocity. Uses the handle's RNG (deterministic for a seed). GP_DEM_EPLACE if not all could be
+ * the count that makes solid fraction `phi` of the region's volume (by the species' mean particle
+ * volume, pi/6 d^3 (1 + f^2) with a size spread f; volume fractions of the mix likewise). Each
+ * particle's diameter is drawn once, with its species (gp_dem_species_spread_set). v0 (NULL = 0)
+ * is the initial velocity. Uses the handle's RNG (deterministic for a seed). GP_DEM_EPLACE if
+ * not all could be
  * placed (those placed are kept; *placed tells how many, if non-NULL). */
 int gp_dem_fill(struct gp_dem *sim, const struct gp_dem_region *region,
                 const struct gp_dem_mix *mix, size_t n, double phi, const double v0[3],
@@ -247,9 +271,10 @@ int gp_dem_fill(struct gp_dem *sim, const struct gp_dem_region *region,
 /* Rate-based feed: every `every` steps, particles of total solid volume volume_rate*every*dt
  * [m^3/s] are placed at random overlap-free positions in `region` with velocity v0. The species of
  * the next particle is the mix entry furthest below its solid-volume fraction (mix.by_number is
- * ignored), so the fed volume fractions track the mix within one particle volume at all times.
- * Volume that cannot be placed carries over. Stops after max_count particles (0 = no limit).
- * Returns the feed index. */
+ * ignored), so the fed volume fractions track the mix within one particle volume at all times;
+ * its diameter is drawn with the species (size spread) and kept until it is placed, and its own
+ * volume is what the budget pays. Volume that cannot be placed carries over. Stops after max_count
+ * particles (0 = no limit). Returns the feed index. */
 int gp_dem_feed_add(struct gp_dem *sim, const struct gp_dem_region *region,
                     const struct gp_dem_mix *mix, double volume_rate, int every, const double v0[3],
                     size_t max_count);

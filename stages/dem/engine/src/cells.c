@@ -92,10 +92,7 @@ static void order_choose(struct gp_dem *sim)
 int gp__grid_setup(struct gp_dem *sim)
 {
     struct gp__grid *g = &sim->grid;
-    double dmax = 0;
-    for (int s = 0; s < sim->nspecies; s++)
-        if (sim->sp_diam[s] > dmax) dmax = sim->sp_diam[s];
-    double hmin = dmax + sim->p.skin;
+    double hmin = gp__dmax(sim) + sim->p.skin; /* the largest particle, size spread included */
     /* cap the grid at ~2M cells (a large, mostly empty box): grow the cells uniformly */
     for (;;) {
         double c = 1;

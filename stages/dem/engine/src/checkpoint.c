@@ -13,7 +13,7 @@
 #include <string.h>
 
 #define CK_MAGIC   "GPDEMCK1"
-#define CK_VERSION 1u
+#define CK_VERSION 2u /* 2: species size spread, feed's drawn diameter */
 
 struct ck {
     FILE *fp;
@@ -67,6 +67,7 @@ static void header_fill(struct ck_header *h)
         IO(c, &(s)->nspecies, sizeof(s)->nspecies);                                                \
         IO(c, (s)->sp_diam, sizeof(s)->sp_diam);                                                   \
         IO(c, (s)->sp_rho, sizeof(s)->sp_rho);                                                     \
+        IO(c, (s)->sp_spread, sizeof(s)->sp_spread);                                               \
         IO(c, &(s)->nwalls, sizeof(s)->nwalls);                                                    \
         IO(c, (s)->walls, sizeof(s)->walls);                                                       \
         IO(c, &(s)->nmotions, sizeof(s)->nmotions);                                                \

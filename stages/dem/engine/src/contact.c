@@ -30,8 +30,10 @@ static void linear_setup(struct gp__law *law, const struct gp_dem_params *p)
 void gp__fix_setup(struct gp_dem *sim)
 {
     double mmax = 0, dmax = 0;
-    for (int s = 0; s < sim->nspecies; s++) {
-        const double d = sim->sp_diam[s], m = sim->sp_rho[s] * M_PI / 6.0 * d * d * d;
+    for (int s = 0; s < sim->nspecies; s++) { /* the largest particle of each species */
+        const double d = sim->sp_diam[s] * (1 + sim->sp_spread[s]);
+        double m;
+        gp_dem_sphere_mass(0.5 * d, sim->sp_rho[s], &m, NULL);
         if (m > mmax) mmax = m;
         if (d > dmax) dmax = d;
     }

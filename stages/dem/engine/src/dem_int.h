@@ -67,6 +67,7 @@ struct gp__feed {
     size_t inserted;
     double budget;                  /* solid volume still to insert [m^3] */
     int pending;                    /* species drawn but not yet placed, -1 if none */
+    double pending_d;               /* ... and its drawn diameter [m] */
     double fed[GP_DEM_MAX_SPECIES]; /* solid volume fed per mix entry [m^3] */
 };
 
@@ -162,6 +163,7 @@ struct gp_dem {
     /* species */
     int nspecies;
     double sp_diam[GP_DEM_MAX_SPECIES], sp_rho[GP_DEM_MAX_SPECIES];
+    double sp_spread[GP_DEM_MAX_SPECIES]; /* size spread f: diameters d (1 +- f), uniform */
 
     /* walls and motions */
     int nwalls;
@@ -261,14 +263,18 @@ int gp__error(struct gp_dem *sim, int status, const char *fmt, ...)
 int gp__ensure_particles(struct gp_dem *sim, size_t n);
 int gp__ensure_ids(struct gp_dem *sim, size_t n);
 int gp__resolve(struct gp_dem *sim);
-int gp__add_raw(struct gp_dem *sim, int s, const double x[3], const double v[3], int kind,
-                int motion, uint32_t *id);
+/* Append a particle of species s and diameter diam (<= 0: the species diameter). */
+int gp__add_raw(struct gp_dem *sim, int s, double diam, const double x[3], const double v[3],
+                int kind, int motion, uint32_t *id);
+/* The largest diameter a particle of any species can have: max over s of d_s (1 + f_s). */
+double gp__dmax(const struct gp_dem *sim);
 size_t gp__bytes(const struct gp_dem *sim);
 /* The thread count of a request (nthreads 0: OpenMP's default), 1..64. */
 int gp__threads_of(int nthreads);
 /* Step on t threads from now on: their force buffers (zeroed), timers and meters afresh, and the
  * partition if the grid is set; GP_DEM_ENOMEM if the buffers cannot be allocated. Serial. */
 int gp__threads_use(struct gp_dem *sim, int t);
+/* Set 1/mass and 1/inertia of particle i from its own radius, species density and kind. */
 void gp__set_inertia(struct gp_dem *sim, size_t i);
 
 /* ---- contact.c: the contact law vtable ---- */

@@ -1,8 +1,9 @@
 /*
  * insert.c: regions and particle insertion: overlap-free random fill (random sequential
- * addition), rate-based feeds with species drawn by solid-volume fraction, and removal of the
- * particles in a region. Overlap checks use a linked-list binning of the current positions on the
- * engine's cell grid (periodic images included); the binning buffers are reused between calls.
+ * addition), rate-based feeds with species drawn by solid-volume fraction, particle diameters
+ * drawn from the species' size spread, and removal of the particles in a region. Overlap checks
+ * use a linked-list binning of the current positions on the engine's cell grid (periodic images
+ * included); the binning buffers are reused between calls.
  */
 #include "dem_int.h"
 
@@ -105,11 +106,26 @@ static int mix_check(struct gp_dem *sim, const struct gp_dem_mix *m)
     return GP_DEM_OK;
 }
 
+/* Mean particle volume of species s: pi/6 d^3 E[(1 + f u)^3] = pi/6 d^3 (1 + f^2), u uniform in
+ * [-1, 1] (the size spread). */
+static double species_mean_volume(const struct gp_dem *sim, int s)
+{
+    const double f = sim->sp_spread[s];
+    return sphere_volume(sim->sp_diam[s]) * (1 + f * f);
+}
+
+/* The diameter of a new particle of species s: uniform in d (1 +- f); no draw when f = 0. */
+static double draw_diameter(struct gp_dem *sim, int s)
+{
+    const double d = sim->sp_diam[s], f = sim->sp_spread[s];
+    return f > 0 ? d * (1 + f * (2 * gp__rng_uniform(&sim->rng) - 1)) : d;
+}
+
 /* Number probability of mix entry q (volume fractions are turned into number fractions). */
 static double mix_weight(const struct gp_dem *sim, const struct gp_dem_mix *m, int q)
 {
     double c = m->fraction[q];
-    return m->by_number ? c : c / sphere_volume(sim->sp_diam[m->species[q]]);
+    return m->by_number ? c : c / species_mean_volume(sim, m->species[q]);
 }
 
 static int mix_draw(struct gp_dem *sim, const struct gp_dem_mix *m)
@@ -146,7 +162,7 @@ static double mix_mean_volume(const struct gp_dem *sim, const struct gp_dem_mix 
     for (int q = 0; q < m->n; q++) {
         double w = mix_weight(sim, m, q);
         tw += w;
-        tv += w * sphere_volume(sim->sp_diam[m->species[q]]);
+        tv += w * species_mean_volume(sim, m->species[q]);
     }
     return tv / tw;
 }
@@ -230,11 +246,11 @@ static int overlaps_any(const struct gp_dem *sim, const double x[3], double r)
     return 0;
 }
 
-/* Try to place one particle of species s in region; 1 on success. */
-static int place_one(struct gp_dem *sim, const struct gp_dem_region *reg, int s, const double v0[3],
-                     int attempts, int *rc)
+/* Try to place one particle of species s and diameter d in region; 1 on success. */
+static int place_one(struct gp_dem *sim, const struct gp_dem_region *reg, int s, double d,
+                     const double v0[3], int attempts, int *rc)
 {
-    double lo[3], hi[3], r = 0.5 * sim->sp_diam[s];
+    double lo[3], hi[3], r = 0.5 * d;
     region_bbox(reg, lo, hi);
     for (int a = 0; a < attempts; a++) {
         double x[3];
@@ -243,7 +259,7 @@ static int place_one(struct gp_dem *sim, const struct gp_dem_region *reg, int s,
             x[k] = a1 > a0 ? a0 + (a1 - a0) * gp__rng_uniform(&sim->rng) : 0.5 * (lo[k] + hi[k]);
         }
         if (!region_holds(reg, x, r) || overlaps_any(sim, x, r)) continue;
-        if ((*rc = gp__add_raw(sim, s, x, v0, GP_DEM_MOBILE, 0, NULL))) return 0;
+        if ((*rc = gp__add_raw(sim, s, d, x, v0, GP_DEM_MOBILE, 0, NULL))) return 0;
         bin_insert(sim, sim->n - 1);
         return 1;
     }
@@ -273,7 +289,7 @@ int gp_dem_fill(struct gp_dem *sim, const struct gp_dem_region *region,
     int misses = 0;
     while (done < n && misses < 20) {
         int s = mix_draw(sim, mix);
-        if (place_one(sim, region, s, v0, 5000, &rc)) {
+        if (place_one(sim, region, s, draw_diameter(sim, s), v0, 5000, &rc)) {
             done++;
             misses = 0;
         } else {
@@ -335,7 +351,8 @@ int gp__feeds_run(struct gp_dem *sim)
         f->budget += f->volume_rate * f->every * sim->p.dt;
         double vmin = 1e300;
         for (int e = 0; e < f->mix.n; e++) {
-            double v = sphere_volume(sim->sp_diam[f->mix.species[e]]);
+            const int s = f->mix.species[e];
+            double v = sphere_volume(sim->sp_diam[s] * (1 - sim->sp_spread[s]));
             if (v < vmin) vmin = v;
         }
         size_t want = (size_t)(f->budget / vmin) + 2;
@@ -350,11 +367,14 @@ int gp__feeds_run(struct gp_dem *sim)
         }
         for (;;) {
             if (f->max_count && f->inserted >= f->max_count) break;
-            if (f->pending < 0) f->pending = mix_pick_deficit(&f->mix, f->fed);
+            if (f->pending < 0) {
+                f->pending = mix_pick_deficit(&f->mix, f->fed);
+                f->pending_d = draw_diameter(sim, f->mix.species[f->pending]);
+            }
             const int sp = f->mix.species[f->pending];
-            double vol = sphere_volume(sim->sp_diam[sp]);
+            double vol = sphere_volume(f->pending_d);
             if (f->budget < vol) break;
-            if (!place_one(sim, &f->region, sp, f->v0, 200, &rc)) {
+            if (!place_one(sim, &f->region, sp, f->pending_d, f->v0, 200, &rc)) {
                 if (rc) return rc;
                 break; /* region crowded: carry the volume over */
             }

@@ -294,23 +294,62 @@ double gp_dem_species_density(const struct gp_dem *sim, int s)
     return s >= 0 && s < sim->nspecies ? sim->sp_rho[s] : 0.0;
 }
 
-/* Set mass-related fields of particle i from its species and kind. */
+double gp_dem_species_spread(const struct gp_dem *sim, int s)
+{
+    return s >= 0 && s < sim->nspecies ? sim->sp_spread[s] : 0.0;
+}
+
+int gp_dem_species_spread_set(struct gp_dem *sim, int s, double f)
+{
+    if (s < 0 || s >= sim->nspecies)
+        return gp__error(sim, GP_DEM_EINVAL, "species %d does not exist", s);
+    if (!(f >= 0 && f < 0.5))
+        return gp__error(sim, GP_DEM_EINVAL, "size spread %g outside [0, 0.5)", f);
+    if (sim->resolved) {
+        double hmin = sim->grid.h[0];
+        for (int k = 1; k < 3; k++)
+            if (sim->grid.h[k] < hmin) hmin = sim->grid.h[k];
+        if (sim->sp_diam[s] * (1 + f) + sim->p.skin > hmin)
+            return gp__error(sim, GP_DEM_EINVAL,
+                             "size spread makes species %d larger than the cell grid", s);
+    }
+    sim->sp_spread[s] = f;
+    if (sim->resolved) gp__fix_setup(sim); /* between steps: the buffers are zero */
+    return GP_DEM_OK;
+}
+
+double gp__dmax(const struct gp_dem *sim)
+{
+    double dmax = 0;
+    for (int s = 0; s < sim->nspecies; s++) {
+        const double d = sim->sp_diam[s] * (1 + sim->sp_spread[s]);
+        if (d > dmax) dmax = d;
+    }
+    return dmax;
+}
+
+void gp_dem_sphere_mass(double radius, double density, double *mass, double *inertia)
+{
+    const double d = 2.0 * radius, m = density * M_PI / 6.0 * d * d * d;
+    if (mass) *mass = m;
+    if (inertia) *inertia = 0.4 * m * radius * radius; /* solid sphere I = 2/5 m r^2 */
+}
+
 void gp__set_inertia(struct gp_dem *sim, size_t i)
 {
-    double d = sim->sp_diam[sim->sp[i]], r = 0.5 * d;
-    double m = sim->sp_rho[sim->sp[i]] * M_PI / 6.0 * d * d * d;
-    sim->rad[i] = r;
     if (sim->kind[i] == GP_DEM_MOBILE) {
+        double m, I;
+        gp_dem_sphere_mass(sim->rad[i], sim->sp_rho[sim->sp[i]], &m, &I);
         sim->invm[i] = 1.0 / m;
-        sim->invI[i] = 1.0 / (0.4 * m * r * r); /* solid sphere I = 2/5 m r^2 */
+        sim->invI[i] = 1.0 / I;
     } else {
         sim->invm[i] = 0.0;
         sim->invI[i] = 0.0;
     }
 }
 
-int gp__add_raw(struct gp_dem *sim, int s, const double x[3], const double v[3], int kind,
-                int motion, uint32_t *id)
+int gp__add_raw(struct gp_dem *sim, int s, double diam, const double x[3], const double v[3],
+                int kind, int motion, uint32_t *id)
 {
     if (s < 0 || s >= sim->nspecies)
         return gp__error(sim, GP_DEM_EINVAL, "species %d does not exist", s);
@@ -337,6 +376,7 @@ int gp__add_raw(struct gp_dem *sim, int s, const double x[3], const double v[3],
     sim->id[i] = sim->next_id;
     sim->index_of[sim->next_id] = (int32_t)i;
     for (int k = 0; k < sim->nwalls; k++) memset(sim->whist[k] + 3 * i, 0, 3 * sizeof(double));
+    sim->rad[i] = 0.5 * (diam > 0 ? diam : sim->sp_diam[s]);
     gp__set_inertia(sim, i);
     sim->nb_start[sim->n] = sim->nb_start[sim->n - 1]; /* empty row until the next rebuild */
     if (id) *id = sim->next_id;
@@ -348,7 +388,19 @@ int gp__add_raw(struct gp_dem *sim, int s, const double x[3], const double v[3],
 int gp_dem_particle_add(struct gp_dem *sim, int s, const double x[3], const double v[3],
                         uint32_t *id)
 {
-    return gp__add_raw(sim, s, x, v, GP_DEM_MOBILE, 0, id);
+    return gp__add_raw(sim, s, 0.0, x, v, GP_DEM_MOBILE, 0, id);
+}
+
+int gp_dem_particle_add_sized(struct gp_dem *sim, int s, double diameter, const double x[3],
+                              const double v[3], uint32_t *id)
+{
+    if (s < 0 || s >= sim->nspecies)
+        return gp__error(sim, GP_DEM_EINVAL, "species %d does not exist", s);
+    const double d = sim->sp_diam[s], f = sim->sp_spread[s], tol = 1e-12 * d;
+    if (!(diameter >= d * (1 - f) - tol && diameter <= d * (1 + f) + tol))
+        return gp__error(sim, GP_DEM_EINVAL, "diameter %g outside species %d's range %g..%g",
+                         diameter, s, d * (1 - f), d * (1 + f));
+    return gp__add_raw(sim, s, diameter, x, v, GP_DEM_MOBILE, 0, id);
 }
 
 int gp_dem_particle_kind_set(struct gp_dem *sim, uint32_t id, int kind)
@@ -448,9 +500,7 @@ uint64_t gp_dem_step_count(const struct gp_dem *sim)
 int gp__resolve(struct gp_dem *sim)
 {
     if (sim->nspecies == 0) return gp__error(sim, GP_DEM_EINVAL, "no species defined");
-    double dmax = 0;
-    for (int s = 0; s < sim->nspecies; s++)
-        if (sim->sp_diam[s] > dmax) dmax = sim->sp_diam[s];
+    const double dmax = gp__dmax(sim);
     if (sim->p.skin <= 0) sim->p.skin = 0.25 * dmax;
     gp__linear_model.setup(&sim->law, &sim->p);
     gp__fix_setup(sim);

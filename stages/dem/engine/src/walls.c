@@ -205,7 +205,7 @@ long gp_dem_drum_add(struct gp_dem *sim, int axis, const double center[2], doubl
             double v[3] = {0, 0, 0};
             v[a1] = -omega * rc * sin(th);
             v[a2] = omega * rc * cos(th);
-            int rc2 = gp__add_raw(sim, s, x, v, GP_DEM_DRIVEN, sim->nmotions, NULL);
+            int rc2 = gp__add_raw(sim, s, 0.0, x, v, GP_DEM_DRIVEN, sim->nmotions, NULL);
             if (rc2) return rc2;
             size_t i = sim->n - 1;
             sim->w[3 * i + axis] = omega;
