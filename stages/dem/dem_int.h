@@ -19,8 +19,12 @@
 /* ---- species table (docs/formats.md `species`) ---- */
 struct dem_species {
     double c_l, R_d, R_rho;
-    double d[2], rho[2]; /* 0 = large, 1 = small */
+    double d[2], rho[2]; /* 0 = large, 1 = small; d the mean (nominal) diameter */
+    double spread[2];    /* size spread f: diameters uniform in d (1 +- f); 0 if not in the table */
 };
+/* Add the two species to sim (large first, then small) with their size spreads; returns the index
+ * of the large one (the small one follows) or a negative engine status. */
+int dem_species_add(struct gp_dem *sim, const struct dem_species *sp);
 int dem_species_read(const char *path, struct dem_species *sp, char *err, size_t esz);
 
 /* ---- frame log: binary frames appended in scratch, converted to H5MD at the end ---- */

@@ -169,10 +169,8 @@ static int heap_build(struct heap *h)
         return api->error(h->task, GP_EINVAL, "cannot create the DEM simulation: %s",
                           gp_dem_strerror(status));
     h->L.sim = sim;
-    int sl = gp_dem_species_add(sim, h->sp.d[0], h->sp.rho[0]);
-    int ss = gp_dem_species_add(sim, h->sp.d[1], h->sp.rho[1]);
-    if (sl < 0 || ss < 0)
-        return api->error(h->task, GP_EINVAL, "cannot add species: %s", gp_dem_errmsg(sim));
+    int sl = dem_species_add(sim, &h->sp), ss = sl + 1; /* with their size spreads */
+    if (sl < 0) return api->error(h->task, GP_EINVAL, "cannot add species: %s", gp_dem_errmsg(sim));
     double mw = c->num.mu_wall;
     double pb[3] = {c->W, 0, 0}, nb[3] = {sin(h->beta), 0, cos(h->beta)};
     double pe[3] = {c->W, 0, 0}, ne[3] = {-1, 0, 0}, p0[3] = {0, 0, 0}, n0[3] = {1, 0, 0};
@@ -552,7 +550,8 @@ const struct gp_stage_desc dem_heap_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "dem.heap",
     .version = "1.0.0",
-    .cache_version = 3, /* 2: UTF-8 string attributes; 3: positions, velocities quantized */
+    .cache_version = 4, /* 2: UTF-8 string attributes; 3: positions, velocities quantized;
+                           4: particle diameters drawn from the table's size_spread */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC | GP_STAGE_USES_RNG, /* for any thread count */
     .summary = "DEM of a quasi-2D bounded heap (paper §2): trajectory, free surface, deposit",

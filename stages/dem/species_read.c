@@ -1,6 +1,7 @@
 /*
  * species_read.c: reading the `species` table written by the mixture stage (docs/formats.md):
- * the large (0) and small (1) diameters and densities and the volume concentration c_l.
+ * the large (0) and small (1) diameters, densities and size spreads and the volume concentration
+ * c_l, and adding the two species to an engine handle.
  */
 #include "dem_int.h"
 
@@ -37,6 +38,14 @@ int dem_species_read(const char *path, struct dem_species *sp, char *err, size_t
             snprintf(err, esz, "species table '%s': species %d lacks diameter/density", path, i);
             goto done;
         }
+        /* a table without the field (written before it existed) is monodisperse */
+        const json_t *f = json_object_get(s, "size_spread");
+        sp->spread[i] = f ? (json_is_number(f) ? json_number_value(f) : NAN) : 0.0;
+        if (!(sp->spread[i] >= 0 && sp->spread[i] < 0.5)) {
+            snprintf(err, esz, "species table '%s': species %d size_spread outside [0, 0.5)", path,
+                     i);
+            goto done;
+        }
     }
     sp->c_l = num(root, "c_l");
     if (!isfinite(sp->c_l)) sp->c_l = num(json_array_get(arr, 0), "volume_fraction");
@@ -50,4 +59,17 @@ int dem_species_read(const char *path, struct dem_species *sp, char *err, size_t
 done:
     json_decref(root);
     return rc;
+}
+
+int dem_species_add(struct gp_dem *sim, const struct dem_species *sp)
+{
+    int first = -1;
+    for (int i = 0; i < 2; i++) {
+        const int s = gp_dem_species_add(sim, sp->d[i], sp->rho[i]);
+        if (s < 0) return s;
+        const int rc = gp_dem_species_spread_set(sim, s, sp->spread[i]);
+        if (rc) return rc;
+        if (i == 0) first = s;
+    }
+    return first;
 }

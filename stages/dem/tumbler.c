@@ -159,14 +159,15 @@ static int tumbler_build(struct tumbler *t)
         return api->error(t->task, GP_EINVAL, "cannot create the DEM simulation: %s",
                           gp_dem_strerror(status));
     t->L.sim = sim;
-    int sl = gp_dem_species_add(sim, t->sp.d[0], t->sp.rho[0]);
-    int ss = gp_dem_species_add(sim, t->sp.d[1], t->sp.rho[1]);
-    int sw = gp_dem_species_add(sim, c->wall_d, t->sp.rho[1]);
-    if (sl < 0 || ss < 0 || sw < 0)
+    int sl = dem_species_add(sim, &t->sp), ss = sl + 1; /* with their size spreads */
+    int sw = sl < 0 ? sl : gp_dem_species_add(sim, c->wall_d, t->sp.rho[1]);
+    if (sl < 0 || sw < 0)
         return api->error(t->task, GP_EINVAL, "cannot add species: %s", gp_dem_errmsg(sim));
     double V = c->bed_phi * 0.5 * M_PI * c->r0 * c->r0 * c->L_y;
-    size_t n_l = (size_t)llround(t->sp.c_l * V / sphere_v(t->sp.d[0]));
-    size_t n_s = (size_t)llround((1 - t->sp.c_l) * V / sphere_v(t->sp.d[1]));
+    /* counts by the mean particle volume, pi/6 d^3 (1 + f^2) with size spread f */
+    const double fl = t->sp.spread[0], fs = t->sp.spread[1];
+    size_t n_l = (size_t)llround(t->sp.c_l * V / (sphere_v(t->sp.d[0]) * (1 + fl * fl)));
+    size_t n_s = (size_t)llround((1 - t->sp.c_l) * V / (sphere_v(t->sp.d[1]) * (1 + fs * fs)));
     gp_dem_reserve(sim, n_l + n_s + 20000);
     struct gp_dem_region reg = {
         GP_DEM_REGION_CYLINDER, {-c->r0, 0, -c->r0}, {c->r0, c->L_y, c->r0}, 1, {0, 0}, c->r0};
@@ -393,7 +394,8 @@ const struct gp_stage_desc dem_tumbler_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "dem.tumbler",
     .version = "1.0.0",
-    .cache_version = 3, /* 2: UTF-8 string attributes; 3: positions, velocities quantized */
+    .cache_version = 4, /* 2: UTF-8 string attributes; 3: positions, velocities quantized;
+                           4: particle diameters drawn from the table's size_spread */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC | GP_STAGE_USES_RNG, /* for any thread count */
     .summary = "DEM of a half-filled rotating drum (paper §3): H5MD trajectory and metrics",

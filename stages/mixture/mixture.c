@@ -3,18 +3,26 @@
  * R_d = d_l/d_s, the density ratio R_rho = rho_l/rho_s, the small-particle density rho_s and the
  * volume concentration c_l of large particles among the solids, it derives the species table that
  * the DEM stages fill their domains from: diameters, densities, masses, volume and number
- * fractions, and the particle counts that make up a given solid volume (docs/science.md §2).
+ * fractions, and the particle counts that make up a given solid volume (docs/science.md §2), and
+ * each species' size spread f: the DEM stages draw each particle's diameter uniformly from
+ * d (1 +- f), d the species (mean, nominal) diameter (docs/dem-stages.md, "Size spread").
  *
  * Output `species` (JSON): {"schema": "granpipe.species/1", "c_l": .., "R_d": .., "R_rho": ..,
  * "solid_volume": .., "mean_diameter": .., "species": [{"name": "large", "diameter": ..,
- * "density": .., "mass": .., "volume_fraction": .., "number_fraction": .., "count": ..}, {..}]}.
- * Large is species 0, small species 1. SI units throughout.
+ * "density": .., "mass": .., "volume_fraction": .., "number_fraction": .., "count": ..,
+ * "size_spread": ..}, {..}]}. Large is species 0, small species 1. SI units throughout. The mass
+ * is that of a particle of the nominal diameter; the number fractions and counts use the mean
+ * particle volume pi/6 d^3 (1 + f^2).
  */
 #include <granpipe/stage.h>
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
+
+/* The default size spread (docs/dem-stages.md, "Size spread": bench/size-spread measures it). */
+#define MIXTURE_SPREAD_DEFAULT "0.05"
 
 struct mixture_cfg {
     double d_l;
@@ -23,11 +31,12 @@ struct mixture_cfg {
     double rho_s;
     double c_l;
     double solid_volume;
+    struct gp_double_list size_spread; /* one value (both species) or two (large, small) */
 };
 
 struct species {
     const char *name;
-    double diameter, density, mass, volume_fraction, number_fraction;
+    double diameter, density, mass, volume_fraction, number_fraction, size_spread;
     long long count;
 };
 
@@ -51,8 +60,25 @@ static const struct gp_param_spec mixture_params[] = {
     {"solid_volume", GP_PARAM_DOUBLE, GP_PARAM_MIN_EXCL, "7.95e-5", 0.0, 10.0, "m3", NULL,
      offsetof(struct mixture_cfg, solid_volume),
      "solid volume the particle counts fill (default: the paper's half-full 7.5 cm drum)"},
+    {"size_spread", GP_PARAM_LIST, GP_PARAM_MAX_EXCL, MIXTURE_SPREAD_DEFAULT, 0.0, 0.5, "1", NULL,
+     offsetof(struct mixture_cfg, size_spread),
+     "size spread f: each particle's diameter is uniform in d (1 +- f); one value for both "
+     "species or [large, small] (default: the smallest spread that removes the ordering of a "
+     "monodisperse heap against flat walls, docs/dem-stages.md)"},
     {0},
 };
+
+static int mixture_check(const void *cfgp, char *msg, size_t n)
+{
+    const struct mixture_cfg *c = cfgp;
+    if (c->size_spread.n < 1 || c->size_spread.n > 2) {
+        snprintf(msg, n,
+                 "size_spread takes one value (both species) or two (large, small), got %zu",
+                 c->size_spread.n);
+        return GP_EINVAL;
+    }
+    return GP_OK;
+}
 
 static const struct gp_port_spec mixture_ports[] = {
     {"species", GP_PORT_OUT, 0, "species", "json",
@@ -72,14 +98,17 @@ static void mixture_species(const struct mixture_cfg *cfg, struct species sp[2])
     double d[2] = {cfg->d_l, d_s}, rho[2] = {rho_l, cfg->rho_s};
     double number[2], total = 0.0;
     for (int i = 0; i < 2; i++) {
+        const double f = cfg->size_spread.v[cfg->size_spread.n > 1 ? i : 0];
+        const double vmean = sphere_volume(d[i]) * (1 + f * f); /* E[d^3] of d uniform in d(1+-f) */
         sp[i].name = i == 0 ? "large" : "small";
         sp[i].diameter = d[i];
         sp[i].density = rho[i];
         sp[i].mass = rho[i] * sphere_volume(d[i]);
         sp[i].volume_fraction = c[i];
-        number[i] = c[i] / sphere_volume(d[i]); /* particles per unit solid volume */
+        sp[i].size_spread = f;
+        number[i] = c[i] / vmean; /* particles per unit solid volume */
         total += number[i];
-        sp[i].count = llround(c[i] * cfg->solid_volume / sphere_volume(d[i]));
+        sp[i].count = llround(c[i] * cfg->solid_volume / vmean);
     }
     for (int i = 0; i < 2; i++) sp[i].number_fraction = number[i] / total;
 }
@@ -98,9 +127,10 @@ static int mixture_write(struct mixture *m, const struct species sp[2], double d
     for (int i = 0; i < 2; i++)
         fprintf(f,
                 "  {\"name\": \"%s\", \"diameter\": %.17g, \"density\": %.17g, \"mass\": %.17g, "
-                "\"volume_fraction\": %.17g, \"number_fraction\": %.17g, \"count\": %lld}%s\n",
+                "\"volume_fraction\": %.17g, \"number_fraction\": %.17g, \"count\": %lld, "
+                "\"size_spread\": %.17g}%s\n",
                 sp[i].name, sp[i].diameter, sp[i].density, sp[i].mass, sp[i].volume_fraction,
-                sp[i].number_fraction, sp[i].count, i == 0 ? "," : "");
+                sp[i].number_fraction, sp[i].count, sp[i].size_spread, i == 0 ? "," : "");
     fprintf(f, " ]}\n");
     if (ferror(f) | (fclose(f) != 0))
         return api->error(m->task, GP_EIO, "cannot write the species table '%s'", path);
@@ -148,13 +178,15 @@ static const struct gp_stage_desc mixture_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "mixture",
     .version = "1.0.0",
-    .cache_version = 1,
+    .cache_version =
+        2, /* 2: species table gains size_spread (default > 0); counts by mean volume */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC,
     .summary = "species table of a size+density bidisperse mixture and its particle counts",
     .params = mixture_params,
     .cfg_size = sizeof(struct mixture_cfg),
     .ports = mixture_ports,
+    .check = mixture_check,
     .create = mixture_create,
     .run = mixture_run,
     .destroy = mixture_destroy,
