@@ -7,7 +7,7 @@
  * and a layered deposit binned by the lab column it was laid down in. The coarse-graining
  * kernels: they integrate to 1 with the stated standard deviation, conserve each particle's
  * volume over the grid, and on the synthetic heap recover c, shear and the flux like the cells;
- * the time blocks sum to the window totals.
+ * the time blocks sum to the window totals. The volume weights use each row's own diameter.
  */
 #include "gp_mock_host.h"
 #include "gp_stageio.h"
@@ -41,7 +41,8 @@ static double gauss(unsigned long long *s)
     return sqrt(-2 * log(a)) * cos(2 * M_PI * b);
 }
 
-static void write_heap(const char *path, size_t n)
+/* The synthetic heap; the large rows' own diameter is d_l_row (the d_l attribute stays D_L). */
+static void write_heap_sized(const char *path, size_t n, double d_l_row)
 {
     double L = (W_ - WF) / cos(ALPHA);
     hid_t f = gp_h5_create(path);
@@ -79,7 +80,7 @@ static void write_heap(const char *path, size_t n)
             v[2] = (float)(-u * sa + w * ca + VR);
         }
     }
-    for (size_t i = 0; i < n; i++) dia[i] = sp[i] == 0 ? D_L : D_S;
+    for (size_t i = 0; i < n; i++) dia[i] = sp[i] == 0 ? d_l_row : D_S;
     hsize_t d3[3] = {NF, n, 3}, d1 = n, dt = NF;
     gp_h5_write(f, "/particles/all/position/value", H5T_NATIVE_FLOAT, 3, d3, pos, "m");
     gp_h5_write(f, "/particles/all/position/time", H5T_NATIVE_DOUBLE, 1, &dt, time, "s");
@@ -108,6 +109,11 @@ static void write_heap(const char *path, size_t n)
     free(vel);
     free(sp);
     free(dia);
+}
+
+static void write_heap(const char *path, size_t n)
+{
+    write_heap_sized(path, n, D_L);
 }
 
 static void check_fields(int *gp_test_failed_, const char *path, double tol_c)
@@ -393,6 +399,51 @@ GP_TEST(bin_heap_deposit_by_lab_column)
     gp_mock_free(m);
 }
 
+/* The volume weights are each particle's own diameter, not its species' nominal one (the DEM
+ * stages' size spread): the same trajectory with the large rows' diameters 10 % above the d_l
+ * attribute (volume k = 1.331 times) must give, cell by cell with volume=centre, k times the
+ * large species' volume fraction, the same small one, and the concentration k c / (k c + 1 - c)
+ * of the nominal run's c. */
+GP_TEST(bin_volume_own_diameter)
+{
+    const double k = 1.1 * 1.1 * 1.1;
+    double *c[2] = {NULL, NULL}, *vol[2] = {NULL, NULL};
+    size_t n[2] = {0, 0}, nv[2] = {0, 0};
+    for (int run = 0; run < 2; run++) {
+        struct gp_mock *m = gp_mock_new(run ? "binown1" : "binown0");
+        const char *traj = gp_mock_path(m, "traj.h5", 0);
+        write_heap_sized(traj, 20000, run ? 1.1 * D_L : D_L);
+        gp_mock_input(m, "trajectory", traj, NULL, 0);
+        const char *ov[] = {"volume=centre", "deposit_depth=0.012", "min_count=5", NULL};
+        int rc = gp_mock_run(m, "bin", ov);
+        GP_ASSERT_MSG(rc == GP_OK, "bin failed: %d %s", rc, gp_mock_error(m));
+        hid_t f = gp_h5_open(gp_mock_output(m, "fields"));
+        GP_ASSERT(f >= 0);
+        GP_ASSERT(gp_h5_read_double(f, "/fields/c", &c[run], NULL, NULL, &n[run]) == 0);
+        /* volume fraction per species: [2][nz][nx], large first */
+        GP_ASSERT(gp_h5_read_double(f, "/fields/volume", &vol[run], NULL, NULL, &nv[run]) == 0);
+        H5Fclose(f);
+        gp_mock_free(m);
+    }
+    GP_ASSERT(n[0] == n[1] && nv[0] == 2 * n[0] && nv[1] == nv[0]);
+    const size_t nc = n[0];
+    size_t cells = 0;
+    double worst_v = 0, worst_c = 0;
+    for (size_t q = 0; q < nc; q++) {
+        if (!(vol[0][q] > 0) || !isfinite(c[0][q])) continue;
+        const double c0 = c[0][q], wc = k * c0 / (k * c0 + 1 - c0);
+        worst_v = fmax(worst_v, fabs(vol[1][q] - k * vol[0][q]) / (k * vol[0][q]));
+        worst_v = fmax(worst_v, fabs(vol[1][nc + q] - vol[0][nc + q]) / vol[0][nc + q]);
+        worst_c = fmax(worst_c, fabs(c[1][q] - wc));
+        cells++;
+    }
+    printf("  %zu cells: max rel. volume error %.2e, max |dc| %.2e\n", cells, worst_v, worst_c);
+    GP_ASSERT(cells > 100);
+    GP_ASSERT(worst_v < 1e-9);
+    GP_ASSERT(worst_c < 1e-9);
+    for (int run = 0; run < 2; run++) free(c[run]), free(vol[run]);
+}
+
 GP_TEST(bin_bad_window)
 {
     struct gp_mock *m = gp_mock_new("binbad");
@@ -406,4 +457,5 @@ GP_TEST(bin_bad_window)
 }
 
 GP_TEST_MAIN(bin_heap_centre, bin_heap_kernels, bin_kernel_normalised_and_conservative,
-             bin_heap_overlap, bin_heap_deposit_by_lab_column, bin_bad_window)
+             bin_heap_overlap, bin_heap_deposit_by_lab_column, bin_volume_own_diameter,
+             bin_bad_window)
