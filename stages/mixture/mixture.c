@@ -77,6 +77,11 @@ static int mixture_check(const void *cfgp, char *msg, size_t n)
                  c->size_spread.n);
         return GP_EINVAL;
     }
+    for (size_t i = 0; i < c->size_spread.n; i++) /* the host checks the range too */
+        if (!(c->size_spread.v[i] >= 0 && c->size_spread.v[i] < 0.5)) {
+            snprintf(msg, n, "size_spread %g outside [0, 0.5)", c->size_spread.v[i]);
+            return GP_EINVAL;
+        }
     return GP_OK;
 }
 

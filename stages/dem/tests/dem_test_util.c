@@ -17,9 +17,11 @@ void dem_test_species(const char *path, double d_l, double R_d, double R_rho, do
     fprintf(f,
             "{\"schema\": \"granpipe.species/1\", \"c_l\": %.17g, \"R_d\": %.17g, \"R_rho\": "
             "%.17g, \"species\": [{\"name\": \"large\", \"diameter\": %.17g, \"density\": %.17g, "
-            "\"volume_fraction\": %.17g}, {\"name\": \"small\", \"diameter\": %.17g, "
-            "\"density\": %.17g, \"volume_fraction\": %.17g}]}\n",
-            c_l, R_d, R_rho, d_l, rho_l, c_l, d_s, rho_s, 1 - c_l);
+            "\"volume_fraction\": %.17g, \"size_spread\": %.17g}, {\"name\": \"small\", "
+            "\"diameter\": %.17g, \"density\": %.17g, \"volume_fraction\": %.17g, "
+            "\"size_spread\": %.17g}]}\n",
+            c_l, R_d, R_rho, d_l, rho_l, c_l, DEM_TEST_SPREAD, d_s, rho_s, 1 - c_l,
+            DEM_TEST_SPREAD);
     fclose(f);
 }
 

@@ -8,6 +8,8 @@
 #include <stddef.h>
 
 /* Write a species table (d_l, R_d, R_rho, rho_s = 1000, c_l) to path. */
+/* The size spread of both species in the tables dem_test_species writes. */
+#define DEM_TEST_SPREAD 0.05
 void dem_test_species(const char *path, double d_l, double R_d, double R_rho, double c_l);
 /* Read a whole dataset as double (malloc'ed); *n = elements, dims (up to 3) filled. NULL on
  * failure. */

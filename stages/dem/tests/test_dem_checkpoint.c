@@ -6,7 +6,8 @@
  * resumed_step > 0) and write a trajectory identical byte for byte to the uninterrupted one (the
  * engine's results do not depend on the thread count, which is not in the key, so the stages
  * claim GP_STAGE_DETERMINISTIC). Then the same for a tiny heap (frozen particles, feeds,
- * free-surface history and the archive of the deep deposit in the checkpoint).
+ * free-surface history and the archive of the deep deposit in the checkpoint). Both species
+ * have a size spread (DEM_TEST_SPREAD): the trajectory's diameter rows lie within it.
  */
 #include "dem_test_util.h"
 #include "gp_mock_host.h"
@@ -79,6 +80,21 @@ static int killed_then_resumed(const char *stage, const char *const *ov, const c
     printf("%s: resumed from step %g (archived %g of %g particles)\n", stage, step,
            gp_mock_metric(b, "archived"), gp_mock_metric(b, "particles"));
     ok &= step > 0;
+    /* each row's diameter is its particle's own, within d (1 +- f) of its species */
+    size_t nd = 0, ns = 0, dd[3];
+    double *dia =
+        dem_test_read(gp_mock_output(a, "trajectory"), "/particles/all/diameter", &nd, dd);
+    double *sp = dem_test_read(gp_mock_output(a, "trajectory"), "/particles/all/species", &ns, dd);
+    double lo = 1e9, hi = 0;
+    const double f = DEM_TEST_SPREAD, dn[2] = {3e-3, 3e-3 / R_d};
+    for (size_t i = 0; dia && sp && i < nd && i < ns; i++) {
+        const double d = dn[sp[i] != 0], r = dia[i] / d;
+        ok &= r >= (1 - f) * (1 - 1e-6) && r <= (1 + f) * (1 + 1e-6);
+        lo = r < lo ? r : lo, hi = r > hi ? r : hi;
+    }
+    printf("%s: %zu rows, diameter / nominal %.4f .. %.4f (f = %g)\n", stage, nd, lo, hi, f);
+    ok &= dia && sp && nd == ns && nd > 100 && hi - lo > f;
+    free(dia), free(sp);
     for (int p = 0; p < 2 && ports[p]; p++) {
         int same = dem_test_same_file(gp_mock_output(a, ports[p]), gp_mock_output(b, ports[p]));
         printf("%s: %s identical: %s\n", stage, ports[p], same ? "yes" : "NO");
