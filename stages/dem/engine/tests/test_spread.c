@@ -14,8 +14,11 @@
  *    tolerances 1.5 % on t_c, 2 % on e).
  *  - cells: a dense settling bed with f = 0.4 (the largest 2.3 times the smallest): the neighbour
  *    list holds every overlapping pair a brute-force search finds, at every check.
- *  - order: the small R_d = 1 heap of order_bed.h without and with the default spread: the wall
- *    layering amplitude and the interior q6 drop (docs/dem-stages.md, "Size spread").
+ *  - order: the small R_d = 1 heap of order_bed.h (30 d long, 3 s of feeding) with f = 0 and
+ *    f = 0.15: the diameters span d (1 +- f) and average d within 1 %; the q6 of the layer on
+ *    the flat front and back walls and the layering amplitude next to them fall with the spread
+ *    (bench/size-spread: by 0.006 and 0.08 on a larger heap, 3 and 5 standard errors of its
+ *    3-seed means; docs/dem-stages.md, "Size spread").
  */
 #include "gp_dem.h"
 #include "gp_test.h"
@@ -262,7 +265,7 @@ GP_TEST(spread_order)
 {
     struct order_bed_cfg c = {0.003, 0, 30, 4, 8, 0.4, 3, 1};
     struct order_result r[2];
-    const double fs[2] = {0, 0.05};
+    const double fs[2] = {0, 0.15};
     for (int k = 0; k < 2; k++) {
         c.f = fs[k];
         struct gp_dem *sim = order_bed_run(&c);
@@ -275,6 +278,8 @@ GP_TEST(spread_order)
                r[k].q6_wall);
         GP_ASSERT(r[k].n_interior > 200);
         GP_ASSERT_REL(r[k].mean_d, c.d, 0.01);
+        GP_ASSERT(r[k].min_d >= c.d * (1 - fs[k]) && r[k].max_d <= c.d * (1 + fs[k]));
+        GP_ASSERT(r[k].max_d - r[k].min_d >= 1.9 * fs[k] * c.d);
     }
     GP_ASSERT(r[1].layering < r[0].layering);
     GP_ASSERT(r[1].q6_wall < r[0].q6_wall);
