@@ -24,9 +24,12 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 
 include(cmake/granpipe.cmake)
 
-# Each part owns a CMakeLists.txt; a part that is not there yet is simply not built.
+# Each part owns a CMakeLists.txt that adds only its own folder's targets; a part that is not
+# there yet is simply not built. Lower layers first: util <- store, plugins <- src/pipeline <- src;
+# stages/lib (code shared by stages and the CLI) <- stages.
 foreach(part
-    src/util store plugins src
+    util store plugins src/pipeline src
+    stages/lib/fields stages/lib/fitflux stages/lib/contours
     stages/dem/engine stages/mixture stages/dem stages/bin stages/fitflux stages/contours
     stages/validate stages/continuum stages/report
     tests bench share)

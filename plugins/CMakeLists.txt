@@ -14,9 +14,3 @@ target_compile_definitions(gp_plugins PRIVATE
   PUBLIC _POSIX_C_SOURCE=200809L _DEFAULT_SOURCE)
 target_link_libraries(gp_plugins PUBLIC gp_stage_api PkgConfig::JANSSON PkgConfig::YAML gp_util
                       ${CMAKE_DL_LIBS} m PRIVATE gp_warnings)
-
-# The pipeline front end lives in src/pipeline; src/CMakeLists.txt (the lead's) may add it too,
-# guarded with if(NOT TARGET gp_pipeline).
-if(NOT TARGET gp_pipeline)
-  add_subdirectory(${PROJECT_SOURCE_DIR}/src/pipeline ${PROJECT_BINARY_DIR}/src/pipeline)
-endif()

@@ -67,7 +67,7 @@ const struct gp_diag *gp_diags_get(const struct gp_diags *d, size_t i);
  */
 void gp_diags_print(const struct gp_diags *d, FILE *out, int color);
 
-/* Canonical JSON (gp_canon_json, gp_canon_double): src/util/gp_canon_json.h. */
+/* Canonical JSON (gp_canon_json, gp_canon_double): util/gp_canon_json.h. */
 
 /* ---------------------------------------------------------------------------------------------
  * Plan

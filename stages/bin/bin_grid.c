@@ -2,7 +2,7 @@
  * bin_grid.c: the Eulerian accumulator of the `bin` stage: species volume, volume-weighted
  * velocities and sample counts per cell and per time block, with the particle volume spread
  * centre-in-cell, by sphere-cell overlap, or by a Lucy or Gaussian coarse-graining kernel
- * (docs/numerics.md). The derived fields are gp_fields_derive (stages/bin/io).
+ * (docs/numerics.md). The derived fields are gp_fields_derive (stages/lib/fields).
  */
 #include "bin_int.h"
 

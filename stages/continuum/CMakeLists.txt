@@ -1,5 +1,5 @@
-# stages/continuum: the numerics core (gp_continuum, no granpipe headers), its tests and the
-# heap benchmark program (source in bench/continuum, run by bench/continuum-heap).
+# stages/continuum: the numerics core (gp_continuum, no granpipe headers; bench/ builds its heap
+# benchmark program) and its tests.
 # The stage plugin wrapper (below) links gp_continuum.
 find_package(GSL REQUIRED)
 
@@ -9,14 +9,6 @@ target_include_directories(gp_continuum PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(gp_continuum PUBLIC gp_fitflux GSL::gsl m PRIVATE gp_warnings)
 set_target_properties(gp_continuum PROPERTIES POSITION_INDEPENDENT_CODE ON C_STANDARD 11
                       C_STANDARD_REQUIRED ON)
-
-set(GP_CONTINUUM_BENCH_SRC ${CMAKE_CURRENT_SOURCE_DIR}/../../bench/continuum/bench_continuum_heap.c)
-if(EXISTS ${GP_CONTINUUM_BENCH_SRC} AND NOT TARGET gp_bench_continuum_heap)
-  add_executable(gp_bench_continuum_heap ${GP_CONTINUUM_BENCH_SRC})
-  target_link_libraries(gp_bench_continuum_heap PRIVATE gp_continuum gp_warnings)
-  set_target_properties(gp_bench_continuum_heap PROPERTIES RUNTIME_OUTPUT_DIRECTORY
-                        ${PROJECT_BINARY_DIR}/bench)
-endif()
 
 if(BUILD_TESTING)
   gp_add_test(test_continuum_heap tests/test_continuum_heap.c LIBS gp_continuum

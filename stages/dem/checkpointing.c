@@ -5,7 +5,7 @@
  * replaced atomically (write, fsync, rename) after the engine file is complete. So after a
  * kill -9 at any point the `state` file names a complete generation; older ones are removed.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 #include <dirent.h>
 #include <errno.h>

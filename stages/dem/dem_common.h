@@ -5,7 +5,7 @@
 #ifndef GP_DEM_COMMON_H
 #define GP_DEM_COMMON_H
 
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 struct dem_numerics {
     double dt, t_c, e, mu, mu_wall;

@@ -6,7 +6,7 @@
  * writes a checkpoint every ckpt_wall seconds of wall time (checkpointing.c); at the end it logs
  * the engine's speed and, with several threads, where each thread's time went.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 #include <math.h>
 #include <stdlib.h>

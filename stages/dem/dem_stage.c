@@ -2,7 +2,7 @@
  * dem_stage.c: the library's one exported symbol. dem.so holds two stages: index 0 is
  * dem.tumbler (tumbler.c), index 1 dem.heap (heap.c).
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 GP_EXPORT const struct gp_stage_desc *gp_stage_descriptor(uint32_t index)
 {

@@ -5,7 +5,7 @@
  * particle IDs (the engine's insertion order), so a row is the same particle in every frame.
  * Periodic images are tracked per ID by dem_rows_gather from the wrapped coordinates.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 #include <math.h>
 #include <stdlib.h>

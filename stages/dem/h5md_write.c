@@ -7,7 +7,7 @@
  * shared by hard links; a fill value of -1 on id/value marks rows that do not exist yet. Object
  * time tracking is off so equal runs give byte-identical files.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 #include <hdf5.h>
 #include <math.h>

@@ -2,7 +2,7 @@
  * species_read.c: reading the `species` table written by the mixture stage (docs/formats.md):
  * the large (0) and small (1) diameters and densities and the volume concentration c_l.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 #include <jansson.h>
 #include <math.h>

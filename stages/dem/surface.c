@@ -5,7 +5,7 @@
  * come from a least-squares line z = a + b x through the stations with W_f + margin <= x <=
  * W - margin: angle = atan(-b) (> 0: the surface falls towards +x), intercept = a + b W_f.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 #include <math.h>
 #include <stdlib.h>

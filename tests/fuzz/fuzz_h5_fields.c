@@ -1,6 +1,6 @@
 /*
  * fuzz_h5_fields: the HDF5 input readers the analysis stages use on their inputs
- * (stages/bin/io: gp_fields_load and the whole-dataset readers). The input is written to a file
+ * (stages/lib/fields: gp_fields_load and the whole-dataset readers). The input is written to a file
  * and read as a `fields` artifact; a reader must fail with a message or return consistent
  * lengths, never crash. HDF5 1.10 itself is not hardened against hostile files: inputs that do not
  * start with the HDF5 signature are only exercised through H5Fis_hdf5.

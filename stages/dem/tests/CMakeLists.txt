@@ -22,8 +22,4 @@ foreach(t tumbler heap checkpoint segregation)
 endforeach()
 
 # the trajectory writer alone, on a frame log of known values (h5md_write.c, framelog.c)
-gp_add_test(test_stage_dem_h5md test_dem_h5md.c ../h5md_write.c ../framelog.c
-            LIBS gp_dem ${HDF5_C_LIBRARIES} LABELS dem)
-target_include_directories(test_stage_dem_h5md PRIVATE ${HDF5_INCLUDE_DIRS}
-                           ${CMAKE_CURRENT_SOURCE_DIR}/.. ${PROJECT_SOURCE_DIR}/include)
-target_compile_definitions(test_stage_dem_h5md PRIVATE ${HDF5_DEFINITIONS})
+gp_add_test(test_stage_dem_h5md test_dem_h5md.c LIBS gp_dem_h5md LABELS dem)

@@ -10,7 +10,7 @@
  * the scale-offset and deflate filters are on and the positions take under 1/2 of their raw
  * bytes. A non-finite position is refused with an error.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 #include "gp_test.h"
 
 #include <float.h>

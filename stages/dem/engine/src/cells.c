@@ -14,7 +14,7 @@
  * finds its pair there through the sort's permutation. Also computes the per-thread work partition
  * used by the step.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <math.h>
 #include <omp.h>

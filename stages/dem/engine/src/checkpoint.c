@@ -6,7 +6,7 @@
  * the build: a header records a magic, a version and the sizes of the configuration structs, and
  * a trailing checksum guards against truncation and corruption.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <stdio.h>
 #include <stdlib.h>

@@ -10,7 +10,7 @@
  * tau_a = r_a (F_t x n), tau_b = r_b (F_t x n) (contact point at -r_a n from a's centre; both
  * torques have the same sign, which the sliding-sphere test of test_rolling checks).
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <math.h>
 #include <string.h>

@@ -5,7 +5,7 @@
  * fixed obstacle that keeps its contacts); the inverse rule unfreezes frozen particles that come
  * within unfreeze_depth of the surface (e.g. when an avalanche erodes the deposit).
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <math.h>
 #include <stdlib.h>

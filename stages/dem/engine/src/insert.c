@@ -4,7 +4,7 @@
  * particles in a region. Overlap checks use a linked-list binning of the current positions on the
  * engine's cell grid (periodic images included); the binning buffers are reused between calls.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -5,7 +5,7 @@
  * gravity, updates velocities and positions, moves driven particles along their prescribed motion,
  * and records the largest displacement since the last neighbour-list rebuild.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <string.h>
 

@@ -4,7 +4,7 @@
  * explicit and copyable so that a checkpoint can save it and a restart continues the exact same
  * stream; it is also fast and identical on every platform.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 static uint64_t splitmix64(uint64_t *x)
 {

@@ -2,7 +2,7 @@
  * sim.c: the simulation handle: parameters, creation and destruction, species, particle storage
  * (growth, insertion, kind changes), accessors and error reporting.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <math.h>
 #include <omp.h>

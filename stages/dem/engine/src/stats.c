@@ -2,7 +2,7 @@
  * stats.c: diagnostics of the current state (energies, momentum, centre of mass, contact counts,
  * memory; O(N + neighbour pairs)) and the per-thread timers. Read-only.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <math.h>
 #include <string.h>

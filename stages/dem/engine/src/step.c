@@ -7,7 +7,7 @@
  * On one thread the steps of a wave run as a wavefront. The steps of a gp_dem_run between two
  * callbacks run on one team of threads.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <math.h>
 #include <omp.h>

@@ -12,7 +12,7 @@
  * has stopped a partner's CPU; spinning through it would keep the host's demand up and bring
  * the next stop on sooner.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <sched.h>
 #if defined(__linux__)

@@ -2,7 +2,7 @@
  * walls.c: wall geometry as const vtables (plane, analytic rotating cylinder), the per-particle
  * wall pass, rigid motions of driven particles, and the drum built of driven wall particles.
  */
-#include "dem_int.h"
+#include "engine_int.h"
 
 #include <math.h>
 #include <stdlib.h>

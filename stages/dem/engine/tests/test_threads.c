@@ -20,7 +20,7 @@
  * threads: forces are summed exactly and a pair's force is the same computed from either of its
  * particles. The team barrier must hold when its waiters fall asleep, and then cost no CPU.
  */
-#include "dem_int.h" /* gp__order_set, gp__team_run, gp__team_barrier */
+#include "engine_int.h" /* gp__order_set, gp__team_run, gp__team_barrier */
 #include "gp_test.h"
 #include "tilted_bed.h"
 

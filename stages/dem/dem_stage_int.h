@@ -1,5 +1,5 @@
 /*
- * dem_int.h: private interface of the DEM stage library (dem.so: dem.tumbler and dem.heap).
+ * dem_stage_int.h: private interface of the DEM stage library (dem.so: dem.tumbler and dem.heap).
  * The pieces: the species table reader (species_read.c), the frame log kept in the task's
  * scratch directory (framelog.c), the H5MD trajectory and deposit writers (h5md_write.c), the
  * heap free-surface tracker (surface.c), scratch checkpoints (checkpointing.c) and the shared

@@ -1,13 +1,13 @@
 /*
- * dem_int.h: internal state of the DEM engine and the internal interfaces between its files
+ * engine_int.h: internal state of the DEM engine and the internal interfaces between its files
  * (sub-model vtables, rebuild, insertion, freezing). Not installed; gp_dem.h is the public API.
  *
  * Layout: structure of arrays. Per-particle vectors are flat double arrays with 3 entries per
  * particle (x, y, z side by side). Every configuration struct is plain old data (no pointers) so
  * the checkpoint can write it as bytes.
  */
-#ifndef GP_DEM_INT_H
-#define GP_DEM_INT_H
+#ifndef GP_DEM_ENGINE_INT_H
+#define GP_DEM_ENGINE_INT_H
 
 #include "gp_dem.h"
 
@@ -402,4 +402,4 @@ double gp__region_volume(const struct gp_dem_region *r);
 /* ---- freeze.c ---- */
 int gp__freeze_run(struct gp_dem *sim);
 
-#endif /* GP_DEM_INT_H */
+#endif /* GP_DEM_ENGINE_INT_H */
