@@ -100,7 +100,7 @@ const char *gp_plugins_library(const struct gp_plugins *reg, const struct gp_sta
  * the message in err (the same text gp_plugins_open warns with). Used by tests and `granpipe
  * stages --check`. Thread-safe.
  */
-int gp_plugins_check_library(const char *path, char *err, size_t err_size);
+enum gp_status gp_plugins_check_library(const char *path, char *err, size_t err_size);
 
 /*
  * Check one descriptor: ABI header first (only those fields are read when it fails), then
@@ -109,8 +109,8 @@ int gp_plugins_check_library(const char *path, char *err, size_t err_size);
  * direction, type, format "h5" or "json") and callbacks. `library` is used in messages (may be
  * NULL). Returns GP_OK or GP_EABI/GP_EINVAL with the first problem in err. Thread-safe.
  */
-int gp_plugins_check_desc(const struct gp_stage_desc *desc, const char *library, char *err,
-                          size_t err_size);
+enum gp_status gp_plugins_check_desc(const struct gp_stage_desc *desc, const char *library,
+                                     char *err, size_t err_size);
 
 /* `granpipe describe STAGE`: desc as a YAML document (library may be NULL). */
 void gp_plugins_describe(const struct gp_stage_desc *desc, const char *library, FILE *out);
@@ -167,11 +167,12 @@ struct gp_plugins_paths {
  * *params_out (json_decref).
  * Returns GP_OK, or GP_EINVAL after reporting every problem to sink (*params_out NULL).
  */
-int gp_plugins_params_resolve(const struct gp_stage_desc *desc, const char *preset,
-                              struct gp_plugins_loc preset_loc,
-                              const struct gp_plugins_value *values, size_t n_values,
-                              const struct gp_plugins_paths *paths, struct gp_plugins_loc stage_loc,
-                              const struct gp_plugins_sink *sink, json_t **params_out);
+enum gp_status gp_plugins_params_resolve(const struct gp_stage_desc *desc, const char *preset,
+                                         struct gp_plugins_loc preset_loc,
+                                         const struct gp_plugins_value *values, size_t n_values,
+                                         const struct gp_plugins_paths *paths,
+                                         struct gp_plugins_loc stage_loc,
+                                         const struct gp_plugins_sink *sink, json_t **params_out);
 
 /*
  * The key pre-image part of canonical params: { name: value } of the hashed (non-RESOURCE)
@@ -200,16 +201,16 @@ struct gp_plugins_cfg;
  * type. Does not call desc->check. Returns GP_OK and *out, or GP_EINVAL/GP_ENOMEM with err.
  * Ownership: caller owns *out (gp_plugins_cfg_destroy).
  */
-int gp_plugins_cfg_fill(const struct gp_stage_desc *desc, const json_t *params,
-                        struct gp_plugins_cfg **out, char *err, size_t err_size);
+enum gp_status gp_plugins_cfg_fill(const struct gp_stage_desc *desc, const json_t *params,
+                                   struct gp_plugins_cfg **out, char *err, size_t err_size);
 
 /*
  * What `granpipe worker` uses: gp_plugins_cfg_fill from the canonical params JSON text stored
  * with the task, then desc->check if present. Returns GP_OK, or GP_EINVAL (bad JSON, missing
  * or mistyped parameter, check() failed) / GP_ENOMEM with err.
  */
-int gp_plugins_cfg_from_json(const struct gp_stage_desc *desc, const char *params_json,
-                             struct gp_plugins_cfg **out, char *err, size_t err_size);
+enum gp_status gp_plugins_cfg_from_json(const struct gp_stage_desc *desc, const char *params_json,
+                                        struct gp_plugins_cfg **out, char *err, size_t err_size);
 
 /* The config bytes (desc->cfg_size bytes; never NULL, even for cfg_size 0). Borrowed until
  * destroy. */
@@ -223,13 +224,13 @@ void gp_plugins_cfg_destroy(struct gp_plugins_cfg *cfg); /* NULL is a no-op */
  * must outlive the config's use). Returns GP_OK, or GP_EINVAL for another type, a value of the
  * wrong kind, or a field outside cfg_size. Not thread-safe for one cfg.
  */
-int gp_plugins_cfg_set(struct gp_plugins_cfg *cfg, const struct gp_param_spec *spec,
-                       const json_t *value);
+enum gp_status gp_plugins_cfg_set(struct gp_plugins_cfg *cfg, const struct gp_param_spec *spec,
+                                  const json_t *value);
 
 /* Run desc->check on a filled config: GP_OK (also when there is no check), or its status with
  * its message in msg. */
-int gp_plugins_cfg_check(const struct gp_stage_desc *desc, const struct gp_plugins_cfg *cfg,
-                         char *msg, size_t msg_size);
+enum gp_status gp_plugins_cfg_check(const struct gp_stage_desc *desc,
+                                    const struct gp_plugins_cfg *cfg, char *msg, size_t msg_size);
 
 /* Parse YAML text of a default or preset value ("0.4", "true", "[1, 2]", "mixed") into a value
  * typed as in gp_plugins_value. NULL on a syntax error. Ownership: caller owns the result. */

@@ -47,8 +47,8 @@ size_t gp_plugins_cfg_size(const struct gp_plugins_cfg *cfg)
     return cfg->size;
 }
 
-int gp_plugins_cfg_fill(const struct gp_stage_desc *desc, const json_t *params,
-                        struct gp_plugins_cfg **out, char *err, size_t err_size)
+enum gp_status gp_plugins_cfg_fill(const struct gp_stage_desc *desc, const json_t *params,
+                                   struct gp_plugins_cfg **out, char *err, size_t err_size)
 {
     *out = NULL;
     if (!json_is_object(params)) {
@@ -147,8 +147,8 @@ bad:
     return GP_EINVAL;
 }
 
-int gp_plugins_cfg_set(struct gp_plugins_cfg *cfg, const struct gp_param_spec *spec,
-                       const json_t *v)
+enum gp_status gp_plugins_cfg_set(struct gp_plugins_cfg *cfg, const struct gp_param_spec *spec,
+                                  const json_t *v)
 {
     if (spec->offset + gp__field_size(spec->type) > cfg->size) return GP_EINVAL;
     char *at = (char *)cfg->data + spec->offset;
@@ -185,8 +185,8 @@ int gp_plugins_cfg_set(struct gp_plugins_cfg *cfg, const struct gp_param_spec *s
     }
 }
 
-int gp_plugins_cfg_check(const struct gp_stage_desc *desc, const struct gp_plugins_cfg *cfg,
-                         char *msg, size_t msg_size)
+enum gp_status gp_plugins_cfg_check(const struct gp_stage_desc *desc,
+                                    const struct gp_plugins_cfg *cfg, char *msg, size_t msg_size)
 {
     if (msg_size) msg[0] = 0;
     if (!desc->check) return GP_OK;
@@ -195,11 +195,11 @@ int gp_plugins_cfg_check(const struct gp_stage_desc *desc, const struct gp_plugi
     buf[sizeof buf - 1] = 0;
     if (st != GP_OK)
         gp__fmt(msg, msg_size, "%s", buf[0] ? buf : "the stage's check() refused its parameters");
-    return st;
+    return (enum gp_status)st; /* check() returns a status of stage.h */
 }
 
-int gp_plugins_cfg_from_json(const struct gp_stage_desc *desc, const char *params_json,
-                             struct gp_plugins_cfg **out, char *err, size_t err_size)
+enum gp_status gp_plugins_cfg_from_json(const struct gp_stage_desc *desc, const char *params_json,
+                                        struct gp_plugins_cfg **out, char *err, size_t err_size)
 {
     *out = NULL;
     json_error_t je;
@@ -209,7 +209,7 @@ int gp_plugins_cfg_from_json(const struct gp_stage_desc *desc, const char *param
                 je.text, je.line, je.column);
         return GP_EINVAL;
     }
-    int st = gp_plugins_cfg_fill(desc, params, out, err, err_size);
+    enum gp_status st = gp_plugins_cfg_fill(desc, params, out, err, err_size);
     json_decref(params);
     if (st != GP_OK) return st;
     char msg[512];

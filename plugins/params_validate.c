@@ -142,130 +142,163 @@ static const char *kind_of(const json_t *v)
     return "?";
 }
 
+/* gp__param_normalise's steps, one per parameter type: each returns the normalised value (a new
+ * reference) or NULL with msg (and maybe hint) set. vt: the value as text, only for a message. */
+static json_t *normalise_number(const struct gp_param_spec *spec, const json_t *v, char *msg,
+                                size_t msg_size, char *hint, size_t hint_size)
+{
+    char vt[160], rt[120];
+    double x;
+    json_t *out;
+    if (spec->type == GP_PARAM_INT) {
+        if (!json_is_integer(v)) {
+            gp__value_text(v, vt, sizeof vt);
+            gp__fmt(msg, msg_size, "parameter '%s' must be an integer, got %s (%s)", spec->name, vt,
+                    kind_of(v));
+            return NULL;
+        }
+        x = (double)json_integer_value(v);
+        out = json_integer(json_integer_value(v));
+    } else {
+        if (!json_is_number(v)) {
+            gp__value_text(v, vt, sizeof vt);
+            gp__fmt(msg, msg_size, "parameter '%s' must be a number, got %s (%s)", spec->name, vt,
+                    kind_of(v));
+            if (json_is_string(v)) gp__fmt(hint, hint_size, "write the number without quotes");
+            return NULL;
+        }
+        x = json_number_value(v);
+        out = json_real(x);
+    }
+    if (!in_range(spec, x)) {
+        gp__value_text(v, vt, sizeof vt);
+        gp__range_text(spec, rt, sizeof rt);
+        gp__fmt(msg, msg_size, "parameter '%s' is %s, out of range: allowed %s", spec->name, vt,
+                rt);
+        json_decref(out);
+        return NULL;
+    }
+    return out;
+}
+
+static json_t *normalise_bool(const struct gp_param_spec *spec, const json_t *v, char *msg,
+                              size_t msg_size)
+{
+    if (!json_is_boolean(v)) {
+        char vt[160];
+        gp__value_text(v, vt, sizeof vt);
+        gp__fmt(msg, msg_size, "parameter '%s' must be true or false, got %s", spec->name, vt);
+        return NULL;
+    }
+    return json_boolean(json_is_true(v));
+}
+
+/* STRING and PATH: a string; a STRING also takes a number as its text. */
+static json_t *normalise_text(const struct gp_param_spec *spec, const json_t *v, char *msg,
+                              size_t msg_size)
+{
+    if (json_is_string(v)) return json_string(json_string_value(v));
+    if (spec->type == GP_PARAM_STRING && (json_is_integer(v) || json_is_real(v))) {
+        char vt[160];
+        gp__value_text(v, vt, sizeof vt);
+        return json_string(vt);
+    }
+    gp__fmt(msg, msg_size, "parameter '%s' must be a %s, got %s", spec->name,
+            spec->type == GP_PARAM_PATH ? "path (a string)" : "string", kind_of(v));
+    return NULL;
+}
+
+static json_t *normalise_enum(const struct gp_param_spec *spec, const json_t *v, char *msg,
+                              size_t msg_size)
+{
+    char word[160];
+    if (json_is_string(v))
+        gp__fmt(word, sizeof word, "%s", json_string_value(v));
+    else if (json_is_integer(v) || json_is_real(v) || json_is_boolean(v))
+        gp__value_text(v, word, sizeof word);
+    else {
+        gp__fmt(msg, msg_size, "parameter '%s' must be one of its choices, got %s", spec->name,
+                kind_of(v));
+        return NULL;
+    }
+    if (!gp__choice_ok(spec->choices, word)) {
+        char list[256], near[128];
+        choices_list(spec->choices, list, sizeof list);
+        gp__choice_nearest(spec->choices, word, near, sizeof near);
+        if (near[0])
+            gp__fmt(msg, msg_size,
+                    "bad value '%s' for parameter '%s'; did you mean '%s'? (choices: %s)", word,
+                    spec->name, near, list);
+        else
+            gp__fmt(msg, msg_size, "bad value '%s' for parameter '%s' (choices: %s)", word,
+                    spec->name, list);
+        return NULL;
+    }
+    return json_string(word);
+}
+
+/* LIST: a sequence of numbers in range, or one number as a list of one. */
+static json_t *normalise_list(const struct gp_param_spec *spec, const json_t *v, char *msg,
+                              size_t msg_size, char *hint, size_t hint_size)
+{
+    char vt[160], rt[120];
+    json_t *out = json_array();
+    if (!out) return NULL;
+    if (json_is_number(v)) {
+        json_t *one = json_array();
+        json_array_append(one, (json_t *)v);
+        json_decref(out);
+        out = normalise_list(spec, one, msg, msg_size, hint, hint_size);
+        json_decref(one);
+        return out;
+    }
+    if (!json_is_array(v)) {
+        gp__fmt(msg, msg_size, "parameter '%s' must be a list of numbers, got %s", spec->name,
+                kind_of(v));
+        json_decref(out);
+        return NULL;
+    }
+    for (size_t i = 0; i < json_array_size(v); i++) {
+        json_t *e = json_array_get(v, i);
+        if (!json_is_number(e)) {
+            gp__value_text(e, vt, sizeof vt);
+            gp__fmt(msg, msg_size,
+                    "parameter '%s' must be a list of numbers; element %zu is %s (%s)", spec->name,
+                    i + 1, vt, kind_of(e));
+            json_decref(out);
+            return NULL;
+        }
+        double x = json_number_value(e);
+        if (!in_range(spec, x)) {
+            gp__value_text(e, vt, sizeof vt);
+            gp__range_text(spec, rt, sizeof rt);
+            gp__fmt(msg, msg_size, "element %zu of parameter '%s' is %s, out of range: allowed %s",
+                    i + 1, spec->name, vt, rt);
+            json_decref(out);
+            return NULL;
+        }
+        json_array_append_new(out, json_real(x));
+    }
+    return out;
+}
+
 json_t *gp__param_normalise(const struct gp_param_spec *spec, const json_t *v, char *msg,
                             size_t msg_size, char *hint, size_t hint_size)
 {
-    char vt[160], rt[120]; /* vt: the value as text, formatted only for a message */
     if (hint_size) hint[0] = 0;
     switch (spec->type) {
     case GP_PARAM_DOUBLE:
-    case GP_PARAM_INT: {
-        double x;
-        json_t *out;
-        if (spec->type == GP_PARAM_INT) {
-            if (!json_is_integer(v)) {
-                gp__value_text(v, vt, sizeof vt);
-                gp__fmt(msg, msg_size, "parameter '%s' must be an integer, got %s (%s)", spec->name,
-                        vt, kind_of(v));
-                return NULL;
-            }
-            x = (double)json_integer_value(v);
-            out = json_integer(json_integer_value(v));
-        } else {
-            if (!json_is_number(v)) {
-                gp__value_text(v, vt, sizeof vt);
-                gp__fmt(msg, msg_size, "parameter '%s' must be a number, got %s (%s)", spec->name,
-                        vt, kind_of(v));
-                if (json_is_string(v)) gp__fmt(hint, hint_size, "write the number without quotes");
-                return NULL;
-            }
-            x = json_number_value(v);
-            out = json_real(x);
-        }
-        if (!in_range(spec, x)) {
-            gp__value_text(v, vt, sizeof vt);
-            gp__range_text(spec, rt, sizeof rt);
-            gp__fmt(msg, msg_size, "parameter '%s' is %s, out of range: allowed %s", spec->name, vt,
-                    rt);
-            json_decref(out);
-            return NULL;
-        }
-        return out;
-    }
+    case GP_PARAM_INT:
+        return normalise_number(spec, v, msg, msg_size, hint, hint_size);
     case GP_PARAM_BOOL:
-        if (!json_is_boolean(v)) {
-            gp__value_text(v, vt, sizeof vt);
-            gp__fmt(msg, msg_size, "parameter '%s' must be true or false, got %s", spec->name, vt);
-            return NULL;
-        }
-        return json_boolean(json_is_true(v));
+        return normalise_bool(spec, v, msg, msg_size);
     case GP_PARAM_STRING:
     case GP_PARAM_PATH:
-        if (json_is_string(v)) return json_string(json_string_value(v));
-        if (spec->type == GP_PARAM_STRING && (json_is_integer(v) || json_is_real(v))) {
-            gp__value_text(v, vt, sizeof vt);
-            return json_string(vt);
-        }
-        gp__fmt(msg, msg_size, "parameter '%s' must be a %s, got %s", spec->name,
-                spec->type == GP_PARAM_PATH ? "path (a string)" : "string", kind_of(v));
-        return NULL;
-    case GP_PARAM_ENUM: {
-        char word[160];
-        if (json_is_string(v))
-            gp__fmt(word, sizeof word, "%s", json_string_value(v));
-        else if (json_is_integer(v) || json_is_real(v) || json_is_boolean(v))
-            gp__value_text(v, word, sizeof word);
-        else {
-            gp__fmt(msg, msg_size, "parameter '%s' must be one of its choices, got %s", spec->name,
-                    kind_of(v));
-            return NULL;
-        }
-        if (!gp__choice_ok(spec->choices, word)) {
-            char list[256], near[128];
-            choices_list(spec->choices, list, sizeof list);
-            gp__choice_nearest(spec->choices, word, near, sizeof near);
-            if (near[0])
-                gp__fmt(msg, msg_size,
-                        "bad value '%s' for parameter '%s'; did you mean '%s'? (choices: %s)", word,
-                        spec->name, near, list);
-            else
-                gp__fmt(msg, msg_size, "bad value '%s' for parameter '%s' (choices: %s)", word,
-                        spec->name, list);
-            return NULL;
-        }
-        return json_string(word);
-    }
-    case GP_PARAM_LIST: {
-        json_t *out = json_array();
-        if (!out) return NULL;
-        if (json_is_number(v)) {
-            json_t *one = json_array();
-            json_array_append(one, (json_t *)v);
-            json_decref(out);
-            out = gp__param_normalise(spec, one, msg, msg_size, hint, hint_size);
-            json_decref(one);
-            return out;
-        }
-        if (!json_is_array(v)) {
-            gp__fmt(msg, msg_size, "parameter '%s' must be a list of numbers, got %s", spec->name,
-                    kind_of(v));
-            json_decref(out);
-            return NULL;
-        }
-        for (size_t i = 0; i < json_array_size(v); i++) {
-            json_t *e = json_array_get(v, i);
-            if (!json_is_number(e)) {
-                gp__value_text(e, vt, sizeof vt);
-                gp__fmt(msg, msg_size,
-                        "parameter '%s' must be a list of numbers; element %zu is %s (%s)",
-                        spec->name, i + 1, vt, kind_of(e));
-                json_decref(out);
-                return NULL;
-            }
-            double x = json_number_value(e);
-            if (!in_range(spec, x)) {
-                gp__value_text(e, vt, sizeof vt);
-                gp__range_text(spec, rt, sizeof rt);
-                gp__fmt(msg, msg_size,
-                        "element %zu of parameter '%s' is %s, out of range: allowed %s", i + 1,
-                        spec->name, vt, rt);
-                json_decref(out);
-                return NULL;
-            }
-            json_array_append_new(out, json_real(x));
-        }
-        return out;
-    }
+        return normalise_text(spec, v, msg, msg_size);
+    case GP_PARAM_ENUM:
+        return normalise_enum(spec, v, msg, msg_size);
+    case GP_PARAM_LIST:
+        return normalise_list(spec, v, msg, msg_size, hint, hint_size);
     }
     gp__fmt(msg, msg_size, "parameter '%s' has an unknown type %u", spec->name, spec->type);
     return NULL;
@@ -363,151 +396,180 @@ static const char *const *param_names(const struct gp_stage_desc *desc, size_t *
     return names;
 }
 
-int gp_plugins_params_resolve(const struct gp_stage_desc *desc, const char *preset,
-                              struct gp_plugins_loc preset_loc,
-                              const struct gp_plugins_value *values, size_t n_values,
-                              const struct gp_plugins_paths *paths, struct gp_plugins_loc stage_loc,
-                              const struct gp_plugins_sink *sink, json_t **params_out)
-{
+/* State of one gp_plugins_params_resolve call, shared by its steps. vals: name -> normalised
+ * value, filled by the defaults, then the preset, then the user's values; bad: a problem was
+ * reported. msg/hint/full: message buffers. */
+struct resolve {
+    const struct gp_stage_desc *desc;
+    const struct gp_plugins_paths *paths;
+    const struct gp_plugins_sink *sink;
+    json_t *vals;
+    int bad;
     char msg[512], hint[256], full[640];
-    int bad = 0;
-    *params_out = NULL;
-    json_t *vals = json_object(); /* name -> normalised value */
-    if (!vals) return GP_ENOMEM;
+};
 
-    for (const struct gp_param_spec *p = desc->params; p && p->name; p++) {
+static void resolve_report(struct resolve *r, struct gp_plugins_loc loc, const char *msg,
+                           const char *hint)
+{
+    report(r->sink, loc, msg, hint);
+    r->bad = 1;
+}
+
+/* Step 1: every parameter's default. */
+static void resolve_defaults(struct resolve *r, struct gp_plugins_loc stage_loc)
+{
+    for (const struct gp_param_spec *p = r->desc->params; p && p->name; p++) {
         if (!p->default_value) continue;
         json_t *d = gp__spec_text_json(p, p->default_value);
-        json_t *v = d ? gp__param_normalise(p, d, msg, sizeof msg, hint, sizeof hint) : NULL;
+        json_t *v =
+            d ? gp__param_normalise(p, d, r->msg, sizeof r->msg, r->hint, sizeof r->hint) : NULL;
         json_decref(d);
         if (!v) {
-            gp__fmt(full, sizeof full, "stage '%s': bad default of parameter '%s'", desc->name,
-                    p->name);
-            report(sink, stage_loc, full, NULL);
-            bad = 1;
+            gp__fmt(r->full, sizeof r->full, "stage '%s': bad default of parameter '%s'",
+                    r->desc->name, p->name);
+            resolve_report(r, stage_loc, r->full, NULL);
             continue;
         }
-        json_object_set_new(vals, p->name, v);
+        json_object_set_new(r->vals, p->name, v);
     }
+}
 
-    if (preset) {
-        const struct gp_preset *ps = NULL;
-        for (const struct gp_preset *q = desc->presets; q && q->name; q++)
-            if (!strcmp(q->name, preset)) ps = q;
-        if (!ps) {
-            const char *cands[64];
-            size_t k = 0;
-            char list[512] = "";
-            size_t o = 0;
-            for (const struct gp_preset *q = desc->presets; q && q->name && k < 64; q++) {
-                cands[k++] = q->name;
-                int w = snprintf(list + o, sizeof list - o, "%s'%s'", o ? ", " : "", q->name);
-                if (w > 0 && (size_t)w < sizeof list - o) o += (size_t)w;
-            }
-            const char *near = gp_plugins_nearest(preset, cands, k);
-            if (!k)
-                gp__fmt(full, sizeof full, "stage '%s' has no presets, but preset '%s' is asked",
-                        desc->name, preset);
-            else if (near)
-                gp__fmt(full, sizeof full, "unknown preset '%s' of stage '%s'; did you mean '%s'?",
-                        preset, desc->name, near);
-            else
-                gp__fmt(full, sizeof full, "unknown preset '%s' of stage '%s' (presets: %s)",
-                        preset, desc->name, list);
-            report(sink, preset_loc, full, NULL);
-            bad = 1;
-        } else {
-            for (const char *const *kv = ps->values; kv && *kv; kv++) {
-                const char *eq = strchr(*kv, '=');
-                char name[128];
-                if (!eq || (size_t)(eq - *kv) >= sizeof name) continue;
-                memcpy(name, *kv, (size_t)(eq - *kv));
-                name[eq - *kv] = 0;
-                const struct gp_param_spec *p = gp__param_find(desc, name);
-                json_t *d = p ? gp__spec_text_json(p, eq + 1) : NULL;
-                json_t *v =
-                    d ? gp__param_normalise(p, d, msg, sizeof msg, hint, sizeof hint) : NULL;
-                json_decref(d);
-                if (!v) {
-                    gp__fmt(full, sizeof full, "stage '%s': preset '%s' has a bad value '%s'",
-                            desc->name, preset, *kv);
-                    report(sink, preset_loc, full, NULL);
-                    bad = 1;
-                    continue;
-                }
-                json_object_set_new(vals, name, v);
-            }
+/* A preset the stage does not have: say so, with the nearest name or the list. */
+static void report_unknown_preset(struct resolve *r, const char *preset,
+                                  struct gp_plugins_loc preset_loc)
+{
+    const char *cands[64];
+    size_t k = 0;
+    char list[512] = "";
+    size_t o = 0;
+    for (const struct gp_preset *q = r->desc->presets; q && q->name && k < 64; q++) {
+        cands[k++] = q->name;
+        int w = snprintf(list + o, sizeof list - o, "%s'%s'", o ? ", " : "", q->name);
+        if (w > 0 && (size_t)w < sizeof list - o) o += (size_t)w;
+    }
+    const char *near = gp_plugins_nearest(preset, cands, k);
+    if (!k)
+        gp__fmt(r->full, sizeof r->full, "stage '%s' has no presets, but preset '%s' is asked",
+                r->desc->name, preset);
+    else if (near)
+        gp__fmt(r->full, sizeof r->full, "unknown preset '%s' of stage '%s'; did you mean '%s'?",
+                preset, r->desc->name, near);
+    else
+        gp__fmt(r->full, sizeof r->full, "unknown preset '%s' of stage '%s' (presets: %s)", preset,
+                r->desc->name, list);
+    resolve_report(r, preset_loc, r->full, NULL);
+}
+
+/* Step 2: the preset's "name=value" entries over the defaults. */
+static void resolve_preset(struct resolve *r, const char *preset, struct gp_plugins_loc preset_loc)
+{
+    const struct gp_preset *ps = NULL;
+    for (const struct gp_preset *q = r->desc->presets; q && q->name; q++)
+        if (!strcmp(q->name, preset)) ps = q;
+    if (!ps) {
+        report_unknown_preset(r, preset, preset_loc);
+        return;
+    }
+    for (const char *const *kv = ps->values; kv && *kv; kv++) {
+        const char *eq = strchr(*kv, '=');
+        char name[128];
+        if (!eq || (size_t)(eq - *kv) >= sizeof name) continue;
+        memcpy(name, *kv, (size_t)(eq - *kv));
+        name[eq - *kv] = 0;
+        const struct gp_param_spec *p = gp__param_find(r->desc, name);
+        json_t *d = p ? gp__spec_text_json(p, eq + 1) : NULL;
+        json_t *v =
+            d ? gp__param_normalise(p, d, r->msg, sizeof r->msg, r->hint, sizeof r->hint) : NULL;
+        json_decref(d);
+        if (!v) {
+            gp__fmt(r->full, sizeof r->full, "stage '%s': preset '%s' has a bad value '%s'",
+                    r->desc->name, preset, *kv);
+            resolve_report(r, preset_loc, r->full, NULL);
+            continue;
         }
+        json_object_set_new(r->vals, name, v);
     }
+}
 
+/* A value whose name is no parameter: the nearest name, or that it is a port, or where to look. */
+static void report_unknown_param(struct resolve *r, const struct gp_plugins_value *uv,
+                                 const char *const *names, size_t n_names)
+{
+    const char *near = names ? gp_plugins_nearest(uv->name, names, n_names) : NULL;
+    r->hint[0] = 0;
+    for (const struct gp_port_spec *q = r->desc->ports; q && q->name; q++)
+        if (!strcmp(q->name, uv->name))
+            gp__fmt(r->hint, sizeof r->hint, "'%s' is %s port; connect it under needs:", q->name,
+                    q->dir == GP_PORT_IN ? "an input" : "an output");
+    if (near)
+        gp__fmt(r->full, sizeof r->full, "unknown parameter '%s' of stage '%s'; did you mean '%s'?",
+                uv->name, r->desc->name, near);
+    else
+        gp__fmt(r->full, sizeof r->full, "unknown parameter '%s' of stage '%s'", uv->name,
+                r->desc->name);
+    if (!r->hint[0] && !near)
+        gp__fmt(r->hint, sizeof r->hint, "`granpipe describe %s` lists its parameters",
+                r->desc->name);
+    resolve_report(r, uv->key_loc, r->full, r->hint);
+}
+
+/* Step 3: the user's values over the preset, each normalised (PATH made absolute). */
+static void resolve_values(struct resolve *r, const struct gp_plugins_value *values,
+                           size_t n_values)
+{
     size_t n_names = 0;
-    const char *const *names = param_names(desc, &n_names);
+    const char *const *names = param_names(r->desc, &n_names);
     for (size_t i = 0; i < n_values; i++) {
         const struct gp_plugins_value *uv = &values[i];
-        const struct gp_param_spec *p = gp__param_find(desc, uv->name);
+        const struct gp_param_spec *p = gp__param_find(r->desc, uv->name);
         if (!p) {
-            const char *near = names ? gp_plugins_nearest(uv->name, names, n_names) : NULL;
-            hint[0] = 0;
-            for (const struct gp_port_spec *q = desc->ports; q && q->name; q++)
-                if (!strcmp(q->name, uv->name))
-                    gp__fmt(hint, sizeof hint, "'%s' is %s port; connect it under needs:", q->name,
-                            q->dir == GP_PORT_IN ? "an input" : "an output");
-            if (near)
-                gp__fmt(full, sizeof full,
-                        "unknown parameter '%s' of stage '%s'; did you mean '%s'?", uv->name,
-                        desc->name, near);
-            else
-                gp__fmt(full, sizeof full, "unknown parameter '%s' of stage '%s'", uv->name,
-                        desc->name);
-            if (!hint[0] && !near)
-                gp__fmt(hint, sizeof hint, "`granpipe describe %s` lists its parameters",
-                        desc->name);
-            report(sink, uv->key_loc, full, hint);
-            bad = 1;
+            report_unknown_param(r, uv, names, n_names);
             continue;
         }
-        json_t *v = gp__param_normalise(p, uv->value, msg, sizeof msg, hint, sizeof hint);
+        json_t *v =
+            gp__param_normalise(p, uv->value, r->msg, sizeof r->msg, r->hint, sizeof r->hint);
         if (!v) {
-            gp__fmt(full, sizeof full, "%s (stage '%s')", msg, desc->name);
-            report(sink, uv->value_loc, full, hint);
-            bad = 1;
+            gp__fmt(r->full, sizeof r->full, "%s (stage '%s')", r->msg, r->desc->name);
+            resolve_report(r, uv->value_loc, r->full, r->hint);
             continue;
         }
         if (p->type == GP_PARAM_PATH && json_string_value(v)[0]) {
-            char *abs =
-                resolve_path(p, json_string_value(v), paths, msg, sizeof msg, hint, sizeof hint);
+            char *abs = resolve_path(p, json_string_value(v), r->paths, r->msg, sizeof r->msg,
+                                     r->hint, sizeof r->hint);
             json_decref(v);
             if (!abs) {
-                report(sink, uv->value_loc, msg, hint);
-                bad = 1;
+                resolve_report(r, uv->value_loc, r->msg, r->hint);
                 continue;
             }
             v = json_string(abs);
             free(abs);
         }
-        json_object_set_new(vals, p->name, v);
+        json_object_set_new(r->vals, p->name, v);
     }
     free((void *)names);
+}
 
+/* Step 4: the canonical params object, one {type, value, hashed} entry per parameter of the
+ * table; a missing required one is reported, a relative default or preset path resolved. */
+static json_t *resolve_canonical(struct resolve *r, struct gp_plugins_loc stage_loc)
+{
     json_t *out = json_object();
-    for (const struct gp_param_spec *p = desc->params; out && p && p->name; p++) {
-        json_t *v = json_object_get(vals, p->name);
+    for (const struct gp_param_spec *p = r->desc->params; out && p && p->name; p++) {
+        json_t *v = json_object_get(r->vals, p->name);
         if (!v) {
-            gp__fmt(full, sizeof full, "missing required parameter '%s' of stage '%s'", p->name,
-                    desc->name);
-            gp__fmt(hint, sizeof hint, "add `%s: <%s>` under with: (%s)", p->name,
+            gp__fmt(r->full, sizeof r->full, "missing required parameter '%s' of stage '%s'",
+                    p->name, r->desc->name);
+            gp__fmt(r->hint, sizeof r->hint, "add `%s: <%s>` under with: (%s)", p->name,
                     gp_plugins_type_name(p->type), p->description ? p->description : "");
-            report(sink, stage_loc, full, hint);
-            bad = 1;
+            resolve_report(r, stage_loc, r->full, r->hint);
             continue;
         }
         if (p->type == GP_PARAM_PATH && json_string_value(v)[0] && json_string_value(v)[0] != '/') {
             /* a default or preset path: resolve it too */
-            char *abs =
-                resolve_path(p, json_string_value(v), paths, msg, sizeof msg, hint, sizeof hint);
+            char *abs = resolve_path(p, json_string_value(v), r->paths, r->msg, sizeof r->msg,
+                                     r->hint, sizeof r->hint);
             if (!abs) {
-                report(sink, stage_loc, msg, hint);
-                bad = 1;
+                resolve_report(r, stage_loc, r->msg, r->hint);
                 continue;
             }
             v = json_string(abs);
@@ -522,11 +584,28 @@ int gp_plugins_params_resolve(const struct gp_stage_desc *desc, const char *pres
         fail |= json_object_set_new(entry, "hashed", json_boolean(!(p->flags & GP_PARAM_RESOURCE)));
         if (fail || json_object_set_new(out, p->name, entry)) { /* the last steals entry */
             if (fail) json_decref(entry);
-            bad = 1;
+            r->bad = 1;
         }
     }
-    json_decref(vals);
-    if (bad || !out) {
+    return out;
+}
+
+enum gp_status gp_plugins_params_resolve(const struct gp_stage_desc *desc, const char *preset,
+                                         struct gp_plugins_loc preset_loc,
+                                         const struct gp_plugins_value *values, size_t n_values,
+                                         const struct gp_plugins_paths *paths,
+                                         struct gp_plugins_loc stage_loc,
+                                         const struct gp_plugins_sink *sink, json_t **params_out)
+{
+    *params_out = NULL;
+    struct resolve r = {.desc = desc, .paths = paths, .sink = sink, .vals = json_object()};
+    if (!r.vals) return GP_ENOMEM;
+    resolve_defaults(&r, stage_loc);
+    if (preset) resolve_preset(&r, preset, preset_loc);
+    resolve_values(&r, values, n_values);
+    json_t *out = resolve_canonical(&r, stage_loc);
+    json_decref(r.vals);
+    if (r.bad || !out) {
         json_decref(out);
         return GP_EINVAL;
     }

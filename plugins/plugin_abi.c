@@ -25,7 +25,8 @@ static int is_stage_name(const char *s)
     return 1;
 }
 
-static int check_abi(const struct gp_stage_desc *d, const char *what, char *err, size_t n)
+static enum gp_status check_abi(const struct gp_stage_desc *d, const char *what, char *err,
+                                size_t n)
 {
     if (d->abi_major != GP_STAGE_ABI_MAJOR || d->abi_minor > GP_STAGE_ABI_MINOR) {
         gp__fmt(err, n,
@@ -134,10 +135,11 @@ static unsigned char *table_duplicates(const void *table, size_t sz, size_t *k)
     return dup;
 }
 
-static int check_tables(const struct gp_stage_desc *d, const char *what, char *err, size_t n,
-                        const unsigned char *pdup, const unsigned char *qdup);
+static enum gp_status check_tables(const struct gp_stage_desc *d, const char *what, char *err,
+                                   size_t n, const unsigned char *pdup, const unsigned char *qdup);
 
-int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, char *err, size_t n)
+enum gp_status gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, char *err,
+                                     size_t n)
 {
     char what[1200];
     if (library)
@@ -148,7 +150,7 @@ int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, ch
         gp__fmt(err, n, "%s returned a NULL descriptor", what);
         return GP_EINVAL;
     }
-    int st = check_abi(d, what, err, n);
+    enum gp_status st = check_abi(d, what, err, n);
     if (st != GP_OK) return st;
     if (!is_stage_name(d->name)) {
         gp__fmt(err, n, "%s: bad stage name '%s' (lower case letters, digits, '_' and '.')", what,
@@ -183,8 +185,8 @@ int gp_plugins_check_desc(const struct gp_stage_desc *d, const char *library, ch
 }
 
 /* The parameter, preset and port tables (pdup, qdup: later_duplicates of params and ports). */
-static int check_tables(const struct gp_stage_desc *d, const char *what, char *err, size_t n,
-                        const unsigned char *pdup, const unsigned char *qdup)
+static enum gp_status check_tables(const struct gp_stage_desc *d, const char *what, char *err,
+                                   size_t n, const unsigned char *pdup, const unsigned char *qdup)
 {
     char why[512];
     for (const struct gp_param_spec *p = d->params; p && p->name; p++) {

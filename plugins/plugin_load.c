@@ -34,7 +34,7 @@ static void unload(void *h, int fd)
     if (!named) close(fd); /* else kept open on purpose */
 }
 
-int gp__library_open(const char *path, struct gp__library *lib, char *err, size_t n)
+enum gp_status gp__library_open(const char *path, struct gp__library *lib, char *err, size_t n)
 {
     memset(lib, 0, sizeof *lib);
     lib->fd = -1;
@@ -78,7 +78,7 @@ int gp__library_open(const char *path, struct gp__library *lib, char *err, size_
     for (uint32_t i = 0; i < GP__MAX_STAGES_PER_LIB; i++) {
         const struct gp_stage_desc *d = fn(i);
         if (!d) break;
-        int st = gp_plugins_check_desc(d, path, err, n);
+        enum gp_status st = gp_plugins_check_desc(d, path, err, n);
         if (st != GP_OK) {
             free(descs);
             unload(h, fd);
@@ -121,10 +121,10 @@ void gp__library_close(struct gp__library *lib)
     memset(lib, 0, sizeof *lib);
 }
 
-int gp_plugins_check_library(const char *path, char *err, size_t n)
+enum gp_status gp_plugins_check_library(const char *path, char *err, size_t n)
 {
     struct gp__library lib;
-    int st = gp__library_open(path, &lib, err, n);
+    enum gp_status st = gp__library_open(path, &lib, err, n);
     if (st == GP_OK) gp__library_close(&lib);
     return st;
 }

@@ -18,7 +18,7 @@ struct gp__library {
 /* Open, check and list the stages of the library at path. GP_OK or a status with err; when the
  * trust check refused the file, lib->refused is set and err is the reason
  * ("/p/x.so is in a world-writable directory"). Not thread-safe (dlerror). */
-int gp__library_open(const char *path, struct gp__library *lib, char *err, size_t n);
+enum gp_status gp__library_open(const char *path, struct gp__library *lib, char *err, size_t n);
 void gp__library_close(struct gp__library *lib);
 
 #endif

@@ -5,7 +5,7 @@
  */
 #define _GNU_SOURCE /* linkat() flags */
 #include "gp_sha256.h"
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -29,7 +29,7 @@ enum gp_status gp_store_event_exists(struct gp_store *s, double time, const char
                                      struct gp_store_err *err)
 {
     *exists = 0;
-    if (!kind || !payload_json) return gp_store_fail_(err, GP_EINVAL, "store: bad event");
+    if (!kind || !payload_json) return gp__store_fail(err, GP_EINVAL, "store: bad event");
     /* task events through the task_key index, run events through events_kind */
     const char *sql = task_key ? "SELECT 1 FROM events WHERE task_key = ?1 AND kind = ?2 AND "
                                  "time = ?3 AND run_id IS ?4 AND payload = ?5 LIMIT 1"
@@ -37,7 +37,7 @@ enum gp_status gp_store_event_exists(struct gp_store *s, double time, const char
                                  "time = ?3 AND run_id IS ?4 AND payload = ?5 LIMIT 1";
     sqlite3_stmt *q = NULL;
     int rc = sqlite3_prepare_v2(s->db, sql, -1, &q, NULL);
-    if (rc != SQLITE_OK) return gp_store_dbfail_(s, err, rc, "looking up an event");
+    if (rc != SQLITE_OK) return gp__store_dbfail(s, err, rc, "looking up an event");
     if (task_key) sqlite3_bind_text(q, 1, task_key, -1, SQLITE_STATIC);
     sqlite3_bind_text(q, 2, kind, -1, SQLITE_STATIC);
     sqlite3_bind_double(q, 3, time);
@@ -52,7 +52,7 @@ enum gp_status gp_store_event_exists(struct gp_store *s, double time, const char
         *exists = 1;
         return GP_OK;
     }
-    if (rc != SQLITE_DONE) return gp_store_dbfail_(s, err, rc, "looking up an event");
+    if (rc != SQLITE_DONE) return gp__store_dbfail(s, err, rc, "looking up an event");
     return GP_OK;
 }
 
@@ -76,13 +76,13 @@ static enum gp_status copy_in(int fd, gp_store_read_fn fn, void *ctx, uint64_t l
 {
     enum { CHUNK = 1 << 16 };
     char *buf = malloc(CHUNK); /* not static: different handles may import from other threads */
-    if (!buf) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+    if (!buf) return gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     uint64_t n = 0;
     enum gp_status st = GP_OK;
     for (;;) {
         long got = fn(ctx, buf, CHUNK);
         if (got < 0) {
-            st = gp_store_fail_(err, GP_EIO, "store: cannot read the object's bytes");
+            st = gp__store_fail(err, GP_EIO, "store: cannot read the object's bytes");
             break;
         }
         if (got == 0) break;
@@ -92,7 +92,7 @@ static enum gp_status copy_in(int fd, gp_store_read_fn fn, void *ctx, uint64_t l
             ssize_t w = write(fd, buf + off, (size_t)(got - off));
             if (w < 0 && errno == EINTR) continue;
             if (w <= 0)
-                st = gp_store_fail_(err, GP_EIO, "store: cannot write %s: %s", shown,
+                st = gp__store_fail(err, GP_EIO, "store: cannot write %s: %s", shown,
                                     strerror(errno));
             else
                 off += w;
@@ -110,9 +110,9 @@ enum gp_status gp_store_object_import(struct gp_store *s, const char *hex, uint6
 {
     *added = 0;
     if (!s->writable)
-        return gp_store_fail_(err, GP_EINVAL, "store: importing objects needs a WRITE handle");
+        return gp__store_fail(err, GP_EINVAL, "store: importing objects needs a WRITE handle");
     if (!is_hex64(hex))
-        return gp_store_fail_(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
+        return gp__store_fail(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
     char rel[128], shown[4300];
     snprintf(rel, sizeof rel, "tmp/import-%s", hex);
     snprintf(shown, sizeof shown, "%s/%s", s->dir, rel);
@@ -125,29 +125,29 @@ enum gp_status gp_store_object_import(struct gp_store *s, const char *hex, uint6
     uint64_t hashed = 0;
     if ((st = copy_in(fd, fn, ctx, size, &n, shown, err)) != GP_OK) goto out;
     if (n != size) {
-        st = gp_store_fail_(err, GP_EFORMAT, "store: object %.12s... has %s%llu bytes, not %llu",
+        st = gp__store_fail(err, GP_EFORMAT, "store: object %.12s... has %s%llu bytes, not %llu",
                             hex, n > size ? "more than " : "", (unsigned long long)n,
                             (unsigned long long)size);
         goto out;
     }
     if (fsync(fd) != 0) {
-        st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", shown, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: fsync %s: %s", shown, strerror(errno));
         goto out;
     }
     /* hash what is on disk, not what was meant to be written */
     if (lseek(fd, 0, SEEK_SET) != 0 || gp_sha256_fd(fd, got, &hashed) != 0) {
-        st = gp_store_fail_(err, GP_EIO, "store: cannot read %s: %s", shown, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: cannot read %s: %s", shown, strerror(errno));
         goto out;
     }
     if (hashed != size || strcmp(got, hex) != 0) {
-        st = gp_store_fail_(err, GP_EFORMAT,
+        st = gp__store_fail(err, GP_EFORMAT,
                             "store: object %.12s... is not what its name says (its content "
                             "hashes to %.12s...)",
                             hex, got);
         goto out;
     }
     if (fchmod(fd, 0444) != 0) {
-        st = gp_store_fail_(err, GP_EIO, "store: chmod %s: %s", shown, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: chmod %s: %s", shown, strerror(errno));
         goto out;
     }
     char xx[3] = {hex[0], hex[1], '\0'}, dir[4200];
@@ -156,7 +156,7 @@ enum gp_status gp_store_object_import(struct gp_store *s, const char *hex, uint6
     if (mkdirat(s->objects_fd, xx, 0755) == 0)
         made_dir = 1;
     else if (errno != EEXIST) {
-        st = gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
         goto out;
     }
     if ((dir_fd = gp__store_opendir_at(s->objects_fd, xx, dir, err)) < 0) {
@@ -173,7 +173,7 @@ enum gp_status gp_store_object_import(struct gp_store *s, const char *hex, uint6
     close(tmp_fd);
     if (lrc != 0 && le == EEXIST) {
         if (same_content(dir_fd, hex, size)) goto out; /* already stored: nothing to add */
-        st = gp_store_fail_(err, GP_EFORMAT,
+        st = gp__store_fail(err, GP_EFORMAT,
                             "store: object %s already exists with other content (damaged?); an "
                             "import never overwrites an object: run 'granpipe verify --repair', "
                             "then import again",
@@ -181,7 +181,7 @@ enum gp_status gp_store_object_import(struct gp_store *s, const char *hex, uint6
         goto out;
     }
     if (lrc != 0) {
-        st = gp_store_fail_(err, GP_EIO, "store: cannot link %s into %s: %s", shown, dir,
+        st = gp__store_fail(err, GP_EIO, "store: cannot link %s into %s: %s", shown, dir,
                             strerror(le));
         goto out;
     }
@@ -190,11 +190,11 @@ enum gp_status gp_store_object_import(struct gp_store *s, const char *hex, uint6
     gp_store_remove(s, rel, NULL);
     struct stat ob;
     if (fstat(fd, &ob) != 0 || fsync(dir_fd) != 0 || (made_dir && fsync(s->objects_fd) != 0)) {
-        st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", dir, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: fsync %s: %s", dir, strerror(errno));
         goto out;
     }
     *added = 1;
-    st = gp_store_fp_put_(s, hex, &ob, err);
+    st = gp__store_fp_put(s, hex, &ob, err);
 out:
     if (dir_fd >= 0) close(dir_fd);
     close(fd);

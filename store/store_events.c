@@ -3,7 +3,7 @@
  * commit transactions the coordinator batches them in.
  */
 #define _GNU_SOURCE /* syncfs() */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <errno.h>
 #include <stdlib.h>
@@ -14,7 +14,7 @@
 static enum gp_status need_writer(struct gp_store *s, const char *what, struct gp_store_err *err)
 {
     if (!s->writable)
-        return gp_store_fail_(err, GP_EINVAL, "store: %s needs a store opened for writing", what);
+        return gp__store_fail(err, GP_EINVAL, "store: %s needs a store opened for writing", what);
     return GP_OK;
 }
 
@@ -22,8 +22,8 @@ enum gp_status gp_store_begin(struct gp_store *s, struct gp_store_err *err)
 {
     enum gp_status st = need_writer(s, "begin", err);
     if (st != GP_OK) return st;
-    if (s->in_txn) return gp_store_fail_(err, GP_EINVAL, "store: a transaction is already open");
-    if ((st = gp_store_exec_(s, "BEGIN IMMEDIATE", err)) != GP_OK) return st;
+    if (s->in_txn) return gp__store_fail(err, GP_EINVAL, "store: a transaction is already open");
+    if ((st = gp__store_exec(s, "BEGIN IMMEDIATE", err)) != GP_OK) return st;
     s->in_txn = 1;
     s->txn_failed = 0;
     return GP_OK;
@@ -31,12 +31,12 @@ enum gp_status gp_store_begin(struct gp_store *s, struct gp_store_err *err)
 
 enum gp_status gp_store_commit(struct gp_store *s, struct gp_store_err *err)
 {
-    if (!s->in_txn) return gp_store_fail_(err, GP_EINVAL, "store: commit without begin");
+    if (!s->in_txn) return gp__store_fail(err, GP_EINVAL, "store: commit without begin");
     s->in_txn = 0;
     s->commit_unsure = 0;
     if (s->txn_failed) {
         s->txn_failed = 0;
-        return gp_store_fail_(err, GP_ESTORE,
+        return gp__store_fail(err, GP_ESTORE,
                               "store: the transaction was rolled back after an earlier error");
     }
     if (s->unsynced) {
@@ -45,12 +45,12 @@ enum gp_status gp_store_commit(struct gp_store *s, struct gp_store_err *err)
         if (syncfs(s->lock_fd) != 0) {
             int e = errno;
             sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
-            return gp_store_fail_(err, GP_EIO, "store: cannot flush the objects to disk: %s",
+            return gp__store_fail(err, GP_EIO, "store: cannot flush the objects to disk: %s",
                                   strerror(e));
         }
         s->unsynced = 0;
     }
-    enum gp_status st = gp_store_exec_(s, "COMMIT", err);
+    enum gp_status st = gp__store_exec(s, "COMMIT", err);
     int code = st != GP_OK ? sqlite3_extended_errcode(s->db) : SQLITE_OK;
     s->commit_unsure = code == SQLITE_IOERR_FSYNC || code == SQLITE_IOERR_DIR_FSYNC;
     if (st != GP_OK && !sqlite3_get_autocommit(s->db))
@@ -65,11 +65,11 @@ int gp_store_commit_unsure(const struct gp_store *s)
 
 enum gp_status gp_store_rollback(struct gp_store *s, struct gp_store_err *err)
 {
-    if (!s->in_txn) return gp_store_fail_(err, GP_EINVAL, "store: rollback without begin");
+    if (!s->in_txn) return gp__store_fail(err, GP_EINVAL, "store: rollback without begin");
     s->in_txn = 0;
     s->txn_failed = 0;
     if (sqlite3_get_autocommit(s->db)) return GP_OK;
-    return gp_store_exec_(s, "ROLLBACK", err);
+    return gp__store_exec(s, "ROLLBACK", err);
 }
 
 static int valid_kind(const char *kind)
@@ -97,7 +97,7 @@ static enum gp_status append_in_txn(struct gp_store *s, double at, const char *r
                                     const char *kind, const char *task_key, const char *text,
                                     json_t *payload, int64_t *seq_out, struct gp_store_err *err)
 {
-    sqlite3_stmt *st = gp_store_stmt_(s, GP_ST_INSERT_EVENT,
+    sqlite3_stmt *st = gp__store_stmt(s, GP_ST_INSERT_EVENT,
                                       "INSERT INTO events(time, run_id, kind, task_key, payload) "
                                       "VALUES(?1, ?2, ?3, ?4, ?5)",
                                       err);
@@ -110,9 +110,9 @@ static enum gp_status append_in_txn(struct gp_store *s, double at, const char *r
     sqlite3_bind_text(st, 5, text, -1, SQLITE_STATIC);
     int rc = sqlite3_step(st);
     sqlite3_reset(st);
-    if (rc != SQLITE_DONE) return gp_store_dbfail_(s, err, rc, "appending an event");
+    if (rc != SQLITE_DONE) return gp__store_dbfail(s, err, rc, "appending an event");
     int64_t seq = (int64_t)sqlite3_last_insert_rowid(s->db);
-    enum gp_status pst = gp_store_project_(s, seq, t, run_id, kind, task_key, payload, err);
+    enum gp_status pst = gp__store_project(s, seq, t, run_id, kind, task_key, payload, err);
     if (pst != GP_OK) return pst;
     if (seq_out) *seq_out = seq;
     return GP_OK;
@@ -125,11 +125,11 @@ static enum gp_status append(struct gp_store *s, double at, const char *run_id, 
     enum gp_status st = need_writer(s, "append", err);
     if (st != GP_OK) return st;
     if (!valid_kind(kind))
-        return gp_store_fail_(err, GP_EINVAL, "store: bad event kind \"%s\" (want [a-z0-9_]+)",
+        return gp__store_fail(err, GP_EINVAL, "store: bad event kind \"%s\" (want [a-z0-9_]+)",
                               kind ? kind : "(null)");
     if (s->in_txn) {
         if (s->txn_failed)
-            return gp_store_fail_(err, GP_ESTORE,
+            return gp__store_fail(err, GP_ESTORE,
                                   "store: the transaction was rolled back after an earlier error");
         st = append_in_txn(s, at, run_id, kind, task_key, text, payload, seq_out, err);
         if (st != GP_OK) {
@@ -139,9 +139,9 @@ static enum gp_status append(struct gp_store *s, double at, const char *run_id, 
         }
         return st;
     }
-    if ((st = gp_store_exec_(s, "BEGIN IMMEDIATE", err)) != GP_OK) return st;
+    if ((st = gp__store_exec(s, "BEGIN IMMEDIATE", err)) != GP_OK) return st;
     st = append_in_txn(s, at, run_id, kind, task_key, text, payload, seq_out, err);
-    if (st == GP_OK) st = gp_store_exec_(s, "COMMIT", err);
+    if (st == GP_OK) st = gp__store_exec(s, "COMMIT", err);
     if (st != GP_OK && !sqlite3_get_autocommit(s->db))
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
     return st;
@@ -152,12 +152,12 @@ static enum gp_status append_text(struct gp_store *s, double at, const char *run
                                   const char *kind, const char *task_key, const char *payload_json,
                                   int64_t *seq_out, struct gp_store_err *err)
 {
-    if (!payload_json) return gp_store_fail_(err, GP_EINVAL, "store: NULL event payload");
+    if (!payload_json) return gp__store_fail(err, GP_EINVAL, "store: NULL event payload");
     json_error_t je;
     json_t *payload = json_loads(payload_json, 0, &je);
     if (!payload || !json_is_object(payload)) {
         json_decref(payload);
-        return gp_store_fail_(err, GP_EINVAL, "store: payload of %s event is not a JSON object%s%s",
+        return gp__store_fail(err, GP_EINVAL, "store: payload of %s event is not a JSON object%s%s",
                               kind ? kind : "(null)", payload ? "" : ": ", payload ? "" : je.text);
     }
     enum gp_status st = append(s, at, run_id, kind, task_key, payload_json, payload, seq_out, err);
@@ -177,7 +177,7 @@ enum gp_status gp_store_append_at(struct gp_store *s, double time, const char *r
                                   int64_t *seq_out, struct gp_store_err *err)
 {
     if (!(time >= 0) || time > 1e12)
-        return gp_store_fail_(err, GP_EINVAL, "store: bad event time %g", time);
+        return gp__store_fail(err, GP_EINVAL, "store: bad event time %g", time);
     return append_text(s, time, run_id, kind, task_key, payload_json, seq_out, err);
 }
 
@@ -186,10 +186,10 @@ enum gp_status gp_store_append_json(struct gp_store *s, const char *run_id, cons
                                     struct gp_store_err *err)
 {
     if (!payload || !json_is_object(payload))
-        return gp_store_fail_(err, GP_EINVAL, "store: payload of %s event is not a JSON object",
+        return gp__store_fail(err, GP_EINVAL, "store: payload of %s event is not a JSON object",
                               kind ? kind : "(null)");
-    char *text = gp_store_json_text_(payload);
-    if (!text) return gp_store_fail_(err, GP_ENOMEM, "store: cannot encode the payload");
+    char *text = gp__store_json_text(payload);
+    if (!text) return gp__store_fail(err, GP_ENOMEM, "store: cannot encode the payload");
     enum gp_status st = append(s, -1, run_id, kind, task_key, text, payload, seq_out, err);
     free(text);
     return st;

@@ -5,7 +5,7 @@
  * never its target) and descend only into directories opened that way. A link found where the
  * store expects a file or a directory is refused with a message naming it.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -21,7 +21,7 @@
 
 enum gp_status gp__store_link_refused(struct gp_store_err *err, const char *path)
 {
-    return gp_store_fail_(err, GP_ESTORE,
+    return gp__store_fail(err, GP_ESTORE,
                           "store: %s is a symbolic link; a store never follows links out of "
                           "itself (remove it)",
                           path);
@@ -35,9 +35,9 @@ static enum gp_status open_failed(int dirfd, const char *name, const char *shown
     if (fstatat(dirfd, name, &sb, AT_SYMLINK_NOFOLLOW) == 0 && S_ISLNK(sb.st_mode))
         return gp__store_link_refused(err, shown);
     if (e == ENOTDIR || e == ENXIO)
-        return gp_store_fail_(err, GP_ESTORE, "store: %s is not %s (remove it)", shown, expected);
-    if (e == ENOENT) return gp_store_fail_(err, GP_ENOTFOUND, "store: no %s", shown);
-    return gp_store_fail_(err, GP_EIO, "store: %s: %s", shown, strerror(e));
+        return gp__store_fail(err, GP_ESTORE, "store: %s is not %s (remove it)", shown, expected);
+    if (e == ENOENT) return gp__store_fail(err, GP_ENOTFOUND, "store: no %s", shown);
+    return gp__store_fail(err, GP_EIO, "store: %s: %s", shown, strerror(e));
 }
 
 int gp__store_opendir_at(int dirfd, const char *name, const char *shown, struct gp_store_err *err)
@@ -65,7 +65,7 @@ int gp__store_openfile_at(int dirfd, const char *name, int flags, unsigned mode,
     struct stat sb;
     if (fstat(fd, &sb) != 0 || !S_ISREG(sb.st_mode)) {
         close(fd);
-        gp_store_fail_(err, GP_ESTORE, "store: %s is not a regular file (remove it)", shown);
+        gp__store_fail(err, GP_ESTORE, "store: %s is not a regular file (remove it)", shown);
         errno = EINVAL;
         return -1;
     }
@@ -105,14 +105,14 @@ static int walk(struct gp_store *s, const char *rel, int create, char *leaf,
     char buf[PATH_MAX], shown[PATH_MAX + 512];
     snprintf(buf, sizeof buf, "%s", rel);
     int fd = fcntl(s->root_fd, F_DUPFD_CLOEXEC, 0);
-    if (fd < 0) return gp_store_fail_(err, GP_EIO, "store: %s: %s", s->dir, strerror(errno)), -1;
+    if (fd < 0) return gp__store_fail(err, GP_EIO, "store: %s: %s", s->dir, strerror(errno)), -1;
     char *comp = buf;
     for (char *slash; (slash = strchr(comp, '/')); comp = slash + 1) {
         *slash = '\0';
         snprintf(shown, sizeof shown, "%s/%s", s->dir, buf);
         if (create && mkdirat(fd, comp, 0755) != 0 && errno != EEXIST) {
             int e = errno;
-            gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", shown, strerror(e));
+            gp__store_fail(err, GP_EIO, "store: cannot create %s: %s", shown, strerror(e));
             close(fd);
             errno = e;
             return -1;
@@ -129,7 +129,7 @@ static int walk(struct gp_store *s, const char *rel, int create, char *leaf,
     }
     size_t n = strlen(comp);
     if (n > NAME_MAX) {
-        gp_store_fail_(err, GP_EINVAL, "store: name too long in %s/%s", s->dir, rel);
+        gp__store_fail(err, GP_EINVAL, "store: name too long in %s/%s", s->dir, rel);
         close(fd);
         errno = ENAMETOOLONG;
         return -1;
@@ -142,17 +142,17 @@ enum gp_status gp_store_mkdir(struct gp_store *s, const char *path, char *abs, s
                               struct gp_store_err *err)
 {
     const char *rel = rel_of(s, path);
-    if (!rel) return gp_store_fail_(err, GP_EINVAL, "store: bad path %s", path ? path : "");
-    if (!s->writable) return gp_store_fail_(err, GP_EINVAL, "store: the store is read-only");
+    if (!rel) return gp__store_fail(err, GP_EINVAL, "store: bad path %s", path ? path : "");
+    if (!s->writable) return gp__store_fail(err, GP_EINVAL, "store: the store is read-only");
     char leaf[NAME_MAX + 1], shown[PATH_MAX + 512];
     snprintf(shown, sizeof shown, "%s/%s", s->dir, rel);
     if (abs && (size_t)snprintf(abs, size, "%s", shown) >= size)
-        return gp_store_fail_(err, GP_EINVAL, "store: path too long: %s", shown);
+        return gp__store_fail(err, GP_EINVAL, "store: path too long: %s", shown);
     int dfd = walk(s, rel, 1, leaf, err);
     if (dfd < 0) return GP_ESTORE;
     enum gp_status st = GP_OK;
     if (mkdirat(dfd, leaf, 0755) != 0 && errno != EEXIST)
-        st = gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", shown, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: cannot create %s: %s", shown, strerror(errno));
     int fd = st == GP_OK ? gp__store_opendir_at(dfd, leaf, shown, err) : -1;
     if (st == GP_OK && fd < 0) st = GP_ESTORE;
     if (fd >= 0) close(fd);
@@ -164,7 +164,7 @@ int gp_store_open_file(struct gp_store *s, const char *path, int flags, unsigned
                        struct gp_store_err *err)
 {
     const char *rel = rel_of(s, path);
-    if (!rel) return gp_store_fail_(err, GP_EINVAL, "store: bad path %s", path ? path : ""), -1;
+    if (!rel) return gp__store_fail(err, GP_EINVAL, "store: bad path %s", path ? path : ""), -1;
     char leaf[NAME_MAX + 1], shown[PATH_MAX + 512];
     snprintf(shown, sizeof shown, "%s/%s", s->dir, rel);
     int dfd = walk(s, rel, 0, leaf, err);
@@ -225,8 +225,8 @@ static int remove_at(int dirfd, const char *name, int depth)
 enum gp_status gp_store_remove(struct gp_store *s, const char *path, struct gp_store_err *err)
 {
     const char *rel = rel_of(s, path);
-    if (!rel) return gp_store_fail_(err, GP_EINVAL, "store: bad path %s", path ? path : "");
-    if (!s->writable) return gp_store_fail_(err, GP_EINVAL, "store: the store is read-only");
+    if (!rel) return gp__store_fail(err, GP_EINVAL, "store: bad path %s", path ? path : "");
+    if (!s->writable) return gp__store_fail(err, GP_EINVAL, "store: the store is read-only");
     char leaf[NAME_MAX + 1];
     struct gp_store_err e2;
     int dfd = walk(s, rel, 0, leaf, &e2);
@@ -239,7 +239,7 @@ enum gp_status gp_store_remove(struct gp_store *s, const char *path, struct gp_s
     int e = errno;
     close(dfd);
     if (rc != 0)
-        return gp_store_fail_(err, GP_EIO, "store: cannot remove %s/%s: %s", s->dir, rel,
+        return gp__store_fail(err, GP_EIO, "store: cannot remove %s/%s: %s", s->dir, rel,
                               strerror(e));
     return GP_OK;
 }

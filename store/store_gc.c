@@ -2,7 +2,7 @@
  * store_gc.c: garbage collection of objects no kept task needs. Decides in SQL (temporary tables
  * gc_keep, gc_live, gc_files), commits one artifact_collected event per object, then unlinks.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <dirent.h>
 #include <fcntl.h>
@@ -17,14 +17,14 @@ static enum gp_status step_all(struct gp_store *s, sqlite3_stmt *q, struct gp_st
     while ((rc = sqlite3_step(q)) == SQLITE_ROW) {
     }
     sqlite3_reset(q);
-    return rc == SQLITE_DONE ? GP_OK : gp_store_dbfail_(s, err, rc, "gc");
+    return rc == SQLITE_DONE ? GP_OK : gp__store_dbfail(s, err, rc, "gc");
 }
 
 static enum gp_status prep(struct gp_store *s, const char *sql, sqlite3_stmt **q,
                            struct gp_store_err *err)
 {
     int rc = sqlite3_prepare_v2(s->db, sql, -1, q, NULL);
-    return rc == SQLITE_OK ? GP_OK : gp_store_dbfail_(s, err, rc, "gc");
+    return rc == SQLITE_OK ? GP_OK : gp__store_dbfail(s, err, rc, "gc");
 }
 
 /* The kept tasks into temp.gc_keep. */
@@ -65,7 +65,7 @@ static enum gp_status keep_set(struct gp_store *s, const struct gp_store_gc_opts
         if (st != GP_OK) return st;
     }
     if (o->keep_succeeded)
-        st = gp_store_exec_(s,
+        st = gp__store_exec(s,
                             "INSERT OR IGNORE INTO gc_keep SELECT task_key FROM p_tasks WHERE "
                             "status = 'succeeded'",
                             err);
@@ -141,10 +141,10 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
     if (!opts) opts = &none;
     if (report) *report = rep;
     if (!s->writable)
-        return gp_store_fail_(err, GP_EINVAL, "store: gc needs a store opened for writing");
+        return gp__store_fail(err, GP_EINVAL, "store: gc needs a store opened for writing");
     enum gp_status st = gp_store_begin(s, err);
     if (st != GP_OK) return st;
-    st = gp_store_exec_(s,
+    st = gp__store_exec(s,
                         "CREATE TEMP TABLE IF NOT EXISTS gc_keep(task_key TEXT PRIMARY KEY);"
                         "CREATE TEMP TABLE IF NOT EXISTS gc_live(sha256 TEXT PRIMARY KEY);"
                         "CREATE TEMP TABLE IF NOT EXISTS gc_files(sha256 TEXT PRIMARY KEY, size);"
@@ -152,7 +152,7 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
                         err);
     if (st == GP_OK) st = keep_set(s, opts, err);
     if (st == GP_OK)
-        st = gp_store_exec_(s,
+        st = gp__store_exec(s,
                             "INSERT OR IGNORE INTO gc_live SELECT a.sha256 FROM p_artifacts a "
                             "JOIN gc_keep k ON k.task_key = a.task_key JOIN p_tasks t ON "
                             "t.task_key = a.task_key WHERE t.status = 'succeeded' "
@@ -185,7 +185,7 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
             cap = cap ? 2 * cap : 64;
             struct victim *n2 = realloc(v, cap * sizeof *n2);
             if (!n2) {
-                st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+                st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
                 break;
             }
             v = n2;
@@ -199,7 +199,7 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
         v[nv].n_tasks = (size_t)sqlite3_column_int64(q, 6);
         nv++;
     }
-    if (st == GP_OK && rc != SQLITE_DONE) st = gp_store_dbfail_(s, err, rc, "gc");
+    if (st == GP_OK && rc != SQLITE_DONE) st = gp__store_dbfail(s, err, rc, "gc");
     sqlite3_finalize(q);
     q = NULL;
     if (st == GP_OK)
@@ -227,7 +227,7 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
         snprintf(payload, sizeof payload, "{\"sha256\":\"%s\",\"size\":%llu}", v[i].sha,
                  (unsigned long long)v[i].size);
         st = gp_store_append(s, NULL, "artifact_collected", NULL, payload, NULL, err);
-        if (st == GP_OK) st = gp_store_fp_drop_(s, v[i].sha, err); /* its file goes */
+        if (st == GP_OK) st = gp__store_fp_drop(s, v[i].sha, err); /* its file goes */
     }
     if (st != GP_OK || opts->dry_run) {
         struct gp_store_err e2;
@@ -251,7 +251,7 @@ enum gp_status gp_store_gc(struct gp_store *s, const struct gp_store_gc_opts *op
         close(sfd);
     }
     victims_free(v, nv);
-    gp_store_exec_(s,
+    gp__store_exec(s,
                    "DROP TABLE IF EXISTS temp.gc_keep; DROP TABLE IF EXISTS temp.gc_live; "
                    "DROP TABLE IF EXISTS temp.gc_files;",
                    NULL);

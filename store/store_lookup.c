@@ -3,7 +3,7 @@
  * snapshot of every reusable task for a whole plan (with each object's fingerprint), and the tasks
  * left running by a crash.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <errno.h>
 #include <stdlib.h>
@@ -41,13 +41,13 @@ static void read_artifact(sqlite3_stmt *q, int col, struct gp_store_artifact *a)
     a->size = (uint64_t)sqlite3_column_int64(q, col + 2);
     copy(a->format, sizeof a->format, sqlite3_column_text(q, col + 3));
     a->collected = sqlite3_column_int(q, col + 4);
-    gp_store_fp_read_(q, col + 5, &a->fp);
+    gp__store_fp_read(q, col + 5, &a->fp);
 }
 
 enum gp_status gp_store_label_known(struct gp_store *s, const char *key, const char *label,
                                     int *known, struct gp_store_err *err)
 {
-    sqlite3_stmt *q = gp_store_stmt_(
+    sqlite3_stmt *q = gp__store_stmt(
         s, GP_ST_LOOKUP_LABEL, "SELECT 1 FROM p_labels WHERE label = ?1 AND task_key = ?2", err);
     if (!q) return GP_ESTORE;
     sqlite3_bind_text(q, 1, label, -1, SQLITE_STATIC);
@@ -55,7 +55,7 @@ enum gp_status gp_store_label_known(struct gp_store *s, const char *key, const c
     int rc = sqlite3_step(q);
     sqlite3_reset(q);
     if (rc != SQLITE_ROW && rc != SQLITE_DONE)
-        return gp_store_dbfail_(s, err, rc, "looking up a label");
+        return gp__store_dbfail(s, err, rc, "looking up a label");
     *known = rc == SQLITE_ROW;
     return GP_OK;
 }
@@ -64,7 +64,7 @@ enum gp_status gp_store_task_lookup(struct gp_store *s, const char *key,
                                     struct gp_store_task_rec *rec, struct gp_store_err *err)
 {
     memset(rec, 0, sizeof *rec);
-    sqlite3_stmt *q = gp_store_stmt_(
+    sqlite3_stmt *q = gp__store_stmt(
         s, GP_ST_LOOKUP_TASK,
         "SELECT status, attempts, coalesce(wall_s, 0) FROM p_tasks WHERE task_key = ?1", err);
     if (!q) return GP_ESTORE;
@@ -77,9 +77,9 @@ enum gp_status gp_store_task_lookup(struct gp_store *s, const char *key,
     }
     sqlite3_reset(q);
     if (rc == SQLITE_DONE) return GP_OK;
-    if (rc != SQLITE_ROW) return gp_store_dbfail_(s, err, rc, "looking up a task");
+    if (rc != SQLITE_ROW) return gp__store_dbfail(s, err, rc, "looking up a task");
 
-    q = gp_store_stmt_(s, GP_ST_LOOKUP_ARTIFACTS,
+    q = gp__store_stmt(s, GP_ST_LOOKUP_ARTIFACTS,
                        "SELECT a.port, a.sha256, a.size, a.format, a.collected, f.size, "
                        "f.mtime_ns, f.ctime_ns, f.inode FROM p_artifacts a "
                        "LEFT JOIN object_fingerprints f ON f.sha256 = a.sha256 "
@@ -96,7 +96,7 @@ enum gp_status gp_store_task_lookup(struct gp_store *s, const char *key,
             if (!v) {
                 sqlite3_reset(q);
                 gp_store_task_rec_free(rec);
-                return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+                return gp__store_fail(err, GP_ENOMEM, "store: out of memory");
             }
             rec->artifacts = v;
         }
@@ -107,7 +107,7 @@ enum gp_status gp_store_task_lookup(struct gp_store *s, const char *key,
     sqlite3_reset(q);
     if (rc != SQLITE_DONE) {
         gp_store_task_rec_free(rec);
-        return gp_store_dbfail_(s, err, rc, "looking up artifacts");
+        return gp__store_dbfail(s, err, rc, "looking up artifacts");
     }
     rec->reusable = rec->status == GP_STORE_TASK_SUCCEEDED && !any_collected;
     return GP_OK;
@@ -169,7 +169,7 @@ enum gp_status gp_store_cache_load(struct gp_store *s, struct gp_store_cache **o
 {
     *out = NULL;
     struct gp_store_cache *c = calloc(1, sizeof *c);
-    if (!c) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+    if (!c) return gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     /* one statement (one consistent snapshot) over succeeded tasks LEFT JOIN artifacts, in key
      * order, which is the binary search order (SQLite's BINARY collation = strcmp) */
     sqlite3_stmt *q = NULL;
@@ -216,8 +216,8 @@ enum gp_status gp_store_cache_load(struct gp_store *s, struct gp_store_cache **o
     sqlite3_finalize(q);
     if (rc != SQLITE_DONE) {
         gp_store_cache_free(c);
-        if (rc == SQLITE_NOMEM) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
-        return gp_store_dbfail_(s, err, rc, "loading the cache");
+        if (rc == SQLITE_NOMEM) return gp__store_fail(err, GP_ENOMEM, "store: out of memory");
+        return gp__store_dbfail(s, err, rc, "loading the cache");
     }
     for (size_t i = 0; i < c->n; i++) {
         c->e[i].key = c->keys + c->key_off[i];
@@ -274,7 +274,7 @@ enum gp_status gp_store_cache_artifact_check(struct gp_store_cache *c, struct gp
         }
         *slot = fd < 0 ? -1 : fd + 1;
     }
-    return gp_store_object_check_in_(s, *slot > 0 ? *slot - 1 : -1, a->sha256, a->size, &a->fp,
+    return gp__store_object_check_in(s, *slot > 0 ? *slot - 1 : -1, a->sha256, a->size, &a->fp,
                                      deep, err);
 }
 
@@ -330,7 +330,7 @@ enum gp_status gp_store_unfinished(struct gp_store *s, struct gp_store_unfinishe
     if (rc != SQLITE_DONE) {
         gp_store_unfinished_free(v, *n);
         *n = 0;
-        return gp_store_dbfail_(s, err, rc, "listing unfinished tasks");
+        return gp__store_dbfail(s, err, rc, "listing unfinished tasks");
     }
     *out = v;
     return GP_OK;

@@ -4,7 +4,7 @@
  * existing object only after re-hashing it, paths, and the check done before an object is reused
  * (size, then its fingerprint, or a re-hash where the fingerprint does not hold).
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include "gp_sha256.h"
 
@@ -48,13 +48,13 @@ static enum gp_status check_format(int fd, const char *path, const char *format,
 {
     if (!format) return GP_OK;
     if (!strcmp(format, "h5") && !looks_hdf5(fd, size))
-        return gp_store_fail_(err, GP_EFORMAT, "store: %s is not an HDF5 file (no signature)",
+        return gp__store_fail(err, GP_EFORMAT, "store: %s is not an HDF5 file (no signature)",
                               path);
     if (!strcmp(format, "json")) {
         json_error_t je;
         json_t *j = json_load_file(path, JSON_DECODE_ANY, &je);
         if (!j)
-            return gp_store_fail_(err, GP_EFORMAT, "store: %s is not valid JSON: line %d: %s", path,
+            return gp__store_fail(err, GP_EFORMAT, "store: %s is not valid JSON: line %d: %s", path,
                                   je.line, je.text);
         json_decref(j);
     }
@@ -82,7 +82,7 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
     out_hex[0] = '\0';
     int fd = open(tmp_path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW); /* a link is not an artifact */
     if (fd < 0)
-        return gp_store_fail_(err, GP_EIO, "store: cannot open %s: %s", tmp_path, strerror(errno));
+        return gp__store_fail(err, GP_EIO, "store: cannot open %s: %s", tmp_path, strerror(errno));
     enum gp_status st = GP_OK;
     int dir_fd = -1; /* objects/xx */
     char hex[GP_SHA256_HEX_LEN + 1];
@@ -91,16 +91,16 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
     if (s->group_sync) {
         s->unsynced = 1; /* gp_store_commit() flushes the file system before it commits */
     } else if (fsync(fd) != 0) {
-        st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", tmp_path, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: fsync %s: %s", tmp_path, strerror(errno));
         goto out;
     }
     if (fstat(fd, &sb) != 0 || !S_ISREG(sb.st_mode)) {
-        st = gp_store_fail_(err, GP_EIO, "store: %s is not a regular file", tmp_path);
+        st = gp__store_fail(err, GP_EIO, "store: %s is not a regular file", tmp_path);
         goto out;
     }
     if ((st = check_format(fd, tmp_path, format, (uint64_t)sb.st_size, err)) != GP_OK) goto out;
     if (gp_sha256_fd(fd, hex, &size) != 0) {
-        st = gp_store_fail_(err, GP_EIO, "store: cannot read %s: %s", tmp_path, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: cannot read %s: %s", tmp_path, strerror(errno));
         goto out;
     }
     char dir[4096], dst[4200], xx[3] = {hex[0], hex[1], '\0'};
@@ -110,7 +110,7 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
     if (mkdirat(s->objects_fd, xx, 0755) == 0)
         made_dir = 1;
     else if (errno != EEXIST) {
-        st = gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
         goto out;
     }
     if ((dir_fd = gp__store_opendir_at(s->objects_fd, xx, dir, err)) < 0) { /* not a link */
@@ -123,33 +123,33 @@ enum gp_status gp_store_object_put(struct gp_store *s, const char *tmp_path, con
         unlink(tmp_path);
     } else {
         if (fchmod(fd, 0444) != 0) {
-            st = gp_store_fail_(err, GP_EIO, "store: chmod %s: %s", tmp_path, strerror(errno));
+            st = gp__store_fail(err, GP_EIO, "store: chmod %s: %s", tmp_path, strerror(errno));
             goto out;
         }
         if (renameat(AT_FDCWD, tmp_path, dir_fd, hex) != 0) {
             int e = errno;
-            st = gp_store_fail_(
+            st = gp__store_fail(
                 err, GP_EIO, "store: cannot move %s to %s: %s%s", tmp_path, dst, strerror(e),
                 e == EXDEV ? " (write temporary files under the store's tmp/)" : "");
             goto out;
         }
         if (fstat(fd, &ob) != 0) { /* after the rename, which may move ctime */
-            st = gp_store_fail_(err, GP_EIO, "store: stat %s: %s", dst, strerror(errno));
+            st = gp__store_fail(err, GP_EIO, "store: stat %s: %s", dst, strerror(errno));
             goto out;
         }
     }
     if (!s->group_sync && fsync(dir_fd) != 0) {
-        st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", dir, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: fsync %s: %s", dir, strerror(errno));
         goto out;
     }
     if (made_dir && !s->group_sync) {
         if (fsync(s->objects_fd) != 0) {
             st =
-                gp_store_fail_(err, GP_EIO, "store: fsync %s/objects: %s", s->dir, strerror(errno));
+                gp__store_fail(err, GP_EIO, "store: fsync %s/objects: %s", s->dir, strerror(errno));
             goto out;
         }
     }
-    if ((st = gp_store_fp_put_(s, hex, &ob, err)) != GP_OK) goto out;
+    if ((st = gp__store_fp_put(s, hex, &ob, err)) != GP_OK) goto out;
     memcpy(out_hex, hex, sizeof hex);
     if (out_size) *out_size = size;
 out:
@@ -168,24 +168,24 @@ static enum gp_status check_in_dir(struct gp_store *s, int dir_fd, const char *h
     if (dir_fd < 0 || fstatat(dir_fd, hex, &sb, AT_SYMLINK_NOFOLLOW) != 0) {
         int e = dir_fd < 0 ? ENOENT : errno;
         if (e == ENOENT)
-            return gp_store_fail_(err, GP_ENOTFOUND, "store: object %s is missing", hex);
-        return gp_store_fail_(err, GP_EIO, "store: object %s: %s", hex, strerror(e));
+            return gp__store_fail(err, GP_ENOTFOUND, "store: object %s is missing", hex);
+        return gp__store_fail(err, GP_EIO, "store: object %s: %s", hex, strerror(e));
     }
     if (S_ISLNK(sb.st_mode)) return gp__store_link_refused(err, path);
     if (!S_ISREG(sb.st_mode))
-        return gp_store_fail_(err, GP_EFORMAT, "store: %s is not a regular file", path);
+        return gp__store_fail(err, GP_EFORMAT, "store: %s is not a regular file", path);
     if ((uint64_t)sb.st_size != size)
-        return gp_store_fail_(err, GP_EFORMAT,
+        return gp__store_fail(err, GP_EFORMAT,
                               "store: object %s has %llu bytes, %llu were recorded", hex,
                               (unsigned long long)sb.st_size, (unsigned long long)size);
     /* Trusted unread only while the fingerprint of its last hash holds; the recorded one is
      * read when the snapshot's does not (another task sharing the object may have refreshed it). */
     struct gp_store_fingerprint rec = {0};
-    int holds = gp_store_fp_holds_(snap, &sb);
+    int holds = gp__store_fp_holds(snap, &sb);
     if (!holds) {
-        enum gp_status fst = gp_store_fp_get_(s, hex, &rec, err);
+        enum gp_status fst = gp__store_fp_get(s, hex, &rec, err);
         if (fst != GP_OK) return fst;
-        holds = gp_store_fp_holds_(&rec, &sb);
+        holds = gp__store_fp_holds(&rec, &sb);
     }
     if (!deep && holds) return GP_OK;
     int fd = openat(dir_fd, hex, O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
@@ -195,18 +195,18 @@ static enum gp_status check_in_dir(struct gp_store *s, int dir_fd, const char *h
     if (fd < 0 || fstat(fd, &fb) != 0 || gp_sha256_fd(fd, got, &n) != 0) {
         int e = errno;
         if (fd >= 0) close(fd);
-        return gp_store_fail_(err, GP_EIO, "store: cannot read object %s: %s", hex, strerror(e));
+        return gp__store_fail(err, GP_EIO, "store: cannot read object %s: %s", hex, strerror(e));
     }
     close(fd);
     if (strcmp(got, hex) != 0 || n != size) {
-        gp_store_fp_drop_(s, hex, NULL); /* never trusted again before a good put */
-        return gp_store_fail_(err, GP_EFORMAT,
+        gp__store_fp_drop(s, hex, NULL); /* never trusted again before a good put */
+        return gp__store_fail(err, GP_EFORMAT,
                               "store: object %s is corrupt (its content hashes "
                               "to %.12s...)",
                               hex, got);
     }
-    if (gp_store_fp_holds_(&rec, &fb) || gp_store_fp_holds_(snap, &fb)) return GP_OK;
-    return gp_store_fp_put_(s, hex, &fb, err); /* the fingerprint of what was just read */
+    if (gp__store_fp_holds(&rec, &fb) || gp__store_fp_holds(snap, &fb)) return GP_OK;
+    return gp__store_fp_put(s, hex, &fb, err); /* the fingerprint of what was just read */
 }
 
 /* gp_store_object_check() with the fingerprint `snap` loaded with the record (NULL: none).
@@ -218,7 +218,7 @@ static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t
 {
     char path[4200];
     if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
-        return gp_store_fail_(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
+        return gp__store_fail(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
     char xx[3] = {hex[0], hex[1], '\0'}, dir[4200];
     snprintf(dir, sizeof dir, "%s/objects/%s", s->dir, xx);
     struct gp_store_err e2;
@@ -232,13 +232,13 @@ static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t
     return st;
 }
 
-enum gp_status gp_store_object_check_in_(struct gp_store *s, int dir_fd, const char *hex,
+enum gp_status gp__store_object_check_in(struct gp_store *s, int dir_fd, const char *hex,
                                          uint64_t size, const struct gp_store_fingerprint *snap,
                                          int deep, struct gp_store_err *err)
 {
     char path[4200];
     if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
-        return gp_store_fail_(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
+        return gp__store_fail(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
     return check_in_dir(s, dir_fd, hex, path, size, snap, deep, err);
 }
 

@@ -4,7 +4,7 @@
  * cleanup of tmp/ after a crash, and the refusals of an open: links in place of the store's
  * files and directories, an empty store.db, a store directory owned by another user.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -109,13 +109,13 @@ static enum gp_status take_lock(struct gp_store *s, int wait, struct gp_store_er
             char who[384];
             describe_holder(fd, who, sizeof who);
             close(fd);
-            return gp_store_fail_(err, GP_ESTORE,
+            return gp__store_fail(err, GP_ESTORE,
                                   "store: %s is in use by another granpipe (%s); wait for it to "
                                   "finish (--wait queues behind it) or use another --store DIR",
                                   s->dir, who);
         }
         close(fd);
-        return gp_store_fail_(err, GP_EIO, "store: cannot lock %s/lock: %s", s->dir, strerror(e));
+        return gp__store_fail(err, GP_EIO, "store: cannot lock %s/lock: %s", s->dir, strerror(e));
     }
     char host[128] = "";
     gethostname(host, sizeof host - 1);
@@ -147,7 +147,7 @@ static enum gp_status make_dirs(struct gp_store *s, struct gp_store_err *err)
         char shown[PATH_MAX + 16];
         snprintf(shown, sizeof shown, "%s/%s", s->dir, sub);
         if (s->writable && mkdirat(s->root_fd, sub, 0755) != 0 && errno != EEXIST)
-            return gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", shown,
+            return gp__store_fail(err, GP_EIO, "store: cannot create %s: %s", shown,
                                   strerror(errno));
         struct stat sb;
         if (!s->writable && fstatat(s->root_fd, sub, &sb, AT_SYMLINK_NOFOLLOW) != 0) continue;
@@ -188,11 +188,11 @@ static enum gp_status check_db_files(struct gp_store *s, long long *size, struct
         snprintf(shown, sizeof shown, "%s/%s", s->dir, names[i]);
         if (fstatat(s->root_fd, names[i], &sb, AT_SYMLINK_NOFOLLOW) != 0) {
             if (errno == ENOENT) continue;
-            return gp_store_fail_(err, GP_EIO, "store: %s: %s", shown, strerror(errno));
+            return gp__store_fail(err, GP_EIO, "store: %s: %s", shown, strerror(errno));
         }
         if (S_ISLNK(sb.st_mode)) return gp__store_link_refused(err, shown);
         if (!S_ISREG(sb.st_mode))
-            return gp_store_fail_(err, GP_ESTORE, "store: %s is not a regular file (remove it)",
+            return gp__store_fail(err, GP_ESTORE, "store: %s is not a regular file (remove it)",
                                   shown);
         if (i == 0) *size = (long long)sb.st_size;
     }
@@ -205,9 +205,9 @@ static enum gp_status check_owner(struct gp_store *s, struct gp_store_err *err)
 {
     struct stat sb;
     if (fstat(s->root_fd, &sb) != 0)
-        return gp_store_fail_(err, GP_EIO, "store: %s: %s", s->dir, strerror(errno));
+        return gp__store_fail(err, GP_EIO, "store: %s: %s", s->dir, strerror(errno));
     if (sb.st_uid == geteuid()) return GP_OK;
-    return gp_store_fail_(err, GP_ESTORE,
+    return gp__store_fail(err, GP_ESTORE,
                           "store: %s belongs to uid %ld, not to this user (uid %ld): files a run "
                           "created there could not be changed by its owner; run as uid %ld or "
                           "use another --store DIR",
@@ -221,7 +221,7 @@ static enum gp_status connect_db(struct gp_store *s, const char *path, int flags
     /* NOFOLLOW: SQLite refuses a link as the database file (check_db_files already did) */
     int rc =
         sqlite3_open_v2(path, &s->db, flags | SQLITE_OPEN_NOMUTEX | SQLITE_OPEN_NOFOLLOW, NULL);
-    if (rc != SQLITE_OK) return gp_store_dbfail_(s, err, rc, "opening store.db");
+    if (rc != SQLITE_OK) return gp__store_dbfail(s, err, rc, "opening store.db");
     sqlite3_extended_result_codes(s->db, 1);
     sqlite3_busy_timeout(s->db, GP_BUSY_TIMEOUT_MS);
     sqlite3_db_config(s->db, SQLITE_DBCONFIG_DEFENSIVE, 1, (int *)NULL);
@@ -240,7 +240,7 @@ static enum gp_status create_db(struct gp_store *s, struct gp_store_err *err)
     static const char *const leftovers[] = {"", "-journal", "-wal", "-shm"};
     char init[PATH_MAX], tmp_dir[PATH_MAX];
     if (snprintf(init, sizeof init, "%s/tmp/store-init.db", s->dir) >= (int)sizeof init)
-        return gp_store_fail_(err, GP_EINVAL, "store: path too long: %s", s->dir);
+        return gp__store_fail(err, GP_EINVAL, "store: path too long: %s", s->dir);
     snprintf(tmp_dir, sizeof tmp_dir, "%s/tmp", s->dir);
     int tmp_fd = gp__store_opendir_at(s->root_fd, "tmp", tmp_dir, err);
     if (tmp_fd < 0) return GP_ESTORE;
@@ -250,16 +250,16 @@ static enum gp_status create_db(struct gp_store *s, struct gp_store_err *err)
         unlinkat(tmp_fd, stale, 0); /* an earlier creation that was stopped */
     }
     enum gp_status st = connect_db(s, init, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, err);
-    if (st == GP_OK) st = gp_store_exec_(s, "PRAGMA synchronous=FULL", err);
-    if (st == GP_OK) st = gp_store_schema_apply_(s, err);
+    if (st == GP_OK) st = gp__store_exec(s, "PRAGMA synchronous=FULL", err);
+    if (st == GP_OK) st = gp__store_schema_apply(s, err);
     int rc = sqlite3_close_v2(s->db);
     s->db = NULL;
-    if (st == GP_OK && rc != SQLITE_OK) st = gp_store_dbfail_(s, err, rc, "creating store.db");
+    if (st == GP_OK && rc != SQLITE_OK) st = gp__store_dbfail(s, err, rc, "creating store.db");
     if (st == GP_OK && renameat(tmp_fd, "store-init.db", s->root_fd, "store.db") != 0)
-        st = gp_store_fail_(err, GP_EIO, "store: cannot rename %s to %s: %s", init, s->db_path,
+        st = gp__store_fail(err, GP_EIO, "store: cannot rename %s to %s: %s", init, s->db_path,
                             strerror(errno));
     if (st == GP_OK && fsync(s->root_fd) != 0)
-        st = gp_store_fail_(err, GP_EIO, "store: fsync %s: %s", s->dir, strerror(errno));
+        st = gp__store_fail(err, GP_EIO, "store: fsync %s: %s", s->dir, strerror(errno));
     if (st != GP_OK) unlinkat(tmp_fd, "store-init.db", 0);
     close(tmp_fd);
     return st;
@@ -272,7 +272,7 @@ static enum gp_status open_db(struct gp_store *s, unsigned mode, struct gp_store
     if (st != GP_OK) return st;
     if (size == 0 && !(s->writable && (mode & GP_STORE_INIT_EMPTY)))
         /* SQLite would take an empty file for a new database: the history is silently gone */
-        return gp_store_fail_(err, GP_ESTORE,
+        return gp__store_fail(err, GP_ESTORE,
                               "store: %s is empty (0 bytes): the history it held is lost; restore "
                               "it from a backup, or start an empty store there with 'granpipe "
                               "store init --force'",
@@ -288,11 +288,11 @@ static enum gp_status open_db(struct gp_store *s, unsigned mode, struct gp_store
     if (st != GP_OK) return st;
     if (s->writable) {
         s->wal = !is_network_fs(s->dir);
-        st = gp_store_exec_(s, s->wal ? "PRAGMA journal_mode=WAL" : "PRAGMA journal_mode=DELETE",
+        st = gp__store_exec(s, s->wal ? "PRAGMA journal_mode=WAL" : "PRAGMA journal_mode=DELETE",
                             err);
-        if (st == GP_OK) st = gp_store_exec_(s, "PRAGMA synchronous=FULL", err);
+        if (st == GP_OK) st = gp__store_exec(s, "PRAGMA synchronous=FULL", err);
         /* 64 MiB page cache: a plan of 10,000 tasks stays in memory */
-        if (st == GP_OK) st = gp_store_exec_(s, "PRAGMA cache_size=-65536", err);
+        if (st == GP_OK) st = gp__store_exec(s, "PRAGMA cache_size=-65536", err);
         if (st != GP_OK) return st;
     } else {
         sqlite3_stmt *q = NULL;
@@ -302,11 +302,11 @@ static enum gp_status open_db(struct gp_store *s, unsigned mode, struct gp_store
             s->wal = m && !strcmp(m, "wal");
         } else {
             sqlite3_finalize(q);
-            return gp_store_dbfail_(s, err, sqlite3_errcode(s->db), "reading store.db");
+            return gp__store_dbfail(s, err, sqlite3_errcode(s->db), "reading store.db");
         }
         sqlite3_finalize(q);
     }
-    return gp_store_schema_apply_(s, err);
+    return gp__store_schema_apply(s, err);
 }
 
 /* The default ".granpipe" (no --store, no GRANPIPE_STORE) must not be a link: a repository
@@ -317,7 +317,7 @@ static enum gp_status check_default_dir(const char *dir, struct gp_store_err *er
     if (dir || (e && *e)) return GP_OK;
     struct stat sb;
     if (lstat(GP_STORE_DEFAULT_DIR, &sb) != 0 || !S_ISLNK(sb.st_mode)) return GP_OK;
-    return gp_store_fail_(err, GP_ESTORE,
+    return gp__store_fail(err, GP_ESTORE,
                           "store: %s is a symbolic link; a store never follows links out of "
                           "itself (remove it, or name the store with --store DIR to use it)",
                           GP_STORE_DEFAULT_DIR);
@@ -330,7 +330,7 @@ enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **o
     enum gp_status st = check_default_dir(dir, err);
     if (st != GP_OK) return st;
     if (!dir) dir = gp_store_default_dir();
-    if (!*dir) return gp_store_fail_(err, GP_EINVAL, "store: empty store directory name");
+    if (!*dir) return gp__store_fail(err, GP_EINVAL, "store: empty store directory name");
     int writable = (mode & GP_STORE_WRITE) != 0;
     struct stat sb;
     if (!writable) {
@@ -338,16 +338,16 @@ enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **o
         int rc = db ? lstat(db, &sb) : -1;
         free(db);
         if (rc != 0)
-            return gp_store_fail_(err, GP_ENOTFOUND,
+            return gp__store_fail(err, GP_ENOTFOUND,
                                   "store: no store at %s (no %s/store.db): run a pipeline first "
                                   "or pass --store DIR",
                                   dir, dir);
     } else if (mkdirs(dir) != 0) {
-        return gp_store_fail_(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
+        return gp__store_fail(err, GP_EIO, "store: cannot create %s: %s", dir, strerror(errno));
     }
 
     struct gp_store *s = calloc(1, sizeof *s);
-    if (!s) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+    if (!s) return gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     s->root_fd = -1;
     s->lock_fd = -1;
     s->objects_fd = -1;
@@ -356,12 +356,12 @@ enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **o
     if (!realpath(dir, abs)) {
         int e = errno;
         free(s);
-        return gp_store_fail_(err, GP_EIO, "store: %s: %s", dir, strerror(e));
+        return gp__store_fail(err, GP_EIO, "store: %s: %s", dir, strerror(e));
     }
     s->dir = strdup(abs);
     s->db_path = join(abs, "store.db");
     if (!s->dir || !s->db_path) {
-        st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+        st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
         goto fail;
     }
     if ((s->root_fd = gp__store_opendir_at(AT_FDCWD, abs, abs, err)) < 0) {
@@ -375,7 +375,7 @@ enum gp_status gp_store_open(const char *dir, unsigned mode, struct gp_store **o
     if (writable) {
         if ((st = empty_tmp(s, err)) != GP_OK) goto fail;
     } else {
-        gp_store_authorizer_install_(s->db, &s->auth);
+        gp__store_authorizer_install(s->db, &s->auth);
         s->authorizer_on = 1;
     }
     *out = s;
@@ -388,7 +388,7 @@ fail:
 void gp_store_close(struct gp_store *s)
 {
     if (!s) return;
-    gp_store_stmts_finalize_(s);
+    gp__store_stmts_finalize(s);
     if (s->db) {
         if (!sqlite3_get_autocommit(s->db)) sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
         sqlite3_close_v2(s->db);

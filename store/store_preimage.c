@@ -2,7 +2,7 @@
  * store_preimage.c: task pre-images for `granpipe show`: fetch one, find the closest reusable
  * task of the same stage, and list the leaf fields where two pre-images differ.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -42,7 +42,7 @@ static void flat_add(struct flat *f, const char *path, const json_t *v)
         f->cap = cap;
     }
     char *p = strdup(path);
-    char *val = gp_store_json_text_(v);
+    char *val = gp__store_json_text(v);
     if (!p || !val) {
         free(p);
         free(val);
@@ -171,11 +171,11 @@ enum gp_status gp_store_preimage(struct gp_store *s, const char *key, char **pre
     if (rc == SQLITE_ROW && sqlite3_column_type(q, 0) != SQLITE_NULL) {
         *preimage = dup_text(q, 0);
         if (stage) *stage = dup_text(q, 1);
-        if (!*preimage) st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+        if (!*preimage) st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     } else if (rc == SQLITE_ROW || rc == SQLITE_DONE) {
-        st = gp_store_fail_(err, GP_ENOTFOUND, "store: task %s was never planned", key);
+        st = gp__store_fail(err, GP_ENOTFOUND, "store: task %s was never planned", key);
     } else {
-        st = gp_store_dbfail_(s, err, rc, "reading a pre-image");
+        st = gp__store_dbfail(s, err, rc, "reading a pre-image");
     }
     sqlite3_finalize(q);
     return st;
@@ -190,7 +190,7 @@ enum gp_status gp_store_closest(struct gp_store *s, const char *stage, const cha
     *n_diff = 0;
     struct flat target;
     if (flat_parse(&target, preimage_json) != 0)
-        return gp_store_fail_(err, GP_EINVAL, "store: the pre-image is not JSON");
+        return gp__store_fail(err, GP_EINVAL, "store: the pre-image is not JSON");
     sqlite3_stmt *q = NULL;
     int rc = sqlite3_prepare_v2(
         s->db,
@@ -222,11 +222,11 @@ enum gp_status gp_store_closest(struct gp_store *s, const char *stage, const cha
         if (d == 0) break;
     }
     if (rc != SQLITE_DONE && rc != SQLITE_ROW)
-        st = gp_store_dbfail_(s, err, rc, "searching pre-images");
+        st = gp__store_dbfail(s, err, rc, "searching pre-images");
     else if (best < 0)
-        st = gp_store_fail_(err, GP_ENOTFOUND, "store: no reusable task of stage %s", stage);
+        st = gp__store_fail(err, GP_ENOTFOUND, "store: no reusable task of stage %s", stage);
     else if (!*key || !*closest_preimage)
-        st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+        st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     sqlite3_finalize(q);
     flat_free(&target);
     if (st != GP_OK) {

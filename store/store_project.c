@@ -4,7 +4,7 @@
  * idempotent where events may repeat (task_planned) and lenient about missing fields (NULL).
  * Unknown kinds are ignored. Only database failures are errors.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -34,19 +34,19 @@ static void bind_text(sqlite3_stmt *st, int i, const char *v)
 
 static void bind_field(sqlite3_stmt *st, int i, const json_t *o, const char *k)
 {
-    gp_store_bind_json_(st, i, json_object_get(o, k));
+    gp__store_bind_json(st, i, json_object_get(o, k));
 }
 
 static enum gp_status run(struct ev *e, sqlite3_stmt *st, const char *what)
 {
     int rc = sqlite3_step(st);
     sqlite3_reset(st);
-    if (rc != SQLITE_DONE && rc != SQLITE_ROW) return gp_store_dbfail_(e->s, e->err, rc, what);
+    if (rc != SQLITE_DONE && rc != SQLITE_ROW) return gp__store_dbfail(e->s, e->err, rc, what);
     return GP_OK;
 }
 
 #define STMT(e, id, sql)                                                                           \
-    sqlite3_stmt *st = gp_store_stmt_((e)->s, id, sql, (e)->err);                                  \
+    sqlite3_stmt *st = gp__store_stmt((e)->s, id, sql, (e)->err);                                  \
     if (!st) return GP_ESTORE
 
 static enum gp_status del_for_task(struct ev *e, enum gp_stmt_id id, const char *sql)
@@ -125,7 +125,7 @@ static enum gp_status param(struct ev *e, const char *name, json_t *spec)
     else if (json_is_boolean(v))
         sqlite3_bind_int(st, 6, json_is_true(v));
     else if (v && !json_is_null(v))
-        gp_store_bind_json_(st, 7, v); /* strings as text, lists as JSON text */
+        gp__store_bind_json(st, 7, v); /* strings as text, lists as JSON text */
     return run(e, st, "updating p_params");
 }
 
@@ -154,8 +154,8 @@ static enum gp_status task_planned(struct ev *e)
         bind_text(st, 5, jstr(e->p, "label"));
         json_t *pre = json_object_get(e->p, "preimage");
         if (pre) {
-            char *text = gp_store_json_text_(pre);
-            if (!text) return gp_store_fail_(e->err, GP_ENOMEM, "store: out of memory");
+            char *text = gp__store_json_text(pre);
+            if (!text) return gp__store_fail(e->err, GP_ENOMEM, "store: out of memory");
             sqlite3_bind_text(st, 6, text, -1, free);
         } else {
             sqlite3_bind_null(st, 6);
@@ -183,7 +183,7 @@ static enum gp_status task_planned(struct ev *e)
                  "INSERT OR REPLACE INTO p_sweep(task_key, var, value) VALUES(?1, ?2, ?3)");
             bind_text(st, 1, e->key);
             bind_text(st, 2, name);
-            gp_store_bind_json_(st, 3, v);
+            gp__store_bind_json(st, 3, v);
             if ((r = run(e, st, "updating p_sweep")) != GP_OK) return r;
         }
     }
@@ -402,7 +402,7 @@ static enum gp_status run_interrupted(struct ev *e)
         "max(seq) FROM p_run_tasks WHERE run_id = ?1), 0))) - started "
         "WHERE run_id = ?1 AND status = 'running'",
         -1, &st, NULL);
-    if (rc != SQLITE_OK) return gp_store_dbfail_(e->s, e->err, rc, "updating p_runs");
+    if (rc != SQLITE_OK) return gp__store_dbfail(e->s, e->err, rc, "updating p_runs");
     json_t *c = json_object_get(e->p, "counts");
     bind_text(st, 1, e->run_id);
     bind_field(st, 2, c, "ran");
@@ -446,7 +446,7 @@ static const struct kind_rule rules[] = {
     {"artifact_collected", NULL, artifact_collected},
 };
 
-enum gp_status gp_store_project_(struct gp_store *s, int64_t seq, double time, const char *run_id,
+enum gp_status gp__store_project(struct gp_store *s, int64_t seq, double time, const char *run_id,
                                  const char *kind, const char *task_key, json_t *payload,
                                  struct gp_store_err *err)
 {

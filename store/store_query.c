@@ -3,7 +3,7 @@
  * that refuses anything but reading, the row callback API, the table / CSV / JSON printers, and
  * the time and temporary-memory limits of `granpipe query`.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <ctype.h>
 #include <stdlib.h>
@@ -130,7 +130,7 @@ static int authorize(void *ctx, int action, const char *a1, const char *a2, cons
     return SQLITE_DENY;
 }
 
-void gp_store_authorizer_install_(sqlite3 *db, struct gp_store_auth *auth)
+void gp__store_authorizer_install(sqlite3 *db, struct gp_store_auth *auth)
 {
     sqlite3_set_authorizer(db, auth ? authorize : NULL, auth);
     /* no ATTACH even if the authorizer were bypassed */
@@ -213,7 +213,7 @@ static int rowbuf_fill(struct rowbuf *r, sqlite3_stmt *q)
         case SQLITE_FLOAT:
             r->type[i] = GP_STORE_REAL;
             r->rval[i] = sqlite3_column_double(q, i);
-            gp_store_fmt_real_(r->rval[i], num, sizeof num);
+            gp__store_fmt_real(r->rval[i], num, sizeof num);
             r->text[i] = strdup(num);
             break;
         case SQLITE_BLOB: {
@@ -249,15 +249,15 @@ static struct gp_store_row as_row(const struct rowbuf *r)
 
 static enum gp_status refused(struct gp_store_err *err, const char *what)
 {
-    return gp_store_fail_(err, GP_ESTORE, "query: the store is read-only: %s is not allowed (%s)",
+    return gp__store_fail(err, GP_ESTORE, "query: the store is read-only: %s is not allowed (%s)",
                           what, GP_VIEWS_HINT);
 }
 
 enum gp_status gp_store_query_rows(struct gp_store *s, const char *sql, gp_store_row_fn begin,
                                    gp_store_row_fn fn, void *ctx, struct gp_store_err *err)
 {
-    if (!sql) return gp_store_fail_(err, GP_EINVAL, "query: no SQL given");
-    if (!s->authorizer_on) gp_store_authorizer_install_(s->db, &s->auth);
+    if (!sql) return gp__store_fail(err, GP_EINVAL, "query: no SQL given");
+    if (!s->authorizer_on) gp__store_authorizer_install(s->db, &s->auth);
     enum gp_status st = GP_OK;
     const char *next = sql;
     while (st == GP_OK && *next) {
@@ -273,7 +273,7 @@ enum gp_status gp_store_query_rows(struct gp_store *s, const char *sql, gp_store
             } else if (s->auth.refused[0] || (rc & 0xff) == SQLITE_AUTH) {
                 st = refused(err, s->auth.refused[0] ? s->auth.refused : "this statement");
             } else {
-                st = gp_store_fail_(err, GP_ESTORE, "query: %s", sqlite3_errmsg(s->db));
+                st = gp__store_fail(err, GP_ESTORE, "query: %s", sqlite3_errmsg(s->db));
             }
             break;
         }
@@ -288,25 +288,25 @@ enum gp_status gp_store_query_rows(struct gp_store *s, const char *sql, gp_store
         }
         struct rowbuf rb;
         if (rowbuf_init(&rb, q) != 0) {
-            st = gp_store_fail_(err, GP_ENOMEM, "query: out of memory");
+            st = gp__store_fail(err, GP_ENOMEM, "query: out of memory");
         } else {
             struct gp_store_row row = as_row(&rb);
             if (begin && begin(ctx, &row) != 0) st = GP_ECANCELED;
             while (st == GP_OK && (rc = sqlite3_step(q)) == SQLITE_ROW) {
                 if (rowbuf_fill(&rb, q) != 0) {
-                    st = gp_store_fail_(err, GP_ENOMEM, "query: out of memory");
+                    st = gp__store_fail(err, GP_ENOMEM, "query: out of memory");
                     break;
                 }
                 row = as_row(&rb);
                 if (fn && fn(ctx, &row) != 0) st = GP_ECANCELED;
             }
             if (st == GP_OK && rc != SQLITE_DONE)
-                st = gp_store_fail_(err, GP_ESTORE, "query: %s", sqlite3_errmsg(s->db));
+                st = gp__store_fail(err, GP_ESTORE, "query: %s", sqlite3_errmsg(s->db));
         }
         rowbuf_free(&rb);
         sqlite3_finalize(q);
     }
-    if (!s->authorizer_on) gp_store_authorizer_install_(s->db, NULL);
+    if (!s->authorizer_on) gp__store_authorizer_install(s->db, NULL);
     return st;
 }
 
@@ -533,7 +533,7 @@ enum gp_status gp_store_query_print(struct gp_store *s, const char *sql,
     p.format = format;
     p.out = out;
     enum gp_status st = gp_store_query_rows(s, sql, print_begin, print_row, &p, err);
-    if (st == GP_ECANCELED) st = gp_store_fail_(err, GP_ENOMEM, "query: out of memory");
+    if (st == GP_ECANCELED) st = gp__store_fail(err, GP_ENOMEM, "query: out of memory");
     stmt_end(&p);
     if (p.names) table_flush(&p);
     fflush(out);
@@ -569,8 +569,8 @@ static enum gp_status temp_in_memory(struct gp_store *s, struct gp_store_err *er
 {
     sqlite3_set_authorizer(s->db, NULL, NULL);
     int rc = sqlite3_exec(s->db, "PRAGMA temp_store = MEMORY", NULL, NULL, NULL);
-    if (s->authorizer_on) gp_store_authorizer_install_(s->db, &s->auth);
-    if (rc != SQLITE_OK) return gp_store_dbfail_(s, err, rc, "setting temp_store");
+    if (s->authorizer_on) gp__store_authorizer_install(s->db, &s->auth);
+    if (rc != SQLITE_OK) return gp__store_dbfail(s, err, rc, "setting temp_store");
     return GP_OK;
 }
 
@@ -612,10 +612,10 @@ enum gp_status gp_store_query_limited(const char *dir, const char *sql, enum gp_
     gp_store_close(s);
     if (st != GP_OK && d.hit) {
         lim->exceeded = GP_STORE_LIMIT_TIME;
-        st = gp_store_fail_(err, GP_ECANCELED, "query stopped after %g s", lim->timeout_s);
+        st = gp__store_fail(err, GP_ECANCELED, "query stopped after %g s", lim->timeout_s);
     } else if (st != GP_OK && old_limit >= 0 && err && strstr(err->msg, "out of memory")) {
         lim->exceeded = GP_STORE_LIMIT_TEMP;
-        st = gp_store_fail_(err, GP_ENOMEM, "query needs more than %g MB of temporary space",
+        st = gp__store_fail(err, GP_ENOMEM, "query needs more than %g MB of temporary space",
                             (double)lim->temp_max_bytes / (1024.0 * 1024.0));
     }
     return st;

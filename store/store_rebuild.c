@@ -2,7 +2,7 @@
  * store_rebuild.c: replaying the event log into fresh projections (gp_store_rebuild) and the
  * canonical digest of the projections that shows a rebuild changed nothing.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include "gp_sha256.h"
 
@@ -13,14 +13,14 @@
 enum gp_status gp_store_rebuild(struct gp_store *s, int64_t *n_events, struct gp_store_err *err)
 {
     if (!s->writable)
-        return gp_store_fail_(err, GP_EINVAL, "store: rebuild needs a store opened for writing");
-    if (s->in_txn) return gp_store_fail_(err, GP_EINVAL, "store: rebuild inside a transaction");
-    enum gp_status st = gp_store_exec_(s, "BEGIN IMMEDIATE", err);
+        return gp__store_fail(err, GP_EINVAL, "store: rebuild needs a store opened for writing");
+    if (s->in_txn) return gp__store_fail(err, GP_EINVAL, "store: rebuild inside a transaction");
+    enum gp_status st = gp__store_exec(s, "BEGIN IMMEDIATE", err);
     if (st != GP_OK) return st;
-    for (const char *const *t = gp_store_projection_tables_; *t && st == GP_OK; t++) {
+    for (const char *const *t = gp__store_projection_tables; *t && st == GP_OK; t++) {
         char sql[96];
         snprintf(sql, sizeof sql, "DELETE FROM %s", *t);
-        st = gp_store_exec_(s, sql, err);
+        st = gp__store_exec(s, sql, err);
     }
     sqlite3_stmt *q = NULL;
     int64_t n = 0;
@@ -29,19 +29,19 @@ enum gp_status gp_store_rebuild(struct gp_store *s, int64_t *n_events, struct gp
                                     "SELECT seq, time, run_id, kind, task_key, payload FROM events "
                                     "ORDER BY seq",
                                     -1, &q, NULL);
-        if (rc != SQLITE_OK) st = gp_store_dbfail_(s, err, rc, "reading events");
+        if (rc != SQLITE_OK) st = gp__store_dbfail(s, err, rc, "reading events");
     }
     while (st == GP_OK) {
         int rc = sqlite3_step(q);
         if (rc == SQLITE_DONE) break;
         if (rc != SQLITE_ROW) {
-            st = gp_store_dbfail_(s, err, rc, "reading events");
+            st = gp__store_dbfail(s, err, rc, "reading events");
             break;
         }
         const char *payload = (const char *)sqlite3_column_text(q, 5);
         json_t *p = payload ? json_loads(payload, 0, NULL) : NULL;
         if (json_is_object(p)) /* the API never stores anything else; skip foreign rows */
-            st = gp_store_project_(s, sqlite3_column_int64(q, 0), sqlite3_column_double(q, 1),
+            st = gp__store_project(s, sqlite3_column_int64(q, 0), sqlite3_column_double(q, 1),
                                    (const char *)sqlite3_column_text(q, 2),
                                    (const char *)sqlite3_column_text(q, 3),
                                    (const char *)sqlite3_column_text(q, 4), p, err);
@@ -49,7 +49,7 @@ enum gp_status gp_store_rebuild(struct gp_store *s, int64_t *n_events, struct gp
         n++;
     }
     sqlite3_finalize(q);
-    if (st == GP_OK) st = gp_store_exec_(s, "COMMIT", err);
+    if (st == GP_OK) st = gp__store_exec(s, "COMMIT", err);
     if (st != GP_OK) {
         sqlite3_exec(s->db, "ROLLBACK", NULL, NULL, NULL);
         return st;
@@ -134,20 +134,20 @@ enum gp_status gp_store_projection_digest(struct gp_store *s, char hex[65],
 {
     struct lines l = {0};
     enum gp_status st = GP_OK;
-    for (const char *const *t = gp_store_projection_tables_; *t && st == GP_OK; t++) {
+    for (const char *const *t = gp__store_projection_tables; *t && st == GP_OK; t++) {
         char sql[96];
         snprintf(sql, sizeof sql, "SELECT * FROM %s", *t);
         sqlite3_stmt *q = NULL;
         int rc = sqlite3_prepare_v2(s->db, sql, -1, &q, NULL);
         while (GP_ROWS(rc, q))
             if (lines_add(&l, row_line(*t, q)) != 0) rc = SQLITE_NOMEM;
-        if (rc != SQLITE_DONE) st = gp_store_dbfail_(s, err, rc, "reading projections");
+        if (rc != SQLITE_DONE) st = gp__store_dbfail(s, err, rc, "reading projections");
         sqlite3_finalize(q);
     }
     size_t total = 1;
     for (size_t i = 0; i < l.n; i++) total += strlen(l.v[i]) + 1;
     char *all = st == GP_OK ? malloc(total) : NULL;
-    if (st == GP_OK && !all) st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+    if (st == GP_OK && !all) st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     if (st == GP_OK) {
         qsort(l.v, l.n, sizeof *l.v, cmp_str);
         size_t len = 0;
@@ -158,7 +158,7 @@ enum gp_status gp_store_projection_digest(struct gp_store *s, char hex[65],
             all[len++] = '\n';
         }
         if (gp_sha256_hex(all, len, hex) != 0)
-            st = gp_store_fail_(err, GP_EINTERNAL, "store: sha256 failed");
+            st = gp__store_fail(err, GP_EINTERNAL, "store: sha256 failed");
     }
     free(all);
     for (size_t i = 0; i < l.n; i++) free(l.v[i]);

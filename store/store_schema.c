@@ -7,7 +7,7 @@
  * To add v5: append {5, "ALTER TABLE ...; DROP VIEW x; CREATE VIEW x ...", 1}, bump
  * GP_STORE_SCHEMA_VERSION in gp_store.h, and update docs/store.md.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <string.h>
 
@@ -116,7 +116,7 @@
     "  r.run_id, r.task_key AS key, t.label, t.stage, r.outcome, r.seq\n"                          \
     "FROM p_run_tasks r LEFT JOIN p_tasks t ON t.task_key = r.task_key;\n"
 
-const char *const gp_store_projection_tables_[] = {
+const char *const gp__store_projection_tables[] = {
     "p_runs",      "p_tasks",   "p_task_inputs", "p_params", "p_sweep",
     "p_artifacts", "p_metrics", "p_run_tasks",   "p_labels", NULL,
 };
@@ -187,48 +187,48 @@ static enum gp_status read_version(struct gp_store *s, int *v, struct gp_store_e
     if (rc == SQLITE_OK) rc = sqlite3_step(st);
     if (rc != SQLITE_ROW) {
         sqlite3_finalize(st);
-        return gp_store_dbfail_(s, err, rc, "reading the schema version");
+        return gp__store_dbfail(s, err, rc, "reading the schema version");
     }
     *v = sqlite3_column_int(st, 0);
     sqlite3_finalize(st);
     return GP_OK;
 }
 
-enum gp_status gp_store_schema_apply_(struct gp_store *s, struct gp_store_err *err)
+enum gp_status gp__store_schema_apply(struct gp_store *s, struct gp_store_err *err)
 {
     int v = 0;
     enum gp_status st = read_version(s, &v, err);
     if (st != GP_OK) return st;
     if (v > GP_STORE_SCHEMA_VERSION)
-        return gp_store_fail_(err, GP_ESTORE,
+        return gp__store_fail(err, GP_ESTORE,
                               "store: %s has schema version %d, newer than this granpipe's (%d): "
                               "use a newer granpipe",
                               s->db_path, v, GP_STORE_SCHEMA_VERSION);
     if (v == GP_STORE_SCHEMA_VERSION) return GP_OK;
     if (!s->writable && v == 0)
-        return gp_store_fail_(err, GP_ESTORE,
+        return gp__store_fail(err, GP_ESTORE,
                               "store: %s was never initialized (an older granpipe was stopped "
                               "while creating it): run a pipeline (granpipe run) to create it",
                               s->db_path);
     if (!s->writable)
-        return gp_store_fail_(err, GP_ESTORE,
+        return gp__store_fail(err, GP_ESTORE,
                               "store: %s has schema version %d, older than this granpipe's (%d): "
                               "open it once for writing (e.g. granpipe run) to upgrade it",
                               s->db_path, v, GP_STORE_SCHEMA_VERSION);
 
-    if ((st = gp_store_exec_(s, "BEGIN IMMEDIATE", err)) != GP_OK) return st;
+    if ((st = gp__store_exec(s, "BEGIN IMMEDIATE", err)) != GP_OK) return st;
     /* re-read under the write lock: another process may have migrated meanwhile */
     if ((st = read_version(s, &v, err)) != GP_OK) goto fail;
     int rebuild = 0;
     for (; v < GP_STORE_SCHEMA_VERSION; v++) {
         const struct gp_migration *m = &migrations[v];
-        if ((st = gp_store_exec_(s, m->sql, err)) != GP_OK) goto fail;
+        if ((st = gp__store_exec(s, m->sql, err)) != GP_OK) goto fail;
         char pragma[64];
         snprintf(pragma, sizeof pragma, "PRAGMA user_version = %d", m->to_version);
-        if ((st = gp_store_exec_(s, pragma, err)) != GP_OK) goto fail;
+        if ((st = gp__store_exec(s, pragma, err)) != GP_OK) goto fail;
         rebuild |= m->rebuild && v > 0;
     }
-    if ((st = gp_store_exec_(s, "COMMIT", err)) != GP_OK) goto fail;
+    if ((st = gp__store_exec(s, "COMMIT", err)) != GP_OK) goto fail;
     if (rebuild) return gp_store_rebuild(s, NULL, err);
     return GP_OK;
 fail:

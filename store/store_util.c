@@ -1,6 +1,6 @@
 /* store_util.c: error messages, the prepared-statement cache and small helpers of the store. */
 #include "gp_canon_json.h"
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -10,7 +10,7 @@
 #include <string.h>
 #include <unistd.h>
 
-enum gp_status gp_store_fail_(struct gp_store_err *err, enum gp_status status, const char *fmt, ...)
+enum gp_status gp__store_fail(struct gp_store_err *err, enum gp_status status, const char *fmt, ...)
 {
     if (err) {
         va_list ap;
@@ -21,7 +21,7 @@ enum gp_status gp_store_fail_(struct gp_store_err *err, enum gp_status status, c
     return status;
 }
 
-enum gp_status gp_store_dbfail_(struct gp_store *s, struct gp_store_err *err, int rc,
+enum gp_status gp__store_dbfail(struct gp_store *s, struct gp_store_err *err, int rc,
                                 const char *what)
 {
     enum gp_status st = GP_ESTORE;
@@ -30,25 +30,25 @@ enum gp_status gp_store_dbfail_(struct gp_store *s, struct gp_store_err *err, in
     if (prim == SQLITE_IOERR || prim == SQLITE_FULL || prim == SQLITE_CANTOPEN) st = GP_EIO;
     const char *msg = s && s->db ? sqlite3_errmsg(s->db) : sqlite3_errstr(rc);
     if (prim == SQLITE_BUSY || prim == SQLITE_LOCKED)
-        return gp_store_fail_(err, st, "store: %s: the database is busy (%s)", what, msg);
-    return gp_store_fail_(err, st, "store: %s: %s", what, msg);
+        return gp__store_fail(err, st, "store: %s: the database is busy (%s)", what, msg);
+    return gp__store_fail(err, st, "store: %s: %s", what, msg);
 }
 
-sqlite3_stmt *gp_store_stmt_(struct gp_store *s, enum gp_stmt_id id, const char *sql,
+sqlite3_stmt *gp__store_stmt(struct gp_store *s, enum gp_stmt_id id, const char *sql,
                              struct gp_store_err *err)
 {
     sqlite3_stmt *st = s->st[id];
     if (st) return st;
     int rc = sqlite3_prepare_v3(s->db, sql, -1, SQLITE_PREPARE_PERSISTENT, &s->st[id], NULL);
     if (rc != SQLITE_OK) {
-        gp_store_dbfail_(s, err, rc, "prepare");
+        gp__store_dbfail(s, err, rc, "prepare");
         s->st[id] = NULL;
         return NULL;
     }
     return s->st[id];
 }
 
-void gp_store_stmts_finalize_(struct gp_store *s)
+void gp__store_stmts_finalize(struct gp_store *s)
 {
     for (int i = 0; i < GP_ST_COUNT; i++) {
         sqlite3_finalize(s->st[i]);
@@ -56,12 +56,12 @@ void gp_store_stmts_finalize_(struct gp_store *s)
     }
 }
 
-enum gp_status gp_store_exec_(struct gp_store *s, const char *sql, struct gp_store_err *err)
+enum gp_status gp__store_exec(struct gp_store *s, const char *sql, struct gp_store_err *err)
 {
     char *msg = NULL;
     int rc = sqlite3_exec(s->db, sql, NULL, NULL, &msg);
     if (rc != SQLITE_OK) {
-        enum gp_status st = gp_store_dbfail_(s, err, rc, "sql");
+        enum gp_status st = gp__store_dbfail(s, err, rc, "sql");
         if (msg && err) snprintf(err->msg, sizeof err->msg, "store: %s", msg);
         sqlite3_free(msg);
         return st;
@@ -69,12 +69,12 @@ enum gp_status gp_store_exec_(struct gp_store *s, const char *sql, struct gp_sto
     return GP_OK;
 }
 
-void gp_store_fmt_real_(double v, char *buf, size_t size)
+void gp__store_fmt_real(double v, char *buf, size_t size)
 {
     gp_canon_double(v, buf, size);
 }
 
-int gp_store_fsync_dir_(const char *path)
+int gp__store_fsync_dir(const char *path)
 {
     int fd = open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (fd < 0) return -1;
@@ -85,7 +85,7 @@ int gp_store_fsync_dir_(const char *path)
     return rc;
 }
 
-int gp_store_bind_json_(sqlite3_stmt *st, int i, const json_t *v)
+int gp__store_bind_json(sqlite3_stmt *st, int i, const json_t *v)
 {
     if (!v || json_is_null(v)) return sqlite3_bind_null(st, i);
     if (json_is_integer(v)) return sqlite3_bind_int64(st, i, (sqlite3_int64)json_integer_value(v));
@@ -95,12 +95,12 @@ int gp_store_bind_json_(sqlite3_stmt *st, int i, const json_t *v)
     if (json_is_string(v))
         return sqlite3_bind_text(st, i, json_string_value(v), (int)json_string_length(v),
                                  SQLITE_TRANSIENT);
-    char *text = gp_store_json_text_(v);
+    char *text = gp__store_json_text(v);
     if (!text) return SQLITE_NOMEM;
     return sqlite3_bind_text(st, i, text, -1, free);
 }
 
-char *gp_store_json_text_(const json_t *v)
+char *gp__store_json_text(const json_t *v)
 {
     return gp_canon_json(v);
 }

@@ -5,7 +5,7 @@
  * (`verify --repair`) damaged objects are removed and recorded as collected, so their tasks run
  * again.
  */
-#include "store_internal.h"
+#include "store_int.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -53,7 +53,7 @@ static enum gp_status integrity(struct gp_store *s, struct verify *v, struct gp_
         }
     }
     sqlite3_finalize(q);
-    if (rc != SQLITE_DONE) return gp_store_dbfail_(s, err, rc, "integrity_check");
+    if (rc != SQLITE_DONE) return gp__store_dbfail(s, err, rc, "integrity_check");
     return GP_OK;
 }
 
@@ -103,12 +103,12 @@ static enum gp_status read_refs(struct gp_store *s, struct ref **out, size_t *n,
         }
         r->live = sqlite3_column_int(q, 3);
         r->n_tasks = (long)sqlite3_column_int64(q, 4);
-        gp_store_fp_read_(q, 5, &r->fp);
+        gp__store_fp_read(q, 5, &r->fp);
         (*n)++;
     }
     sqlite3_finalize(q);
-    if (rc == SQLITE_NOMEM) return gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
-    if (rc != SQLITE_DONE) return gp_store_dbfail_(s, err, rc, "reading artifacts");
+    if (rc == SQLITE_NOMEM) return gp__store_fail(err, GP_ENOMEM, "store: out of memory");
+    if (rc != SQLITE_DONE) return gp__store_dbfail(s, err, rc, "reading artifacts");
     return GP_OK;
 }
 
@@ -135,7 +135,7 @@ static enum gp_status duplicates(struct gp_store *s, struct verify *v, struct gp
                    msg);
         }
     sqlite3_finalize(q);
-    if (rc != SQLITE_DONE) return gp_store_dbfail_(s, err, rc, "checking for duplicated results");
+    if (rc != SQLITE_DONE) return gp__store_dbfail(s, err, rc, "checking for duplicated results");
     return GP_OK;
 }
 
@@ -149,7 +149,7 @@ static enum gp_status mark_damaged(struct gp_store *s, const struct ref *r,
              "{\"sha256\": \"%s\", \"size\": %" PRIu64 ", \"reason\": \"damaged\"}", r->sha,
              r->size);
     enum gp_status st = gp_store_append(s, NULL, "artifact_collected", NULL, payload, NULL, err);
-    return st == GP_OK ? gp_store_fp_drop_(s, r->sha, err) : st;
+    return st == GP_OK ? gp__store_fp_drop(s, r->sha, err) : st;
 }
 
 /* Every live object of a reusable task; fills the sorted list of referenced names. */
@@ -162,14 +162,14 @@ static enum gp_status objects(struct gp_store *s, unsigned flags, struct verify 
     enum gp_status st = read_refs(s, &r, &n, err);
     char **msgs = st == GP_OK && n ? calloc(n, sizeof *msgs) : NULL;
     enum gp_store_problem_kind *kinds = msgs ? calloc(n, sizeof *kinds) : NULL;
-    if (st == GP_OK && n && !kinds) st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+    if (st == GP_OK && n && !kinds) st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     if (st == GP_OK && n && !(*refs = calloc(n, sizeof **refs)))
-        st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+        st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     if (st == GP_OK && repair) st = gp_store_begin(s, err);
     int in_txn = st == GP_OK && repair;
     for (size_t i = 0; i < n && st == GP_OK; i++) {
         if (!((*refs)[i] = strdup(r[i].sha))) {
-            st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+            st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
             break;
         }
         *n_refs = i + 1;
@@ -199,7 +199,7 @@ static enum gp_status objects(struct gp_store *s, unsigned flags, struct verify 
         if (fix) {
             if ((st = mark_damaged(s, &r[i], err)) != GP_OK) break;
             if (!(msgs[i] = strdup(msg)))
-                st = gp_store_fail_(err, GP_ENOMEM, "store: out of memory");
+                st = gp__store_fail(err, GP_ENOMEM, "store: out of memory");
         } else {
             report(v, kinds[i], r[i].key, r[i].sha, msg);
         }
@@ -264,7 +264,7 @@ enum gp_status gp_store_verify(struct gp_store *s, unsigned flags, gp_store_prob
 {
     struct verify v = {fn, ctx, 0};
     if ((flags & GP_STORE_VERIFY_REPAIR) && !s->writable)
-        return gp_store_fail_(err, GP_EINVAL,
+        return gp__store_fail(err, GP_EINVAL,
                               "store: verify --repair needs a store opened for "
                               "writing");
     char **refs = NULL;

@@ -16,11 +16,31 @@
 
 #include <inttypes.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 typedef void (*gp_test_fn)(int *failed);
+
+/* Append printf-style text to buf (cap bytes in all) at *len, which advances past it. A test
+ * sizes buf for what it writes: text that does not fit aborts the program (a bug in the test). */
+#if defined(__GNUC__)
+__attribute__((format(printf, 4, 5)))
+#endif
+static inline void
+gp_test_appendf(char *buf, size_t cap, size_t *len, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int n = *len < cap ? vsnprintf(buf + *len, cap - *len, fmt, ap) : -1;
+    va_end(ap);
+    if (n < 0 || (size_t)n >= cap - *len) {
+        fprintf(stderr, "gp_test_appendf: text does not fit in %zu bytes\n", cap);
+        abort();
+    }
+    *len += (size_t)n;
+}
 
 #define GP_TEST(name) static void name(int *gp_test_failed_)
 

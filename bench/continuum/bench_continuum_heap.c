@@ -18,8 +18,17 @@ static double now(void)
 
 int main(int argc, char **argv)
 {
-    int reps = argc > 1 ? atoi(argv[1]) : 20;
-    if (reps < 1) reps = 1;
+    int reps = 20;
+    if (argc > 1) {
+        char *end;
+        long v = strtol(argv[1], &end, 10);
+        if (end == argv[1] || *end || v < 1 || v > 1000000) {
+            fprintf(stderr, "usage: gp_bench_continuum_heap [repeats 1..1000000], not '%s'\n",
+                    argv[1]);
+            return 64;
+        }
+        reps = (int)v;
+    }
     struct gp_continuum_heap_params p;
     gp_continuum_heap_params_default(&p);
     p.A = 0.5;

@@ -547,8 +547,9 @@ static int archive_export(struct gp_store *s, const char *file, char **args, int
         free(line);
     }
     /* the tar, written beside FILE and renamed over it when complete */
-    if (!(part = malloc(strlen(file) + 8))) goto oom;
-    sprintf(part, "%s.part", file);
+    size_t part_size = strlen(file) + sizeof ".part";
+    if (!(part = malloc(part_size))) goto oom;
+    snprintf(part, part_size, "%s.part", file);
     if (!(a = archive_write_new()) || archive_write_set_format_pax_restricted(a) != ARCHIVE_OK ||
         archive_write_open_filename(a, part) != ARCHIVE_OK) {
         gp_cli_fail("cannot create '%s': %s", part, a ? archive_error_string(a) : "out of memory");

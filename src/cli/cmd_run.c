@@ -51,30 +51,31 @@ static const char plan_options[] =
     "on N cores (all of this machine's) is task time x threads / N, at least the longest.\n";
 
 /* Parse the options shared by run and plan; returns -1 after printing help (rc in *rc). */
-static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *rc)
+static const struct option run_opts[] = {
+    {"jobs", required_argument, NULL, 'j'},
+    {"set", required_argument, NULL, 's'},
+    {"keep-going", no_argument, NULL, 'k'},
+    {"wait", no_argument, NULL, 'w'},
+    {"verify-cache", no_argument, NULL, 'V'},
+    {"store", required_argument, NULL, 'S'},
+    {"verbose", no_argument, NULL, 'v'},
+    {"help", no_argument, NULL, 'h'},
+    {"executor", required_argument, NULL, 'E'},
+    {"partition", required_argument, NULL, 'P'},
+    {"account", required_argument, NULL, 'A'},
+    {"time", required_argument, NULL, 'T'},
+    {"mem", required_argument, NULL, 'M'},
+    {"cpus-per-task", required_argument, NULL, 'C'},
+    {"throttle", required_argument, NULL, 'R'},
+    {"no-requeue", no_argument, NULL, 'n'},
+    {"requeue", no_argument, NULL, 'q'},
+    {"resubmit", required_argument, NULL, 'B'},
+    {NULL, 0, NULL, 0},
+};
+
+/* parse's first step: the defaults (all cores, the executor of $GRANPIPE_EXECUTOR). */
+static void run_args_init(struct run_args *a, int argc)
 {
-    static const struct option opts[] = {
-        {"jobs", required_argument, NULL, 'j'},
-        {"set", required_argument, NULL, 's'},
-        {"keep-going", no_argument, NULL, 'k'},
-        {"wait", no_argument, NULL, 'w'},
-        {"verify-cache", no_argument, NULL, 'V'},
-        {"store", required_argument, NULL, 'S'},
-        {"verbose", no_argument, NULL, 'v'},
-        {"help", no_argument, NULL, 'h'},
-        {"executor", required_argument, NULL, 'E'},
-        {"partition", required_argument, NULL, 'P'},
-        {"account", required_argument, NULL, 'A'},
-        {"time", required_argument, NULL, 'T'},
-        {"mem", required_argument, NULL, 'M'},
-        {"cpus-per-task", required_argument, NULL, 'C'},
-        {"throttle", required_argument, NULL, 'R'},
-        {"no-requeue", no_argument, NULL, 'n'},
-        {"requeue", no_argument, NULL, 'q'},
-        {"resubmit", required_argument, NULL, 'B'},
-        {NULL, 0, NULL, 0},
-    };
-    const int is_run = strcmp(argv[0], "run") == 0;
     a->sets = calloc((size_t)argc + 1, sizeof *a->sets);
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     a->cores = ncpu > 0 ? (int)ncpu : 1;
@@ -84,94 +85,120 @@ static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *r
         a->executor = strcmp(env_exec, "slurm") ? GP_EXEC_LOCAL : GP_EXEC_SLURM;
         a->executor_given = 2;
     }
+}
+
+/* --cpus-per-task (C), --throttle (R), --resubmit (B): a count. 0, or -1 with *rc. */
+static int parse_slurm_count(int c, const char *arg, struct gp_exec_slurm *sl, int *rc)
+{
+    char *end;
+    long v = strtol(arg, &end, 10);
+    if (*end || v < 0 || v > 100000 || (c == 'C' && v < 1)) {
+        *rc = gp_cli_fail("--%s takes a number, not '%s'",
+                          c == 'C'   ? "cpus-per-task"
+                          : c == 'R' ? "throttle"
+                                     : "resubmit",
+                          arg);
+        return -1;
+    }
+    if (c == 'C') sl->cpus_per_task = (int)v;
+    if (c == 'R') sl->throttle = (int)v;
+    if (c == 'B') sl->max_resubmit = (int)v;
+    return 0;
+}
+
+/* The executor's options (--executor and the Slurm ones): 0 taken, -1 refused (*rc set), 1 not
+ * one of them. */
+static int parse_executor_option(int c, const char *arg, struct run_args *a, int *rc)
+{
+    switch (c) {
+    case 'E':
+        if (!strcmp(arg, "local") || !strcmp(arg, "slurm")) {
+            a->executor = strcmp(arg, "slurm") ? GP_EXEC_LOCAL : GP_EXEC_SLURM;
+            a->executor_given = 1;
+            return 0;
+        }
+        *rc = gp_cli_fail("--executor is 'local' or 'slurm', not '%s'", arg);
+        return -1;
+    case 'P':
+        a->slurm.partition = arg;
+        return 0;
+    case 'A':
+        a->slurm.account = arg;
+        return 0;
+    case 'T':
+        a->slurm.time = arg;
+        return 0;
+    case 'M':
+        a->slurm.mem = arg;
+        return 0;
+    case 'n':
+        a->slurm.requeue = 0;
+        return 0;
+    case 'q':
+        a->slurm.requeue = 1;
+        return 0;
+    case 'C':
+    case 'R':
+    case 'B':
+        return parse_slurm_count(c, arg, &a->slurm, rc);
+    }
+    return 1;
+}
+
+/* The options of the run itself: 0 taken, -1 refused (*rc set), 1 not one of them. */
+static int parse_run_option(int c, const char *arg, struct run_args *a, int *verbose, int *rc)
+{
+    switch (c) {
+    case 'j': {
+        char *end;
+        long v = strtol(arg, &end, 10);
+        if (*end || v < 1 || v > 4096) {
+            *rc = gp_cli_fail("-j takes a number of cores from 1 to 4096, not '%s'", arg);
+            return -1;
+        }
+        a->cores = (int)v;
+        return 0;
+    }
+    case 's':
+        a->sets[a->n_sets++] = arg;
+        return 0;
+    case 'k':
+        a->keep_going = 1;
+        return 0;
+    case 'w':
+        a->wait = 1;
+        return 0;
+    case 'V':
+        a->deep = 1;
+        return 0;
+    case 'S':
+        a->store = arg;
+        return 0;
+    case 'v':
+        *verbose = 1;
+        return 0;
+    }
+    return 1;
+}
+
+static int parse(int argc, char **argv, struct run_args *a, int *verbose, int *rc)
+{
+    const int is_run = strcmp(argv[0], "run") == 0;
+    const char *options = is_run ? run_options : plan_options;
+    run_args_init(a, argc);
     optind = 0;
     int c;
-    while ((c = getopt_long(argc, argv, is_run ? "j:kh" : "vh", opts, NULL)) != -1) {
-        switch (c) {
-        case 'j': {
-            char *end;
-            long v = strtol(optarg, &end, 10);
-            if (*end || v < 1 || v > 4096) {
-                *rc = gp_cli_fail("-j takes a number of cores from 1 to 4096, not '%s'", optarg);
-                return -1;
-            }
-            a->cores = (int)v;
-            break;
-        }
-        case 's':
-            a->sets[a->n_sets++] = optarg;
-            break;
-        case 'k':
-            a->keep_going = 1;
-            break;
-        case 'w':
-            a->wait = 1;
-            break;
-        case 'V':
-            a->deep = 1;
-            break;
-        case 'S':
-            a->store = optarg;
-            break;
-        case 'v':
-            *verbose = 1;
-            break;
-        case 'E':
-            if (!strcmp(optarg, "local") || !strcmp(optarg, "slurm")) {
-                a->executor = strcmp(optarg, "slurm") ? GP_EXEC_LOCAL : GP_EXEC_SLURM;
-                a->executor_given = 1;
-                break;
-            }
-            *rc = gp_cli_fail("--executor is 'local' or 'slurm', not '%s'", optarg);
-            return -1;
-        case 'P':
-            a->slurm.partition = optarg;
-            break;
-        case 'A':
-            a->slurm.account = optarg;
-            break;
-        case 'T':
-            a->slurm.time = optarg;
-            break;
-        case 'M':
-            a->slurm.mem = optarg;
-            break;
-        case 'n':
-            a->slurm.requeue = 0;
-            break;
-        case 'q':
-            a->slurm.requeue = 1;
-            break;
-        case 'C':
-        case 'R':
-        case 'B': {
-            char *end;
-            long v = strtol(optarg, &end, 10);
-            if (*end || v < 0 || v > 100000 || (c == 'C' && v < 1)) {
-                *rc = gp_cli_fail("--%s takes a number, not '%s'",
-                                  c == 'C'   ? "cpus-per-task"
-                                  : c == 'R' ? "throttle"
-                                             : "resubmit",
-                                  optarg);
-                return -1;
-            }
-            if (c == 'C') a->slurm.cpus_per_task = (int)v;
-            if (c == 'R') a->slurm.throttle = (int)v;
-            if (c == 'B') a->slurm.max_resubmit = (int)v;
-            break;
-        }
-        case 'h':
-            gp_cli_usage(stdout, argv[0], is_run ? run_options : plan_options);
-            *rc = 0;
-            return -1;
-        default:
-            gp_cli_usage(stderr, argv[0], is_run ? run_options : plan_options);
-            *rc = 2;
-            return -1;
-        }
+    while ((c = getopt_long(argc, argv, is_run ? "j:kh" : "vh", run_opts, NULL)) != -1) {
+        int st = parse_run_option(c, optarg, a, verbose, rc);
+        if (st > 0) st = parse_executor_option(c, optarg, a, rc);
+        if (st < 0) return -1;
+        if (st == 0) continue;
+        gp_cli_usage(c == 'h' ? stdout : stderr, argv[0], options);
+        *rc = c == 'h' ? 0 : 2;
+        return -1;
     }
     if (optind != argc - 1) {
-        gp_cli_usage(stderr, argv[0], is_run ? run_options : plan_options);
+        gp_cli_usage(stderr, argv[0], options);
         *rc = 2;
         return -1;
     }

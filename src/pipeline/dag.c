@@ -136,38 +136,41 @@ static size_t find_cycle(struct gp__spec *s, const unsigned char *left, size_t s
     return m;
 }
 
-void gp__dag_build(struct gp__spec *s)
+/* Step 1 of gp__dag_build: resolve n's edges, then check that each required input port is fed
+ * and that only MANY ports are fed more than once. */
+static void check_ports(struct gp__spec *s, struct gp__node *n)
 {
-    for (size_t i = 0; i < s->n_nodes; i++) {
-        struct gp__node *n = &s->nodes[i];
-        for (size_t k = 0; k < n->n_edges; k++) resolve_edge(s, n, &n->edges[k]);
-        if (!n->desc) continue;
-        for (const struct gp_port_spec *p = n->desc->ports; p && p->name; p++) {
-            if (p->dir != GP_PORT_IN) continue;
-            size_t fed = 0;
-            const struct gp__edge *second = NULL;
-            for (size_t k = 0; k < n->n_edges; k++)
-                if (!strcmp(n->edges[k].port, p->name) && ++fed == 2) second = &n->edges[k];
-            if (!fed && !(p->flags & GP_PORT_OPTIONAL)) {
-                char hint[256];
-                snprintf(hint, sizeof hint, "add `needs: { %s: NODE.PORT }` (a '%s' output)",
-                         p->name, p->type);
-                gp__err(s, n->src, n->line, n->col, hint,
-                        "required input port '%s' of stage '%s' (node '%s') is not connected",
-                        p->name, n->desc->name, n->name);
-                n->ok = 0;
-            }
-            if (second && !(p->flags & GP_PORT_MANY)) {
-                gp__err(s, second->fsrc, second->fline, second->fcol,
-                        "only MANY ports take several artifacts",
-                        "input port '%s' of stage '%s' takes one artifact but is given %zu",
-                        p->name, n->desc->name, fed);
-                n->ok = 0;
-            }
+    for (size_t k = 0; k < n->n_edges; k++) resolve_edge(s, n, &n->edges[k]);
+    if (!n->desc) return;
+    for (const struct gp_port_spec *p = n->desc->ports; p && p->name; p++) {
+        if (p->dir != GP_PORT_IN) continue;
+        size_t fed = 0;
+        const struct gp__edge *second = NULL;
+        for (size_t k = 0; k < n->n_edges; k++)
+            if (!strcmp(n->edges[k].port, p->name) && ++fed == 2) second = &n->edges[k];
+        if (!fed && !(p->flags & GP_PORT_OPTIONAL)) {
+            char hint[256];
+            snprintf(hint, sizeof hint, "add `needs: { %s: NODE.PORT }` (a '%s' output)", p->name,
+                     p->type);
+            gp__err(s, n->src, n->line, n->col, hint,
+                    "required input port '%s' of stage '%s' (node '%s') is not connected", p->name,
+                    n->desc->name, n->name);
+            n->ok = 0;
+        }
+        if (second && !(p->flags & GP_PORT_MANY)) {
+            gp__err(s, second->fsrc, second->fline, second->fcol,
+                    "only MANY ports take several artifacts",
+                    "input port '%s' of stage '%s' takes one artifact but is given %zu", p->name,
+                    n->desc->name, fed);
+            n->ok = 0;
         }
     }
+}
 
-    /* topological order, declaration order among independent nodes */
+/* Step 2: s->order, the topological order (declaration order among independent nodes), and
+ * each node's topo. Returns 0 after reporting a cycle. */
+static int order_nodes(struct gp__spec *s)
+{
     unsigned char *left = gp__alloc(s->arena, s->n_nodes + 1);
     s->order = gp__alloc(s->arena, (s->n_nodes + 1) * sizeof *s->order);
     for (size_t i = 0; i < s->n_nodes; i++) left[i] = 1;
@@ -187,24 +190,79 @@ void gp__dag_build(struct gp__spec *s)
             break; /* restart so declaration order wins among ready nodes */
         }
     }
-    if (s->n_order < s->n_nodes) {
-        size_t *path = gp__alloc(s->arena, (s->n_nodes + 1) * sizeof *path);
-        size_t start = 0;
-        while (!left[start]) start++;
-        size_t m = find_cycle(s, left, start, path);
-        char buf[1024];
-        size_t o = 0;
-        for (size_t i = 0; i < m && o < sizeof buf; i++)
-            o += (size_t)snprintf(buf + o, sizeof buf - o, "'%s' needs ", s->nodes[path[i]].name);
-        if (m && o < sizeof buf) snprintf(buf + o, sizeof buf - o, "'%s'", s->nodes[path[0]].name);
-        const struct gp__node *at = m ? &s->nodes[path[0]] : &s->nodes[start];
-        gp__err(s, at->src, at->line, at->col,
-                "a node cannot need its own output, directly or through other nodes",
-                "cycle in the pipeline: %s", m ? buf : "(unknown)");
+    if (s->n_order == s->n_nodes) return 1;
+    size_t *path = gp__alloc(s->arena, (s->n_nodes + 1) * sizeof *path);
+    size_t start = 0;
+    while (!left[start]) start++;
+    size_t m = find_cycle(s, left, start, path);
+    char buf[1024];
+    size_t o = 0;
+    for (size_t i = 0; i < m && o < sizeof buf; i++)
+        o += (size_t)snprintf(buf + o, sizeof buf - o, "'%s' needs ", s->nodes[path[i]].name);
+    if (m && o < sizeof buf) snprintf(buf + o, sizeof buf - o, "'%s'", s->nodes[path[0]].name);
+    const struct gp__node *at = m ? &s->nodes[path[0]] : &s->nodes[start];
+    gp__err(s, at->src, at->line, at->col,
+            "a node cannot need its own output, directly or through other nodes",
+            "cycle in the pipeline: %s", m ? buf : "(unknown)");
+    return 0;
+}
+
+/* Step 3, for one `over:` entry j of node n (upv: the variables n's inputs vary along): check it
+ * names a sweep variable an input varies along and n does not use, that every input varying
+ * along it is a MANY port, and take it out of n's variables. */
+static void gather_over(struct gp__spec *s, struct gp__node *n, size_t j, const unsigned char *upv)
+{
+    size_t v = gp__var_index(s, n->over[j]);
+    if (v == (size_t)-1) {
+        const char **names = gp__alloc(s->arena, (s->n_vars + 1) * sizeof *names);
+        for (size_t i = 0; i < s->n_vars; i++) names[i] = s->vars[i].name;
+        const char *near = gp_plugins_nearest(n->over[j], names, s->n_vars);
+        if (near)
+            gp__err(s, n->over_src[j], n->over_line[j], n->over_col[j], NULL,
+                    "over: '%s' is not a sweep variable; did you mean '%s'?", n->over[j], near);
+        else
+            gp__err(s, n->over_src[j], n->over_line[j], n->over_col[j],
+                    "over names sweep variables (under `sweep:`) to gather along",
+                    "over: '%s' is not a sweep variable", n->over[j]);
+        n->ok = 0;
         return;
     }
+    if (n->refs[v]) {
+        gp__err(s, n->over_src[j], n->over_line[j], n->over_col[j],
+                "a node either varies along a variable or gathers along it",
+                "node '%s' gathers along '%s' (over) but also uses ${%s} in with", n->name,
+                n->over[j], n->over[j]);
+        n->ok = 0;
+        return;
+    }
+    if (!upv[v]) {
+        gp__err(s, n->over_src[j], n->over_line[j], n->over_col[j],
+                "over gathers the tasks of an input along a variable that input varies over",
+                "over: none of the inputs of node '%s' varies along '%s'", n->name, n->over[j]);
+        n->ok = 0;
+        return;
+    }
+    n->vars[v] = 0;
+    /* every input that varies along it must be a MANY port */
+    for (size_t k = 0; k < n->n_edges; k++) {
+        const struct gp__edge *e = &n->edges[k];
+        if (!e->ok || !s->nodes[e->from].vars[v] || !n->desc) continue;
+        const struct gp_port_spec *ip = port_find(n->desc, e->port);
+        if (ip && !(ip->flags & GP_PORT_MANY)) {
+            gp__err(s, e->src, e->line, e->col,
+                    "fan-in (over) needs an input port declared GP_PORT_MANY",
+                    "input port '%s' of stage '%s' takes one artifact, but over: [%s] "
+                    "gathers several '%s' tasks into it",
+                    e->port, n->desc->name, n->over[j], e->from_node);
+            n->ok = 0;
+        }
+    }
+}
 
-    /* variables, in topological order */
+/* Step 3: each node's variables, in topological order: those its `with` uses and those its
+ * inputs vary along, less the ones it gathers over. */
+static void assign_vars(struct gp__spec *s)
+{
     for (size_t oi = 0; oi < s->n_order; oi++) {
         struct gp__node *n = &s->nodes[s->order[oi]];
         unsigned char *upv = gp__alloc(s->arena, s->n_vars + 1);
@@ -213,55 +271,13 @@ void gp__dag_build(struct gp__spec *s)
                 for (size_t v = 0; v < s->n_vars; v++)
                     if (s->nodes[n->edges[k].from].vars[v]) upv[v] = 1;
         for (size_t v = 0; v < s->n_vars; v++) n->vars[v] = n->refs[v] || upv[v];
-        for (size_t j = 0; j < n->n_over; j++) {
-            size_t v = gp__var_index(s, n->over[j]);
-            if (v == (size_t)-1) {
-                const char **names = gp__alloc(s->arena, (s->n_vars + 1) * sizeof *names);
-                for (size_t i = 0; i < s->n_vars; i++) names[i] = s->vars[i].name;
-                const char *near = gp_plugins_nearest(n->over[j], names, s->n_vars);
-                if (near)
-                    gp__err(s, n->over_src[j], n->over_line[j], n->over_col[j], NULL,
-                            "over: '%s' is not a sweep variable; did you mean '%s'?", n->over[j],
-                            near);
-                else
-                    gp__err(s, n->over_src[j], n->over_line[j], n->over_col[j],
-                            "over names sweep variables (under `sweep:`) to gather along",
-                            "over: '%s' is not a sweep variable", n->over[j]);
-                n->ok = 0;
-                continue;
-            }
-            if (n->refs[v]) {
-                gp__err(s, n->over_src[j], n->over_line[j], n->over_col[j],
-                        "a node either varies along a variable or gathers along it",
-                        "node '%s' gathers along '%s' (over) but also uses ${%s} in with", n->name,
-                        n->over[j], n->over[j]);
-                n->ok = 0;
-                continue;
-            }
-            if (!upv[v]) {
-                gp__err(s, n->over_src[j], n->over_line[j], n->over_col[j],
-                        "over gathers the tasks of an input along a variable that input varies "
-                        "over",
-                        "over: none of the inputs of node '%s' varies along '%s'", n->name,
-                        n->over[j]);
-                n->ok = 0;
-                continue;
-            }
-            n->vars[v] = 0;
-            /* every input that varies along it must be a MANY port */
-            for (size_t k = 0; k < n->n_edges; k++) {
-                const struct gp__edge *e = &n->edges[k];
-                if (!e->ok || !s->nodes[e->from].vars[v] || !n->desc) continue;
-                const struct gp_port_spec *ip = port_find(n->desc, e->port);
-                if (ip && !(ip->flags & GP_PORT_MANY)) {
-                    gp__err(s, e->src, e->line, e->col,
-                            "fan-in (over) needs an input port declared GP_PORT_MANY",
-                            "input port '%s' of stage '%s' takes one artifact, but over: [%s] "
-                            "gathers several '%s' tasks into it",
-                            e->port, n->desc->name, n->over[j], e->from_node);
-                    n->ok = 0;
-                }
-            }
-        }
+        for (size_t j = 0; j < n->n_over; j++) gather_over(s, n, j, upv);
     }
+}
+
+void gp__dag_build(struct gp__spec *s)
+{
+    for (size_t i = 0; i < s->n_nodes; i++) check_ports(s, &s->nodes[i]);
+    if (!order_nodes(s)) return;
+    assign_vars(s);
 }

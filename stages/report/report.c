@@ -45,12 +45,21 @@ struct report_state {
 };
 
 static const struct gp_param_spec report_params[] = {
-    {"title", GP_PARAM_STRING, 0, "granpipe segregation study", 0, 0, "", NULL,
-     offsetof(struct report_cfg, title), "page title"},
-    {"ceq_se_max", GP_PARAM_DOUBLE, 0, "0.1", 0, 1, "1", NULL,
-     offsetof(struct report_cfg, ceq_se_max),
-     "a fit whose c_eq standard error exceeds this is flagged as ill-determined (used when the "
-     "fit carries no c_eq_wide flag)"},
+    {.name = "title",
+     .type = GP_PARAM_STRING,
+     .default_value = "granpipe segregation study",
+     .unit = "",
+     .offset = offsetof(struct report_cfg, title),
+     .description = "page title"},
+    {.name = "ceq_se_max",
+     .type = GP_PARAM_DOUBLE,
+     .default_value = "0.1",
+     .max = 1,
+     .unit = "1",
+     .offset = offsetof(struct report_cfg, ceq_se_max),
+     .description =
+         "a fit whose c_eq standard error exceeds this is flagged as ill-determined (used when the "
+         "fit carries no c_eq_wide flag)"},
     {0},
 };
 

@@ -23,8 +23,14 @@ struct allocs_state {
 };
 
 static const struct gp_param_spec allocs_params[] = {
-    {"count", GP_PARAM_INT, 0, "20", 1, 10000, "1", NULL, offsetof(struct allocs_cfg, count),
-     "allocations run() makes through the host api"},
+    {.name = "count",
+     .type = GP_PARAM_INT,
+     .default_value = "20",
+     .min = 1,
+     .max = 10000,
+     .unit = "1",
+     .offset = offsetof(struct allocs_cfg, count),
+     .description = "allocations run() makes through the host api"},
     {0},
 };
 

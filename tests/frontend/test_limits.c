@@ -43,14 +43,16 @@ static const struct gp_diag *find(const struct gp_diags *d, int sev, const char 
 /* levels lines `xK: &aK [*aK-1 x10]` under a first line of ten scalars: 10^levels nodes. */
 static char *alias_bomb(int levels)
 {
-    char *t = malloc(256 + (size_t)levels * 128);
-    size_t o = (size_t)sprintf(t, "name: bomb\nx0: &a0 [1,1,1,1,1,1,1,1,1,1]\n");
+    size_t t_cap = 256 + (size_t)levels * 128;
+    char *t = malloc(t_cap);
+    size_t o = 0;
+    gp_test_appendf(t, t_cap, &o, "name: bomb\nx0: &a0 [1,1,1,1,1,1,1,1,1,1]\n");
     for (int i = 1; i < levels; i++) {
-        o += (size_t)sprintf(t + o, "x%d: &a%d [", i, i);
-        for (int k = 0; k < 10; k++) o += (size_t)sprintf(t + o, "%s*a%d", k ? "," : "", i - 1);
-        o += (size_t)sprintf(t + o, "]\n");
+        gp_test_appendf(t, t_cap, &o, "x%d: &a%d [", i, i);
+        for (int k = 0; k < 10; k++) gp_test_appendf(t, t_cap, &o, "%s*a%d", k ? "," : "", i - 1);
+        gp_test_appendf(t, t_cap, &o, "]\n");
     }
-    sprintf(t + o, "stages: { m: { use: test.toy } }\n");
+    gp_test_appendf(t, t_cap, &o, "stages: { m: { use: test.toy } }\n");
     return t;
 }
 
@@ -83,8 +85,10 @@ GP_TEST(alias_budget)
 GP_TEST(depth_limit_while_reading)
 {
     size_t n = 100000;
-    char *text = malloc(2 * n + 64);
-    size_t o = (size_t)sprintf(text, "name: d\nstages:\n  a: ");
+    size_t text_cap = 2 * n + 64;
+    char *text = malloc(text_cap);
+    size_t o = 0;
+    gp_test_appendf(text, text_cap, &o, "name: d\nstages:\n  a: ");
     memset(text + o, '[', n);
     memset(text + o + n, ']', n);
     strcpy(text + o + 2 * n, "\n");
@@ -122,11 +126,13 @@ GP_TEST(out_of_memory_reported)
     fprintf(stderr, "skipped: an address-space limit does not work under AddressSanitizer\n");
 #else
     size_t n = 2000000;
-    char *text = malloc(n * 8 + 256);
+    size_t text_cap = n * 8 + 256;
+    char *text = malloc(text_cap);
     GP_ASSERT(text);
-    size_t o = (size_t)sprintf(text, "name: big\nsweep:\n  x: [");
-    for (size_t i = 0; i < n; i++) o += (size_t)sprintf(text + o, "%s%zu", i ? "," : "", i);
-    sprintf(text + o, "]\nstages:\n  a: { use: test.toy, with: { n: ${x} } }\n");
+    size_t o = 0;
+    gp_test_appendf(text, text_cap, &o, "name: big\nsweep:\n  x: [");
+    for (size_t i = 0; i < n; i++) gp_test_appendf(text, text_cap, &o, "%s%zu", i ? "," : "", i);
+    gp_test_appendf(text, text_cap, &o, "]\nstages:\n  a: { use: test.toy, with: { n: ${x} } }\n");
     fflush(stderr);
     pid_t pid = fork();
     GP_ASSERT(pid >= 0);

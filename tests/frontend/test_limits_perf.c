@@ -60,13 +60,16 @@ GP_TEST(open_registry)
 GP_TEST(alias_bomb_fast)
 {
     char text[4096];
-    size_t o = (size_t)sprintf(text, "name: bomb\nx0: &a0 [1,1,1,1,1,1,1,1,1,1]\n");
+    const size_t text_cap = sizeof text;
+    size_t o = 0;
+    gp_test_appendf(text, text_cap, &o, "name: bomb\nx0: &a0 [1,1,1,1,1,1,1,1,1,1]\n");
     for (int i = 1; i < 10; i++) {
-        o += (size_t)sprintf(text + o, "x%d: &a%d [", i, i);
-        for (int k = 0; k < 10; k++) o += (size_t)sprintf(text + o, "%s*a%d", k ? "," : "", i - 1);
-        o += (size_t)sprintf(text + o, "]\n");
+        gp_test_appendf(text, text_cap, &o, "x%d: &a%d [", i, i);
+        for (int k = 0; k < 10; k++)
+            gp_test_appendf(text, text_cap, &o, "%s*a%d", k ? "," : "", i - 1);
+        gp_test_appendf(text, text_cap, &o, "]\n");
     }
-    sprintf(text + o, "stages: { m: { use: test.toy } }\n");
+    gp_test_appendf(text, text_cap, &o, "stages: { m: { use: test.toy } }\n");
     fflush(stderr);
     pid_t pid = fork();
     GP_ASSERT(pid >= 0);
@@ -87,8 +90,10 @@ GP_TEST(alias_bomb_fast)
 GP_TEST(deep_nesting_fast)
 {
     size_t n = 100000;
-    char *text = malloc(2 * n + 64);
-    size_t o = (size_t)sprintf(text, "name: d\nstages:\n  a: ");
+    size_t text_cap = 2 * n + 64;
+    char *text = malloc(text_cap);
+    size_t o = 0;
+    gp_test_appendf(text, text_cap, &o, "name: d\nstages:\n  a: ");
     memset(text + o, '[', n);
     memset(text + o + n, ']', n);
     strcpy(text + o + 2 * n, "\n");
@@ -105,17 +110,20 @@ GP_TEST(deep_nesting_fast)
 GP_TEST(long_sweep_list_fast)
 {
     size_t n = 100000;
-    char *text = malloc(n * 8 + 256);
-    size_t o = (size_t)sprintf(text, "name: s\nsweep:\n  x: [");
-    for (size_t i = 0; i < n; i++) o += (size_t)sprintf(text + o, "%s%zu", i ? "," : "", i);
+    size_t text_cap = n * 8 + 256;
+    char *text = malloc(text_cap);
+    size_t o = 0;
+    gp_test_appendf(text, text_cap, &o, "name: s\nsweep:\n  x: [");
+    for (size_t i = 0; i < n; i++) gp_test_appendf(text, text_cap, &o, "%s%zu", i ? "," : "", i);
     size_t end = o;
-    sprintf(text + o, "]\nstages:\n  a: { use: test.toy }\n");
+    gp_test_appendf(text, text_cap, &o, "]\nstages:\n  a: { use: test.toy }\n");
     size_t errors;
     int ok;
     double dt = timed_load(text, &errors, &ok, "sweep variable 'x' is not used");
     GP_ASSERT(ok);
     GP_ASSERT_MSG(dt < 3.0, "a 100k-value list took %.2f s", dt);
-    sprintf(text + end, ",0.0]\nstages:\n  a: { use: test.toy }\n");
+    o = end;
+    gp_test_appendf(text, text_cap, &o, ",0.0]\nstages:\n  a: { use: test.toy }\n");
     dt = timed_load(text, &errors, &ok, "sweep variable 'x' has the value '0.0' twice");
     free(text);
     GP_ASSERT(!ok);
@@ -125,10 +133,12 @@ GP_TEST(long_sweep_list_fast)
 GP_TEST(many_parameters_fast)
 {
     size_t n = 100000;
-    char *text = malloc(n * 16 + 256);
-    size_t o = (size_t)sprintf(text, "name: p\nstages:\n  a: { use: test.toy, with: { n: 2");
-    for (size_t i = 0; i < n; i++) o += (size_t)sprintf(text + o, ", p%zu: 1", i);
-    sprintf(text + o, ", n: 3 } }\n");
+    size_t text_cap = n * 16 + 256;
+    char *text = malloc(text_cap);
+    size_t o = 0;
+    gp_test_appendf(text, text_cap, &o, "name: p\nstages:\n  a: { use: test.toy, with: { n: 2");
+    for (size_t i = 0; i < n; i++) gp_test_appendf(text, text_cap, &o, ", p%zu: 1", i);
+    gp_test_appendf(text, text_cap, &o, ", n: 3 } }\n");
     size_t errors;
     int ok;
     double dt = timed_load(text, &errors, &ok, "duplicate key 'n' (first defined at line 3)");
@@ -140,10 +150,13 @@ GP_TEST(many_parameters_fast)
 GP_TEST(long_zip_fast)
 {
     size_t n = 50000;
-    char *text = malloc(n * 8 + 256);
-    size_t o = (size_t)sprintf(text, "name: z\nsweep:\n  mode: zip\n  k: 2\n  x: [");
-    for (size_t i = 0; i < n; i++) o += (size_t)sprintf(text + o, "%s%zu", i ? "," : "", i);
-    sprintf(text + o, "]\nstages:\n  a: { use: test.toy, with: { label: \"${x}-${k}\" } }\n");
+    size_t text_cap = n * 8 + 256;
+    char *text = malloc(text_cap);
+    size_t o = 0;
+    gp_test_appendf(text, text_cap, &o, "name: z\nsweep:\n  mode: zip\n  k: 2\n  x: [");
+    for (size_t i = 0; i < n; i++) gp_test_appendf(text, text_cap, &o, "%s%zu", i ? "," : "", i);
+    gp_test_appendf(text, text_cap, &o,
+                    "]\nstages:\n  a: { use: test.toy, with: { label: \"${x}-${k}\" } }\n");
     struct gp_diags *d = gp_diags_create(0);
     double t0 = now();
     struct gp_plan *p =

@@ -183,7 +183,9 @@ static double mk_uniform(struct gp_task *t)
 static int mk_threads(struct gp_task *t)
 {
     const char *e = getenv("GP_MOCK_THREADS");
-    return e && atoi(e) > 0 ? atoi(e) : 1;
+    char *end;
+    long n = e ? strtol(e, &end, 10) : 0;
+    return e && end != e && n > 0 && n <= 1024 ? (int)n : 1;
 }
 static int mk_stop(struct gp_task *t)
 {

@@ -23,13 +23,20 @@
 #include <time.h>
 #include <unistd.h>
 
+/* An INT parameter with no effect but to make tasks distinct (any value, default 0). */
+#define DISTINCT_PARAM(pname, cfg, field)                                                          \
+    {                                                                                              \
+        .name = pname, .type = GP_PARAM_INT, .default_value = "0", .min = -HUGE_VAL,               \
+        .max = HUGE_VAL, .unit = "", .offset = offsetof(struct cfg, field),                        \
+        .description = "any number, to make distinct tasks"                                        \
+    }
+
 struct tag_cfg {
     int64_t tag;
 };
 
 static const struct gp_param_spec tag_params[] = {
-    {"tag", GP_PARAM_INT, 0, "0", -HUGE_VAL, HUGE_VAL, "", NULL, offsetof(struct tag_cfg, tag),
-     "any number, to make distinct tasks"},
+    DISTINCT_PARAM("tag", tag_cfg, tag),
     {0},
 };
 
@@ -108,10 +115,14 @@ struct sleep_cfg {
     int64_t tag;
 };
 static const struct gp_param_spec sleep_params[] = {
-    {"seconds", GP_PARAM_DOUBLE, 0, "1.0", 0, 86400, "s", NULL, offsetof(struct sleep_cfg, seconds),
-     "how long to sleep"},
-    {"tag", GP_PARAM_INT, 0, "0", -HUGE_VAL, HUGE_VAL, "", NULL, offsetof(struct sleep_cfg, tag),
-     "any number, to make distinct tasks"},
+    {.name = "seconds",
+     .type = GP_PARAM_DOUBLE,
+     .default_value = "1.0",
+     .max = 86400,
+     .unit = "s",
+     .offset = offsetof(struct sleep_cfg, seconds),
+     .description = "how long to sleep"},
+    DISTINCT_PARAM("tag", sleep_cfg, tag),
     {0},
 };
 static double now_s(void)
@@ -150,13 +161,22 @@ struct nth_cfg {
     const char *dir;
 };
 static const struct gp_param_spec nth_params[] = {
-    {"n", GP_PARAM_INT, 0, "1", 1, HUGE_VAL, "", NULL, offsetof(struct nth_cfg, n),
-     "the call (1-based, counted across processes) that fails"},
-    {"i", GP_PARAM_INT, 0, "0", -HUGE_VAL, HUGE_VAL, "", NULL, offsetof(struct nth_cfg, i),
-     "any number, to make distinct tasks"},
-    {"dir", GP_PARAM_PATH, GP_PARAM_RESOURCE | GP_PARAM_PATH_ESCAPE, "", 0, 0, "", NULL,
-     offsetof(struct nth_cfg, dir),
-     "counter directory (empty: $GRANPIPE_TEST_COUNTER_DIR); not in the key"},
+    {.name = "n",
+     .type = GP_PARAM_INT,
+     .default_value = "1",
+     .min = 1,
+     .max = HUGE_VAL,
+     .unit = "",
+     .offset = offsetof(struct nth_cfg, n),
+     .description = "the call (1-based, counted across processes) that fails"},
+    DISTINCT_PARAM("i", nth_cfg, i),
+    {.name = "dir",
+     .type = GP_PARAM_PATH,
+     .flags = GP_PARAM_RESOURCE | GP_PARAM_PATH_ESCAPE,
+     .default_value = "",
+     .unit = "",
+     .offset = offsetof(struct nth_cfg, dir),
+     .description = "counter directory (empty: $GRANPIPE_TEST_COUNTER_DIR); not in the key"},
     {0},
 };
 static int nth_run(void *state)
@@ -196,10 +216,20 @@ struct plant_cfg {
     int64_t link_output;
 };
 static const struct gp_param_spec plant_params[] = {
-    {"target", GP_PARAM_PATH, GP_PARAM_RESOURCE | GP_PARAM_PATH_ESCAPE, "", 0, 0, "", NULL,
-     offsetof(struct plant_cfg, target), "where the planted links point; not in the key"},
-    {"link_output", GP_PARAM_INT, 0, "0", 0, 1, "", NULL, offsetof(struct plant_cfg, link_output),
-     "1: the output is a link to target instead of a file"},
+    {.name = "target",
+     .type = GP_PARAM_PATH,
+     .flags = GP_PARAM_RESOURCE | GP_PARAM_PATH_ESCAPE,
+     .default_value = "",
+     .unit = "",
+     .offset = offsetof(struct plant_cfg, target),
+     .description = "where the planted links point; not in the key"},
+    {.name = "link_output",
+     .type = GP_PARAM_INT,
+     .default_value = "0",
+     .max = 1,
+     .unit = "",
+     .offset = offsetof(struct plant_cfg, link_output),
+     .description = "1: the output is a link to target instead of a file"},
     {0},
 };
 static int plant_run(void *state)

@@ -1,9 +1,9 @@
 /*
- * store_internal.h: the store handle, the prepared-statement cache and the error helpers shared
+ * store_int.h: the store handle, the prepared-statement cache and the error helpers shared
  * by the store_*.c files. Not installed; nothing outside store/ includes it.
  */
-#ifndef GP_STORE_INTERNAL_H
-#define GP_STORE_INTERNAL_H
+#ifndef GP_STORE_INT_H
+#define GP_STORE_INT_H
 
 #include "gp_store.h"
 
@@ -78,28 +78,28 @@ struct gp_store {
     (((rc) == SQLITE_OK || (rc) == SQLITE_ROW) && ((rc) = sqlite3_step(q)) == SQLITE_ROW)
 
 /* Write a formatted message to err (if not NULL) and return status. */
-enum gp_status gp_store_fail_(struct gp_store_err *err, enum gp_status status, const char *fmt, ...)
+enum gp_status gp__store_fail(struct gp_store_err *err, enum gp_status status, const char *fmt, ...)
     GP_PRINTF(3, 4);
 
 /* "store: <what>: <sqlite message>" with a status chosen from the SQLite result code. */
-enum gp_status gp_store_dbfail_(struct gp_store *s, struct gp_store_err *err, int rc,
+enum gp_status gp__store_dbfail(struct gp_store *s, struct gp_store_err *err, int rc,
                                 const char *what);
 
 /* The cached statement `id`, prepared from sql on first use. Callers bind every parameter and
  * sqlite3_reset() it after use. */
-sqlite3_stmt *gp_store_stmt_(struct gp_store *s, enum gp_stmt_id id, const char *sql,
+sqlite3_stmt *gp__store_stmt(struct gp_store *s, enum gp_stmt_id id, const char *sql,
                              struct gp_store_err *err);
-void gp_store_stmts_finalize_(struct gp_store *s);
+void gp__store_stmts_finalize(struct gp_store *s);
 
 /* Run SQL text without results. */
-enum gp_status gp_store_exec_(struct gp_store *s, const char *sql, struct gp_store_err *err);
+enum gp_status gp__store_exec(struct gp_store *s, const char *sql, struct gp_store_err *err);
 
 /* Schema: create or migrate (WRITE), or check the version (READ_ONLY). store_schema.c */
-enum gp_status gp_store_schema_apply_(struct gp_store *s, struct gp_store_err *err);
-extern const char *const gp_store_projection_tables_[]; /* NULL-terminated */
+enum gp_status gp__store_schema_apply(struct gp_store *s, struct gp_store_err *err);
+extern const char *const gp__store_projection_tables[]; /* NULL-terminated */
 
 /* Apply one event to the projections (live append and rebuild). store_project.c */
-enum gp_status gp_store_project_(struct gp_store *s, int64_t seq, double time, const char *run_id,
+enum gp_status gp__store_project(struct gp_store *s, int64_t seq, double time, const char *run_id,
                                  const char *kind, const char *task_key, json_t *payload,
                                  struct gp_store_err *err);
 
@@ -109,36 +109,36 @@ enum gp_status gp_store_project_(struct gp_store *s, int64_t seq, double time, c
  * NULL for none (a LEFT JOIN miss). get: the recorded one (known = 0 if none). put: record sb as
  * the fingerprint of hex, whose content was just hashed; drop: forget it (both no-ops on a
  * READ_ONLY handle; inside gp_store_begin() they join the transaction). */
-void gp_store_fp_of_stat_(const struct stat *sb, struct gp_store_fingerprint *fp);
-int gp_store_fp_holds_(const struct gp_store_fingerprint *fp, const struct stat *sb);
-void gp_store_fp_read_(sqlite3_stmt *q, int col, struct gp_store_fingerprint *fp);
-enum gp_status gp_store_fp_get_(struct gp_store *s, const char *hex,
+void gp__store_fp_of_stat(const struct stat *sb, struct gp_store_fingerprint *fp);
+int gp__store_fp_holds(const struct gp_store_fingerprint *fp, const struct stat *sb);
+void gp__store_fp_read(sqlite3_stmt *q, int col, struct gp_store_fingerprint *fp);
+enum gp_status gp__store_fp_get(struct gp_store *s, const char *hex,
                                 struct gp_store_fingerprint *fp, struct gp_store_err *err);
-enum gp_status gp_store_fp_put_(struct gp_store *s, const char *hex, const struct stat *sb,
+enum gp_status gp__store_fp_put(struct gp_store *s, const char *hex, const struct stat *sb,
                                 struct gp_store_err *err);
-enum gp_status gp_store_fp_drop_(struct gp_store *s, const char *hex, struct gp_store_err *err);
+enum gp_status gp__store_fp_drop(struct gp_store *s, const char *hex, struct gp_store_err *err);
 /* gp_store_artifact_check() of object hex whose objects/xx directory is open at dir_fd (-1: it
  * does not exist), for callers that check many objects and open each directory once. */
-enum gp_status gp_store_object_check_in_(struct gp_store *s, int dir_fd, const char *hex,
+enum gp_status gp__store_object_check_in(struct gp_store *s, int dir_fd, const char *hex,
                                          uint64_t size, const struct gp_store_fingerprint *snap,
                                          int deep, struct gp_store_err *err);
 
 /* Install (auth != NULL) or remove (NULL) the read-only authorizer on db. store_query.c */
-void gp_store_authorizer_install_(sqlite3 *db, struct gp_store_auth *auth);
+void gp__store_authorizer_install(sqlite3 *db, struct gp_store_auth *auth);
 
 /* Shortest "%.*g" that reads back as exactly v. */
-void gp_store_fmt_real_(double v, char *buf, size_t size);
+void gp__store_fmt_real(double v, char *buf, size_t size);
 
 /* fsync a directory by path. */
-int gp_store_fsync_dir_(const char *path);
+int gp__store_fsync_dir(const char *path);
 
 /* Bind a JSON scalar to parameter i by its JSON type (NULL, int, real, text; others as JSON
  * text). */
-int gp_store_bind_json_(sqlite3_stmt *st, int i, const json_t *v);
+int gp__store_bind_json(sqlite3_stmt *st, int i, const json_t *v);
 
 /* Compact JSON text with sorted keys and reals in the shortest exact form (malloc'd; NULL if
  * out of memory). */
-char *gp_store_json_text_(const json_t *v);
+char *gp__store_json_text(const json_t *v);
 
 /*
  * Paths without links (store_fs.c). Each sets err (naming `shown`, the path for messages) and
@@ -158,4 +158,4 @@ int gp__store_openfile_at(int dirfd, const char *name, int flags, unsigned mode,
  * could not be removed. */
 int gp__store_empty_fd(int fd, int depth);
 
-#endif /* GP_STORE_INTERNAL_H */
+#endif /* GP_STORE_INT_H */
