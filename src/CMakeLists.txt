@@ -17,7 +17,7 @@ add_executable(granpipe
   cli/cmd_results.c cli/cmd_stages.c cli/cmd_store.c cli/cmd_design.c cli/cmd_worker.c
   cli/cmd_export.c cli/cmd_path.c cli/cmd_report.c cli/cli_tune.c cli/cmd_archive.c
   cli/cmd_init.c)
-target_link_libraries(granpipe PRIVATE gp_exec gp_contours gp_warnings)
+target_link_libraries(granpipe PRIVATE gp_exec gp_contours gp_html gp_warnings)
 # `granpipe archive` reads and writes tar files with libarchive (libarchive-dev).
 pkg_check_modules(LIBARCHIVE REQUIRED IMPORTED_TARGET libarchive)
 target_link_libraries(granpipe PRIVATE PkgConfig::LIBARCHIVE)

@@ -10,6 +10,7 @@
  * the pipeline has none, and how to make it when it has not run yet.
  */
 #include "cli.h"
+#include "gp_html.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -61,22 +62,6 @@ static char *slurp(const char *path, size_t *n)
     b[len] = 0;
     *n = len;
     return b;
-}
-
-static void html_esc(FILE *out, const char *t)
-{
-    for (; t && *t; t++) {
-        if (*t == '<')
-            fputs("&lt;", out);
-        else if (*t == '>')
-            fputs("&gt;", out);
-        else if (*t == '&')
-            fputs("&amp;", out);
-        else if (*t == '"')
-            fputs("&quot;", out);
-        else
-            fputc(*t, out);
-    }
 }
 
 /* The stage preset that the task's parameters follow: the one with the most of its values
@@ -155,9 +140,9 @@ static void run_block(FILE *out, const struct gp_plan *plan, struct gp_store *s,
             snprintf(last, sizeof last, "%s", rows[i].finished);
     }
     fputs("<div id=\"run\"><h2>Run</h2>\n<p>Pipeline <b>", out);
-    html_esc(out, gp_plan_name(plan));
+    gp_html_escape(out, gp_plan_name(plan));
     fputs("</b> from <code>", out);
-    html_esc(out, gp_plan_path(plan) ? gp_plan_path(plan) : file);
+    gp_html_escape(out, gp_plan_path(plan) ? gp_plan_path(plan) : file);
     fprintf(
         out,
         "</code>: %zu tasks, %zu succeeded in the store; tasks ran from %s to %s UTC, %.0f s of "
@@ -171,7 +156,7 @@ static void run_block(FILE *out, const struct gp_plan *plan, struct gp_store *s,
         for (size_t v = 0; v < nv; v++) {
             const char *name = gp_plan_sweep_name(plan, v);
             fprintf(out, "%s <code>", v ? ";" : "");
-            html_esc(out, name);
+            gp_html_escape(out, name);
             fputs("</code> =", out);
             const char **seen = calloc(nt + 1, sizeof *seen);
             size_t ns = 0;
@@ -183,7 +168,7 @@ static void run_block(FILE *out, const struct gp_plan *plan, struct gp_store *s,
                 if (k < ns) continue;
                 seen[ns++] = sv->text;
                 fprintf(out, "%s ", ns > 1 ? "," : "");
-                html_esc(out, sv->text);
+                gp_html_escape(out, sv->text);
             }
             free(seen);
         }
@@ -198,11 +183,11 @@ static void run_block(FILE *out, const struct gp_plan *plan, struct gp_store *s,
         const char *preset = task_preset(t, &over);
         nq += preset && !strcmp(preset, "quick");
         fputs("<tr><td>", out);
-        html_esc(out, t->label);
+        gp_html_escape(out, t->label);
         fputs("</td><td>", out);
-        html_esc(out, t->desc->name);
+        gp_html_escape(out, t->desc->name);
         fputs("</td><td>", out);
-        html_esc(out, preset ? preset : "");
+        gp_html_escape(out, preset ? preset : "");
         if (preset && over) fprintf(out, " (%zu value%s changed)", over, over > 1 ? "s" : "");
         fprintf(out, "</td><td class=\"%s\">%s</td><td>",
                 !strcmp(rows[i].status, "succeeded") ? "ok" : "bad",

@@ -3,7 +3,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
 gp_add_stage(report report.c report_plot.c)
-target_link_libraries(gpstage_report PRIVATE gp_stageio PkgConfig::JANSSON PkgConfig::PLPLOT m)
+target_link_libraries(gpstage_report PRIVATE gp_stageio gp_html PkgConfig::JANSSON PkgConfig::PLPLOT m)
 if(BUILD_TESTING)
   gp_add_test(test_stage_report tests/test_stage_report.c LIBS gp_mock_host gp_stageio
               LABELS analysis TIMEOUT 120)

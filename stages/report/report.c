@@ -14,6 +14,7 @@
 #define _POSIX_C_SOURCE 200809L /* open_memstream */
 #include <granpipe/stage.h>
 
+#include "gp_html.h"
 #include "gp_stageio.h"
 #include "report_int.h"
 
@@ -113,22 +114,6 @@ static const char *num(char *buf, size_t n, double v)
     return buf;
 }
 
-static void html_text(FILE *out, const char *t)
-{
-    for (; t && *t; t++) {
-        if (*t == '<')
-            fputs("&lt;", out);
-        else if (*t == '>')
-            fputs("&gt;", out);
-        else if (*t == '&')
-            fputs("&amp;", out);
-        else if (*t == '"')
-            fputs("&quot;", out);
-        else
-            fputc(*t, out);
-    }
-}
-
 static void warn(struct report_state *s, const char *fmt, ...) GP_PRINTF(2, 3);
 static void warn(struct report_state *s, const char *fmt, ...)
 {
@@ -155,7 +140,7 @@ static void figure(struct report_state *s, FILE *out, const char *name, const ch
             name, name);
     int bad = report_base64_file(out, svg);
     fputs("\" alt=\"", out);
-    html_text(out, alt);
+    gp_html_escape(out, alt);
     fprintf(out,
             "\">\n<figcaption><b>Figure %d.</b> %s <a data-file=\"%s.png\" download=\"%s.png\" "
             "href=\"data:image/png;base64,",
@@ -762,7 +747,7 @@ static void section_validation(struct report_state *s, FILE *out)
         json_array_foreach(json_object_get(t, "columns"), k, c)
         {
             fputs("<th>", out);
-            html_text(out, json_string_value(c));
+            gp_html_escape(out, json_string_value(c));
             fputs("</th>", out);
         }
         fputs("</tr>\n", out);
@@ -773,7 +758,7 @@ static void section_validation(struct report_state *s, FILE *out)
             {
                 if (json_is_string(v)) {
                     fputs("<td>", out);
-                    html_text(out, json_string_value(v));
+                    gp_html_escape(out, json_string_value(v));
                     fputs("</td>", out);
                 } else if (json_is_boolean(v)) {
                     fprintf(out, "<td class=\"%s\">%s</td>", json_is_true(v) ? "ok" : "bad",
@@ -793,19 +778,19 @@ static void section_validation(struct report_state *s, FILE *out)
             json_array_foreach(skipped, k, v)
             {
                 fputs("<li><b>", out);
-                html_text(out, json_string_value(json_object_get(v, "check")));
+                gp_html_escape(out, json_string_value(json_object_get(v, "check")));
                 fputs("</b> ", out);
-                html_text(out, json_string_value(json_object_get(v, "subject")));
+                gp_html_escape(out, json_string_value(json_object_get(v, "subject")));
                 fputs(": ", out);
-                html_text(out, json_string_value(json_object_get(v, "reason")));
+                gp_html_escape(out, json_string_value(json_object_get(v, "reason")));
                 fputs("</li>\n", out);
                 if (s->warn) {
                     fputs("<li>check skipped: <b>", s->warn);
-                    html_text(s->warn, json_string_value(json_object_get(v, "check")));
+                    gp_html_escape(s->warn, json_string_value(json_object_get(v, "check")));
                     fputs("</b> ", s->warn);
-                    html_text(s->warn, json_string_value(json_object_get(v, "subject")));
+                    gp_html_escape(s->warn, json_string_value(json_object_get(v, "subject")));
                     fputs(": ", s->warn);
-                    html_text(s->warn, json_string_value(json_object_get(v, "reason")));
+                    gp_html_escape(s->warn, json_string_value(json_object_get(v, "reason")));
                     fputs("</li>\n", s->warn);
                     s->n_warn++;
                 }
@@ -841,7 +826,7 @@ static void section_provenance(struct report_state *s, FILE *out)
                 json_decref(j);
             }
             fprintf(out, "<tr><td>%s</td><td>%zu</td><td><code>", ports[p], i);
-            html_text(out, key);
+            gp_html_escape(out, key);
             fputs("</code></td></tr>\n", out);
         }
     fputs("</table>\n", out);
@@ -899,9 +884,9 @@ static int report_run(void *state)
     fputs("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<meta "
           "name=\"generator\" content=\"granpipe report\">\n<title>",
           out);
-    html_text(out, s->cfg->title);
+    gp_html_escape(out, s->cfg->title);
     fprintf(out, "</title>\n<style>%s</style></head><body>\n<h1>", page_css);
-    html_text(out, s->cfg->title);
+    gp_html_escape(out, s->cfg->title);
     fprintf(out,
             "</h1>\n<p class=\"meta\">Report made %s by granpipe %s (report task <code>%.12s"
             "</code>) from %zu fit(s), %zu DEM and %zu continuum fields file(s), %zu contours "
