@@ -6,7 +6,7 @@
  * Periodic images are tracked per ID by dem_rows_gather from the wrapped coordinates. A heap
  * writes sparse frames: a row archived out of the engine is fixed, so it is logged once.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 #include <math.h>
 #include <stdlib.h>

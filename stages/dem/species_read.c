@@ -3,7 +3,7 @@
  * the large (0) and small (1) diameters, densities and size spreads and the volume concentration
  * c_l, and adding the two species to an engine handle.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 
 #include <jansson.h>
 #include <math.h>

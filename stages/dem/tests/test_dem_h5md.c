@@ -14,7 +14,7 @@
  * for bit as the dense log of the same states, at a fraction of its bytes; a resume's scan of
  * the log finds the same fixed rows.
  */
-#include "dem_int.h"
+#include "dem_stage_int.h"
 #include "gp_test.h"
 
 #include <float.h>
