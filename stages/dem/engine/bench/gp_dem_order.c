@@ -14,6 +14,18 @@
 #include <string.h>
 #include <time.h>
 
+/* The number in `s`, or exit 2 naming the option: a bench row from a typo is worse than none. */
+static double num(const char *opt, const char *s)
+{
+    char *end;
+    double v = strtod(s, &end);
+    if (end == s || *end) {
+        fprintf(stderr, "gp_dem_order: %s needs a number, not '%s'\n", opt, s);
+        exit(2);
+    }
+    return v;
+}
+
 int main(int argc, char **argv)
 {
     struct order_bed_cfg c = {0.003, 0, 24, 4, 12, 0.4, 1.2, 1};
@@ -21,22 +33,26 @@ int main(int argc, char **argv)
     for (int a = 1; a < argc; a++) {
         const char *o = argv[a];
         if (a + 1 < argc && !strcmp(o, "--lx"))
-            c.lx = atof(argv[++a]);
+            c.lx = num(o, argv[++a]);
         else if (a + 1 < argc && !strcmp(o, "--gap"))
-            c.gap = atof(argv[++a]);
+            c.gap = num(o, argv[++a]);
         else if (a + 1 < argc && !strcmp(o, "--height"))
-            c.height = atof(argv[++a]);
-        else if (a + 1 < argc && !strcmp(o, "--seed"))
-            c.seed = strtoull(argv[++a], NULL, 10);
-        else if (a + 1 < argc && !strcmp(o, "--fill"))
-            c.fill_time = atof(argv[++a]);
+            c.height = num(o, argv[++a]);
+        else if (a + 1 < argc && !strcmp(o, "--seed")) {
+            char *end;
+            const char *v = argv[++a];
+            c.seed = strtoull(v, &end, 10);
+            if (end == v || *end)
+                return fprintf(stderr, "gp_dem_order: --seed needs an integer\n"), 2;
+        } else if (a + 1 < argc && !strcmp(o, "--fill"))
+            c.fill_time = num(o, argv[++a]);
         else if (a + 1 < argc && !strcmp(o, "--settle"))
-            c.t_settle = atof(argv[++a]);
+            c.t_settle = num(o, argv[++a]);
         else {
             if (!header++)
                 printf("f,lx_d,gap_d,height_d,seed,n,n_interior,mean_d_rel,min_d_rel,max_d_rel,"
                        "q6,n12,phi,layering,n_wall,q6_wall,kinetic_J,cpu_s\n");
-            c.f = atof(o);
+            c.f = num("a size spread", o);
             const clock_t t0 = clock();
             struct gp_dem *sim = order_bed_run(&c);
             if (!sim) {
