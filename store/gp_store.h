@@ -60,6 +60,8 @@ struct gp_store_err {
 #define GP_STORE_READ_ONLY  0x0u /* SQLITE_OPEN_READONLY; works while a writer runs */
 #define GP_STORE_WRITE      0x1u /* create dirs and db, migrate, take the exclusive lock */
 #define GP_STORE_WAIT       0x2u /* with WRITE: block until the lock is free instead of failing */
+/* In the message of a WRITE open that failed because another process holds the lock. */
+#define GP_STORE_BUSY_TEXT "is in use by another granpipe"
 #define GP_STORE_INIT_EMPTY 0x4u /* with WRITE: replace a 0-byte store.db by a new empty store */
 
 /* The directory to use when the user gave none: $GRANPIPE_STORE if set and not empty, else
@@ -77,8 +79,9 @@ const char *gp_store_default_dir(void);
  *
  * WRITE: creates DIR, objects/, logs/, tmp/, scratch/ and store.db as needed, then takes an
  * exclusive flock() on DIR/lock. If another process holds it, returns GP_ESTORE with a message
- * naming the holder's pid, host and start time and telling the user to wait (GP_STORE_WAIT,
- * `--wait`) or use another --store. With GP_STORE_WAIT the call blocks until the lock is free.
+ * that contains GP_STORE_BUSY_TEXT, names the holder's pid, host and start time and tells the
+ * user to wait (GP_STORE_WAIT, `--wait`) or use another --store. With GP_STORE_WAIT the call
+ * blocks until the lock is free.
  * The lock is released by gp_store_close() or by the death of the process (never stale). Then
  * it applies pending schema migrations (PRAGMA user_version) in one transaction, and empties
  * DIR/tmp/ (partial outputs of a crashed run). On NFS, Lustre or GPFS (statfs) the journal is

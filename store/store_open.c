@@ -110,7 +110,7 @@ static enum gp_status take_lock(struct gp_store *s, int wait, struct gp_store_er
             describe_holder(fd, who, sizeof who);
             close(fd);
             return gp__store_fail(err, GP_ESTORE,
-                                  "store: %s is in use by another granpipe (%s); wait for it to "
+                                  "store: %s " GP_STORE_BUSY_TEXT " (%s); wait for it to "
                                   "finish (--wait queues behind it) or use another --store DIR",
                                   s->dir, who);
         }

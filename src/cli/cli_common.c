@@ -75,6 +75,14 @@ struct gp_store *gp_cli_store(const char *dir, unsigned mode)
 {
     struct gp_store *s = NULL;
     struct gp_store_err err = {{0}};
+    if (mode & GP_STORE_WAIT) {
+        /* say whom we wait for, instead of blocking in silence behind an hours-long run */
+        if (gp_store_open(dir, mode & ~GP_STORE_WAIT, &s, &err) == GP_OK) return s;
+        if (!strstr(err.msg, GP_STORE_BUSY_TEXT))
+            return fprintf(stderr, "granpipe: error: %s\n", err.msg), NULL;
+        fprintf(stderr, "granpipe: %s\ngranpipe: waiting for it (Ctrl-C to stop) ...\n", err.msg);
+        err = (struct gp_store_err){{0}};
+    }
     if (gp_store_open(dir, mode, &s, &err) != GP_OK) {
         fprintf(stderr, "granpipe: error: %s\n", err.msg);
         return NULL;
