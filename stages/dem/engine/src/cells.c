@@ -184,13 +184,13 @@ static void lists_swap(struct gp_dem *sim)
 #undef GP__SWAP
 }
 
-/* Permute the first `live` elements of the arrays a[0..m) (each of elem[r] bytes per element:
- * 1, 4, 8 or 24; together at most 24) by perm, through the scratch buffer. Each thread of the
+/* Permute the first `live` elements of the arrays a[0..m) (each of elem[r] bytes per element;
+ * together at most GP__PA_MAX_BYTES bytes) by perm, through the scratch buffer. Each thread of the
  * calling team gathers and copies back its own block of elements. */
 static void permute_group(struct gp_dem *sim, void *const *a, const size_t *elem, int m,
                           size_t live)
 {
-    unsigned char *s = sim->scratch;
+    unsigned char *s = (unsigned char *)sim->scratch;
     const uint32_t *perm = sim->perm;
     size_t lo, hi;
     gp__block(live, &lo, &hi);
@@ -198,7 +198,8 @@ static void permute_group(struct gp_dem *sim, void *const *a, const size_t *elem
     for (int r = 0; r < m; r++) {
         unsigned char *dst = s + off;
         const unsigned char *src = a[r];
-        switch (elem[r]) {
+        const size_t e = elem[r];
+        switch (e) { /* constant sizes: the copies inline */
         case 24:
             for (size_t q = lo; q < hi; q++) memcpy(dst + 24 * q, src + 24 * (size_t)perm[q], 24);
             break;
@@ -208,10 +209,13 @@ static void permute_group(struct gp_dem *sim, void *const *a, const size_t *elem
         case 4:
             for (size_t q = lo; q < hi; q++) memcpy(dst + 4 * q, src + 4 * (size_t)perm[q], 4);
             break;
-        default:
+        case 1:
             for (size_t q = lo; q < hi; q++) dst[q] = src[perm[q]];
+            break;
+        default:
+            for (size_t q = lo; q < hi; q++) memcpy(dst + e * q, src + e * (size_t)perm[q], e);
         }
-        off += elem[r] * live;
+        off += e * live;
     }
     gp__team_barrier(sim);
     off = 0;
@@ -222,21 +226,31 @@ static void permute_group(struct gp_dem *sim, void *const *a, const size_t *elem
     gp__team_barrier(sim);
 }
 
-/* Every per-particle array into the sorted order (called by all threads of the team); the stored
- * forces only for velocity Verlet, which kicks with them (symplectic Euler stores them on a run's
- * last step, after any rebuild of that step, for gp_dem_forces alone). */
+/* Every per-particle array the sort reorders (GP__PA_SORT; GP__PA_SORT_VV, the stored forces,
+ * only for velocity Verlet, which kicks with them: symplectic Euler stores them on a run's last
+ * step, after any rebuild of that step, for gp_dem_forces alone) into the sorted order, called by
+ * all threads of the team. The arrays go through the scratch buffer in groups of at most
+ * GP__PA_MAX_BYTES bytes per particle (first fit in the list's order: fewer barriers), the same
+ * groups on every thread. */
 static void permute_all(struct gp_dem *sim, size_t live)
 {
-    double *v3[] = {sim->x, sim->v, sim->w, sim->f, sim->t};
-    const size_t n3 = sim->p.integrator == GP_DEM_VELOCITY_VERLET ? 5 : 3;
-    for (size_t k = 0; k < n3; k++)
-        permute_group(sim, (void *const[]){v3[k]}, (const size_t[]){24}, 1, live);
-    for (int k = 0; k < sim->nwalls; k++)
-        permute_group(sim, (void *const[]){sim->whist[k]}, (const size_t[]){24}, 1, live);
-    permute_group(sim, (void *const[]){sim->rad, sim->invm, sim->invI}, (const size_t[]){8, 8, 8},
-                  3, live);
-    permute_group(sim, (void *const[]){sim->slow, sim->id, sim->sp, sim->kind, sim->motion},
-                  (const size_t[]){8, 4, 1, 1, 1}, 5, live);
+    struct gp__parray a[GP__PARRAYS_MAX];
+    const size_t na = gp__parrays(sim, sim->nwalls, a);
+    const unsigned want =
+        GP__PA_SORT | (sim->p.integrator == GP_DEM_VELOCITY_VERLET ? GP__PA_SORT_VV : 0);
+    void *ga[GP__PARRAYS_MAX][GP__PA_MAX_BYTES];
+    size_t ge[GP__PARRAYS_MAX][GP__PA_MAX_BYTES], gsize[GP__PARRAYS_MAX];
+    int gm[GP__PARRAYS_MAX], ng = 0;
+    for (size_t k = 0; k < na; k++) {
+        if (!(a[k].flags & want)) continue;
+        int g = 0;
+        while (g < ng && gsize[g] + a[k].elem > GP__PA_MAX_BYTES) g++;
+        if (g == ng) gsize[ng] = 0, gm[ng++] = 0;
+        ga[g][gm[g]] = *a[k].p;
+        ge[g][gm[g]++] = a[k].elem;
+        gsize[g] += a[k].elem;
+    }
+    for (int g = 0; g < ng; g++) permute_group(sim, ga[g], ge[g], gm[g], live);
 }
 
 /* Cell index c along an axis of n cells: inside, wrapped across a periodic boundary (shift -1 or

@@ -86,18 +86,14 @@ static void header_fill(struct ck_header *h)
         IO(c, &(s)->nthreads, sizeof(s)->nthreads);                                                \
     } while (0)
 
-/* Per-particle arrays and the neighbour list. */
+/* The state's per-particle arrays (GP__PARTICLE_ARRAYS, in its order), then the id table and
+ * the neighbour list. */
 #define CK_ARRAYS(IO, c, s, n, nb)                                                                 \
     do {                                                                                           \
-        double *v3_[] = {(s)->x, (s)->v, (s)->w, (s)->f, (s)->t, (s)->x0};                         \
-        for (int k_ = 0; k_ < 6; k_++) IO(c, v3_[k_], 3 * (n) * sizeof(double));                   \
-        double *v1_[] = {(s)->rad, (s)->invm, (s)->invI, (s)->slow};                               \
-        for (int k_ = 0; k_ < 4; k_++) IO(c, v1_[k_], (n) * sizeof(double));                       \
-        for (int k_ = 0; k_ < (s)->nwalls; k_++) IO(c, (s)->whist[k_], 3 * (n) * sizeof(double));  \
-        IO(c, (s)->sp, (n));                                                                       \
-        IO(c, (s)->kind, (n));                                                                     \
-        IO(c, (s)->motion, (n));                                                                   \
-        IO(c, (s)->id, (n) * sizeof(uint32_t));                                                    \
+        struct gp__parray a_[GP__PARRAYS_MAX];                                                     \
+        const size_t na_ = gp__parrays((s), (s)->nwalls, a_);                                      \
+        for (size_t k_ = 0; k_ < na_; k_++)                                                        \
+            if (a_[k_].flags & GP__PA_STATE) IO(c, *a_[k_].p, (n)*a_[k_].elem);                    \
         IO(c, (s)->index_of, (s)->next_id * sizeof(int32_t));                                      \
         IO(c, (s)->nb_start, ((n) + 1) * sizeof(uint32_t));                                        \
         IO(c, (s)->nb_j, (nb) * sizeof(uint32_t));                                                 \
@@ -123,7 +119,7 @@ int gp_dem_checkpoint_write(const struct gp_dem *sim, const char *path)
     ck_put(&c, &n, sizeof n);
     ck_put(&c, &nb, sizeof nb);
     ck_put(&c, dmax, sizeof dmax);
-    if (n) CK_ARRAYS(ck_put, &c, sim, n, nb);
+    if (n) CK_ARRAYS(ck_put, &c, s, n, nb);
     /* the thread partition of the last rebuild (the first split of a restart with the same thread
      * count; no result depends on the split) */
     for (int t = 0; t < sim->nthreads; t++) {
@@ -186,22 +182,14 @@ struct gp_dem *gp_dem_checkpoint_read(const char *path, int nthreads, int *statu
         rc = GP_DEM_EFORMAT;
         goto fail;
     }
-    int nw = sim->nwalls, saved_threads = sim->nthreads;
-    sim->nwalls = 0; /* ensure_particles allocates the wall histories of walls 0..nwalls-1 */
+    int saved_threads = sim->nthreads;
     if (nthreads >= 0) {
         sim->p.nthreads = nthreads;
         sim->nthreads = gp__threads_of(nthreads);
     }
+    /* every per-particle array, the wall histories of walls 0..nwalls-1 included */
     if ((rc = gp__ensure_particles(sim, n ? n : 1)) || (rc = gp__ensure_ids(sim, sim->next_id + 1)))
         goto fail;
-    for (int k = 0; k < nw; k++) {
-        sim->whist[k] = calloc(3 * sim->cap, sizeof(double));
-        if (!sim->whist[k]) {
-            rc = GP_DEM_ENOMEM;
-            goto fail;
-        }
-    }
-    sim->nwalls = nw;
     sim->nb_cap = sim->ni_cap = nb + nb / 4 + 1024;
     sim->nb_i = malloc(sim->nb_cap * sizeof(uint32_t));
     sim->nb_j = malloc(sim->nb_cap * sizeof(uint32_t));

@@ -189,7 +189,7 @@ struct gp_dem {
     int primed;   /* initial forces computed (velocity Verlet) */
     struct gp__rng rng;
 
-    /* particles: n in use, cap allocated */
+    /* particles: n in use, cap allocated (the arrays: GP__PARTICLE_ARRAYS below) */
     size_t n, cap;
     uint32_t next_id;
     double *x, *v, *w, *f, *t; /* position, velocity, angular velocity, force, torque [3 each] */
@@ -226,7 +226,7 @@ struct gp_dem {
     double *ob_hist;    /* [3 ob_cap] */
 
     struct gp__grid grid;
-    void *scratch;       /* [cap * 24 bytes] permutation scratch */
+    double *scratch;     /* [3 cap] permutation scratch (GP__PA_MAX_BYTES a particle) */
     uint32_t *perm;      /* [cap] new index -> index before the last rebuild's sort */
     uint32_t *key;       /* [cap] sort key of each particle */
     uint32_t *row_count; /* [cap + 1] per-row counts during the neighbour build */
@@ -242,6 +242,64 @@ struct gp_dem {
     struct gp__thread th[64];
     struct gp__barrier bar;
 };
+
+/* The per-particle arrays of struct gp_dem, in checkpoint order: X(member, entries per particle,
+ * flags) for one array, W(...) for an array per wall (whist[k], k < nwalls). The storage
+ * (gp__ensure_particles, gp_dem_destroy, gp__bytes), the rebuild's sort (cells.c), the
+ * checkpoint, insertion (slot zeroed) and removal (compaction, insert.c) go through this list, so
+ * a new array is one line here (docs/dem-engine.md, "Adding a per-particle array"). Flags:
+ * GP__PA_STATE: part of the state (checkpointed, moved by removal, zeroed for a new particle);
+ * GP__PA_SORT: reordered by the rebuild's sort; GP__PA_SORT_VV: reordered only under velocity
+ * Verlet (the stored forces it kicks with); GP__PA_ZERO: new slots zeroed when the storage grows;
+ * GP__PA_ROW: one entry more than the capacity (row offsets). */
+enum {
+    GP__PA_STATE = 1,
+    GP__PA_SORT = 2,
+    GP__PA_SORT_VV = 4,
+    GP__PA_ZERO = 8,
+    GP__PA_ROW = 16,
+};
+#define GP__S  GP__PA_STATE
+#define GP__SS (GP__PA_STATE | GP__PA_SORT)
+#define GP__PARTICLE_ARRAYS(X, W)                                                                  \
+    X(x, 3, GP__SS)                   /* position */                                               \
+    X(v, 3, GP__SS)                   /* velocity */                                               \
+    X(w, 3, GP__SS)                   /* angular velocity */                                       \
+    X(f, 3, GP__S | GP__PA_SORT_VV)   /* force (stored: velocity Verlet, a run's last step) */     \
+    X(t, 3, GP__S | GP__PA_SORT_VV)   /* torque (likewise) */                                      \
+    X(x0, 3, GP__S)                   /* position at the last rebuild (set from x by it) */        \
+    X(rad, 1, GP__SS)                 /* radius */                                                 \
+    X(invm, 1, GP__SS)                /* 1/mass (0: frozen or driven) */                           \
+    X(invI, 1, GP__SS)                /* 1/moment of inertia (likewise) */                         \
+    X(slow, 1, GP__SS)                /* time spent slow (freezing rule) */                        \
+    W(whist, 3, GP__SS | GP__PA_ZERO) /* tangential history of the contact with wall k */          \
+    X(sp, 1, GP__SS)                  /* species */                                                \
+    X(kind, 1, GP__SS)                /* GP_DEM_MOBILE, _FROZEN, _DRIVEN or GP__KIND_DEAD */       \
+    X(motion, 1, GP__SS)              /* the motion of a driven particle */                        \
+    X(id, 1, GP__SS)                  /* particle id */                                            \
+    X(wnear, 1, 0)                    /* near a wall (set by the rebuild) */                       \
+    X(bufmask, 1, 0)                  /* force buffers holding it (set by the partition) */        \
+    X(perm, 1, 0)                     /* the rebuild's sort permutation */                         \
+    X(key, 1, GP__PA_ROW)             /* the rebuild's sort keys */                                \
+    X(nb_start, 1, GP__PA_ROW)        /* neighbour-list row offsets (checkpointed with it) */      \
+    X(ob_start, 1, GP__PA_ROW)        /* the previous list's row offsets */                        \
+    X(row_count, 1, GP__PA_ROW)       /* row lengths during the neighbour build */                 \
+    X(scratch, 3, 0)                  /* the sort's gather buffer */
+
+/* The most bytes per particle an array of the list may have: the sort's scratch buffer holds
+ * that much (checked at compile time, sim.c). */
+#define GP__PA_MAX_BYTES 24
+
+/* One array of the list: its member, bytes per particle, flags. */
+struct gp__parray {
+    void **p;
+    size_t elem;
+    unsigned flags;
+};
+#define GP__PARRAYS_MAX (32 + GP_DEM_MAX_WALLS)
+/* The arrays of GP__PARTICLE_ARRAYS into a[GP__PARRAYS_MAX], in its order, with the wall
+ * histories of walls 0..nwalls-1; returns their count. */
+size_t gp__parrays(struct gp_dem *sim, int nwalls, struct gp__parray *a);
 
 /* Loops written for vectorisation across particles or pairs. */
 #if defined(__GNUC__) && !defined(__clang__)

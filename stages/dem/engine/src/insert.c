@@ -410,7 +410,9 @@ long gp_dem_remove_in(struct gp_dem *sim, const struct gp_dem_region *region)
     if (c && sim->resolved) {
         if ((rc = gp__rebuild(sim))) return rc;
     } else if (c) {
-        /* not running yet: compact directly */
+        /* not running yet: compact the state directly */
+        struct gp__parray a[GP__PARRAYS_MAX];
+        const size_t na = gp__parrays(sim, sim->nwalls, a);
         size_t o = 0;
         for (size_t i = 0; i < sim->n; i++) {
             if (sim->kind[i] == GP__KIND_DEAD) {
@@ -418,22 +420,11 @@ long gp_dem_remove_in(struct gp_dem *sim, const struct gp_dem_region *region)
                 continue;
             }
             if (o != i) {
-                memcpy(sim->x + 3 * o, sim->x + 3 * i, 3 * sizeof(double));
-                memcpy(sim->x0 + 3 * o, sim->x0 + 3 * i, 3 * sizeof(double));
-                memcpy(sim->v + 3 * o, sim->v + 3 * i, 3 * sizeof(double));
-                memcpy(sim->w + 3 * o, sim->w + 3 * i, 3 * sizeof(double));
-                memcpy(sim->f + 3 * o, sim->f + 3 * i, 3 * sizeof(double));
-                memcpy(sim->t + 3 * o, sim->t + 3 * i, 3 * sizeof(double));
-                for (int k = 0; k < sim->nwalls; k++)
-                    memcpy(sim->whist[k] + 3 * o, sim->whist[k] + 3 * i, 3 * sizeof(double));
-                sim->rad[o] = sim->rad[i];
-                sim->invm[o] = sim->invm[i];
-                sim->invI[o] = sim->invI[i];
-                sim->slow[o] = sim->slow[i];
-                sim->sp[o] = sim->sp[i];
-                sim->kind[o] = sim->kind[i];
-                sim->motion[o] = sim->motion[i];
-                sim->id[o] = sim->id[i];
+                for (size_t k = 0; k < na; k++)
+                    if (a[k].flags & GP__PA_STATE) {
+                        char *base = *a[k].p;
+                        memcpy(base + a[k].elem * o, base + a[k].elem * i, a[k].elem);
+                    }
                 sim->index_of[sim->id[o]] = (int32_t)o;
             }
             o++;

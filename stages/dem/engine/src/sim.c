@@ -115,39 +115,53 @@ struct gp_dem *gp_dem_create(const struct gp_dem_params *p, int *status)
     return sim;
 }
 
+/* Every array of the list fits the sort's scratch, which is one of them. */
+#define GP__FITS(m, k, fl)                                                                         \
+    _Static_assert((k) * sizeof((struct gp_dem *)0)->m[0] <= GP__PA_MAX_BYTES, #m " too wide");
+#define GP__FITS_W(m, k, fl)                                                                       \
+    _Static_assert((k) * sizeof((struct gp_dem *)0)->m[0][0] <= GP__PA_MAX_BYTES, #m " too wide");
+GP__PARTICLE_ARRAYS(GP__FITS, GP__FITS_W)
+_Static_assert(3 * sizeof(double) == GP__PA_MAX_BYTES, "the scratch holds the widest array");
+#define GP__COUNT(m, k, fl)   +1
+#define GP__COUNT_W(m, k, fl) +GP_DEM_MAX_WALLS
+_Static_assert(0 GP__PARTICLE_ARRAYS(GP__COUNT, GP__COUNT_W) <= GP__PARRAYS_MAX,
+               "GP__PARRAYS_MAX holds the list");
+
+size_t gp__parrays(struct gp_dem *sim, int nwalls, struct gp__parray *a)
+{
+    size_t n = 0;
+#define GP__ONE(m, k, fl) a[n++] = (struct gp__parray){(void **)&sim->m, (k) * sizeof *sim->m, fl};
+#define GP__PER_WALL(m, k, fl)                                                                     \
+    for (int w_ = 0; w_ < nwalls; w_++)                                                            \
+        a[n++] = (struct gp__parray){(void **)&sim->m[w_], (k) * sizeof *sim->m[w_], fl};
+    GP__PARTICLE_ARRAYS(GP__ONE, GP__PER_WALL)
+#undef GP__ONE
+#undef GP__PER_WALL
+    return n;
+}
+
 void gp_dem_destroy(struct gp_dem *sim)
 {
     if (!sim) return;
-    double **d[] = {&sim->x,   &sim->v,    &sim->w,    &sim->f,    &sim->t,       &sim->x0,
-                    &sim->rad, &sim->invm, &sim->invI, &sim->slow, &sim->nb_hist, &sim->ob_hist};
-    for (size_t k = 0; k < sizeof d / sizeof d[0]; k++) free(*d[k]);
-    for (int k = 0; k < GP_DEM_MAX_WALLS; k++) free(sim->whist[k]);
+    struct gp__parray a[GP__PARRAYS_MAX];
+    const size_t na = gp__parrays(sim, GP_DEM_MAX_WALLS, a); /* every wall's, allocated or not */
+    for (size_t k = 0; k < na; k++) free(*a[k].p);
     for (int k = 0; k < 64; k++) {
         free(sim->th[k].buf);
         free(sim->th[k].tmp_j);
         free(sim->th[k].tmp_img);
     }
-    free(sim->sp);
-    free(sim->kind);
-    free(sim->motion);
-    free(sim->wnear);
-    free(sim->bufmask);
-    free(sim->id);
     free(sim->index_of);
-    free(sim->nb_start);
     free(sim->nb_i);
     free(sim->nb_j);
     free(sim->nb_img);
-    free(sim->ob_start);
+    free(sim->nb_hist);
     free(sim->ob_j);
     free(sim->ob_img);
+    free(sim->ob_hist);
     free(sim->grid.rank);
     free(sim->grid.slabs);
     free(sim->grid.start);
-    free(sim->scratch);
-    free(sim->perm);
-    free(sim->key);
-    free(sim->row_count);
     free(sim->ins_head);
     free(sim->ins_next);
     free(sim->col_h);
@@ -162,40 +176,27 @@ static int grow(void **ptr, size_t elem, size_t n)
     return GP_DEM_OK;
 }
 
-/* Grow every per-particle array to hold at least n particles (capacity doubles). */
+/* Grow every per-particle array (GP__PARTICLE_ARRAYS, with the wall histories of walls
+ * 0..nwalls-1) and the thread buffers to hold at least n particles (capacity doubles). */
 int gp__ensure_particles(struct gp_dem *sim, size_t n)
 {
     if (n <= sim->cap) return GP_DEM_OK;
     size_t cap = sim->cap ? sim->cap : 256;
     while (cap < n) cap *= 2;
+    struct gp__parray a[GP__PARRAYS_MAX];
+    const size_t na = gp__parrays(sim, sim->nwalls, a);
     int rc = GP_DEM_OK;
-    double **v3[] = {&sim->x, &sim->v, &sim->w, &sim->f, &sim->t, &sim->x0};
-    for (size_t k = 0; k < sizeof v3 / sizeof v3[0] && !rc; k++)
-        rc = grow((void **)v3[k], 3 * sizeof(double), cap);
-    double **v1[] = {&sim->rad, &sim->invm, &sim->invI, &sim->slow};
-    for (size_t k = 0; k < sizeof v1 / sizeof v1[0] && !rc; k++)
-        rc = grow((void **)v1[k], sizeof(double), cap);
-    for (int k = 0; k < sim->nwalls && !rc; k++)
-        rc = grow((void **)&sim->whist[k], 3 * sizeof(double), cap);
-    if (!rc) rc = grow((void **)&sim->sp, 1, cap);
-    if (!rc) rc = grow((void **)&sim->kind, 1, cap);
-    if (!rc) rc = grow((void **)&sim->motion, 1, cap);
-    if (!rc) rc = grow((void **)&sim->wnear, 1, cap);
-    if (!rc) rc = grow((void **)&sim->bufmask, sizeof(uint64_t), cap);
-    if (!rc) rc = grow((void **)&sim->id, sizeof(uint32_t), cap);
-    if (!rc) rc = grow((void **)&sim->nb_start, sizeof(uint32_t), cap + 1);
-    if (!rc) rc = grow((void **)&sim->ob_start, sizeof(uint32_t), cap + 1);
-    if (!rc) rc = grow((void **)&sim->row_count, sizeof(uint32_t), cap + 1);
-    if (!rc) rc = grow((void **)&sim->perm, sizeof(uint32_t), cap);
-    if (!rc) rc = grow((void **)&sim->key, sizeof(uint32_t), cap + 1);
-    if (!rc) rc = grow(&sim->scratch, 3 * sizeof(double), cap);
+    for (size_t k = 0; k < na && !rc; k++)
+        rc = grow(a[k].p, a[k].elem, cap + (a[k].flags & GP__PA_ROW ? 1 : 0));
     for (int k = 0; k < sim->nthreads && !rc; k++)
         rc = grow((void **)&sim->th[k].buf, 6 * sizeof *sim->th[k].buf, cap);
     if (rc) return gp__error(sim, rc, "cannot grow particle storage to %zu", cap);
     if (sim->cap == 0) sim->nb_start[0] = 0;
-    /* zero the wall history and the force buffers (zero outside the pair pass) of the new slots */
-    for (int k = 0; k < sim->nwalls; k++)
-        memset(sim->whist[k] + 3 * sim->cap, 0, 3 * sizeof(double) * (cap - sim->cap));
+    /* zero the new slots of the arrays that want it and of the force buffers (zero outside the
+     * pair pass) */
+    for (size_t k = 0; k < na; k++)
+        if (a[k].flags & GP__PA_ZERO)
+            memset((char *)*a[k].p + a[k].elem * sim->cap, 0, a[k].elem * (cap - sim->cap));
     for (int k = 0; k < sim->nthreads; k++)
         memset(sim->th[k].buf + 6 * sim->cap, 0, 6 * sizeof *sim->th[k].buf * (cap - sim->cap));
     sim->cap = cap;
@@ -360,22 +361,21 @@ int gp__add_raw(struct gp_dem *sim, int s, double diam, const double x[3], const
     if (!rc) rc = gp__ensure_ids(sim, (size_t)sim->next_id + 1);
     if (rc) return rc;
     size_t i = sim->n++;
+    struct gp__parray a[GP__PARRAYS_MAX];
+    const size_t na = gp__parrays(sim, sim->nwalls, a);
+    for (size_t k = 0; k < na; k++) /* all state zero, then what is not */
+        if (a[k].flags & GP__PA_STATE) memset((char *)*a[k].p + a[k].elem * i, 0, a[k].elem);
     for (int k = 0; k < 3; k++) {
         sim->x[3 * i + k] = x[k];
         sim->x0[3 * i + k] = x[k];
         sim->v[3 * i + k] = v ? v[k] : 0.0;
-        sim->w[3 * i + k] = 0.0;
-        sim->f[3 * i + k] = 0.0;
-        sim->t[3 * i + k] = 0.0;
     }
     sim->sp[i] = (uint8_t)s;
     sim->kind[i] = (uint8_t)kind;
     sim->motion[i] = (uint8_t)motion;
     sim->wnear[i] = 1;
-    sim->slow[i] = 0.0;
     sim->id[i] = sim->next_id;
     sim->index_of[sim->next_id] = (int32_t)i;
-    for (int k = 0; k < sim->nwalls; k++) memset(sim->whist[k] + 3 * i, 0, 3 * sizeof(double));
     sim->rad[i] = 0.5 * (diam > 0 ? diam : sim->sp_diam[s]);
     gp__set_inertia(sim, i);
     sim->nb_start[sim->n] = sim->nb_start[sim->n - 1]; /* empty row until the next rebuild */
@@ -513,11 +513,12 @@ int gp__resolve(struct gp_dem *sim)
 
 size_t gp__bytes(const struct gp_dem *sim)
 {
-    size_t c = sim->cap;
-    size_t b = c * (6 * 24 + 4 * 8 + 3 + 4)    /* state */
-               + (c + 1) * 12 + c * 8 + c * 24 /* nb/ob_start, row_count, perm, key, scratch */
-               + (size_t)sim->nwalls * c * 24 + (size_t)sim->nthreads * c * 48 + sim->id_cap * 4 +
-               (sim->nb_cap + sim->ob_cap) * (4 + 1 + 24) + sim->ni_cap * 4 + sim->grid.ncells * 8 +
-               c * 8 /* bufmask */ + sizeof *sim;
+    const size_t c = sim->cap;
+    struct gp__parray a[GP__PARRAYS_MAX];
+    const size_t na = gp__parrays((struct gp_dem *)sim, sim->nwalls, a); /* reads the table only */
+    size_t b = sizeof *sim;
+    for (size_t k = 0; k < na; k++) b += a[k].elem * (c + (a[k].flags & GP__PA_ROW ? 1 : 0));
+    b += (size_t)sim->nthreads * c * 48 + sim->id_cap * 4 +
+         (sim->nb_cap + sim->ob_cap) * (4 + 1 + 24) + sim->ni_cap * 4 + sim->grid.ncells * 8;
     return b;
 }
