@@ -15,70 +15,57 @@ struct dem_numerics {
 
 /* The table rows, for a cfg struct with a `struct dem_numerics num` member. */
 #define DEM_NUMERICS_PARAMS(CFG, FRAME_DT)                                                         \
-    {"dt",                                                                                         \
-     GP_PARAM_DOUBLE,                                                                              \
-     GP_PARAM_MIN_EXCL,                                                                            \
-     "2.5e-5",                                                                                     \
-     0,                                                                                            \
-     1e-3,                                                                                         \
-     "s",                                                                                          \
-     NULL,                                                                                         \
-     offsetof(struct CFG, num.dt),                                                                 \
-     "time step (t_c/20 by default)"},                                                             \
-        {"t_c",                                                                                    \
-         GP_PARAM_DOUBLE,                                                                          \
-         GP_PARAM_MIN_EXCL,                                                                        \
-         "5e-4",                                                                                   \
-         0,                                                                                        \
-         0.1,                                                                                      \
-         "s",                                                                                      \
-         NULL,                                                                                     \
-         offsetof(struct CFG, num.t_c),                                                            \
-         "binary collision time of the contact law"},                                              \
-        {"e",                                                                                      \
-         GP_PARAM_DOUBLE,                                                                          \
-         GP_PARAM_MIN_EXCL,                                                                        \
-         "0.2",                                                                                    \
-         0,                                                                                        \
-         1,                                                                                        \
-         "1",                                                                                      \
-         NULL,                                                                                     \
-         offsetof(struct CFG, num.e),                                                              \
-         "normal restitution coefficient"},                                                        \
-        {"mu",                                                                                     \
-         GP_PARAM_DOUBLE,                                                                          \
-         0,                                                                                        \
-         "0.4",                                                                                    \
-         0,                                                                                        \
-         10,                                                                                       \
-         "1",                                                                                      \
-         NULL,                                                                                     \
-         offsetof(struct CFG, num.mu),                                                             \
-         "particle-particle coulomb friction"},                                                    \
-        {"mu_wall",                                                                                \
-         GP_PARAM_DOUBLE,                                                                          \
-         0,                                                                                        \
-         "0.4",                                                                                    \
-         0,                                                                                        \
-         10,                                                                                       \
-         "1",                                                                                      \
-         NULL,                                                                                     \
-         offsetof(struct CFG, num.mu_wall),                                                        \
-         "particle-wall friction of the flat walls"},                                              \
-        {"frame_dt",                                                                               \
-         GP_PARAM_DOUBLE,                                                                          \
-         GP_PARAM_MIN_EXCL,                                                                        \
-         FRAME_DT,                                                                                 \
-         0,                                                                                        \
-         100,                                                                                      \
-         "s",                                                                                      \
-         NULL,                                                                                     \
-         offsetof(struct CFG, num.frame_dt),                                                       \
-         "interval between trajectory frames"},                                                    \
+    {.name = "dt",                                                                                 \
+     .type = GP_PARAM_DOUBLE,                                                                      \
+     .flags = GP_PARAM_MIN_EXCL,                                                                   \
+     .default_value = "2.5e-5",                                                                    \
+     .max = 1e-3,                                                                                  \
+     .unit = "s",                                                                                  \
+     .offset = offsetof(struct CFG, num.dt),                                                       \
+     .description = "time step (t_c/20 by default)"},                                              \
+        {.name = "t_c",                                                                            \
+         .type = GP_PARAM_DOUBLE,                                                                  \
+         .flags = GP_PARAM_MIN_EXCL,                                                               \
+         .default_value = "5e-4",                                                                  \
+         .max = 0.1,                                                                               \
+         .unit = "s",                                                                              \
+         .offset = offsetof(struct CFG, num.t_c),                                                  \
+         .description = "binary collision time of the contact law"},                               \
+        {.name = "e",                                                                              \
+         .type = GP_PARAM_DOUBLE,                                                                  \
+         .flags = GP_PARAM_MIN_EXCL,                                                               \
+         .default_value = "0.2",                                                                   \
+         .max = 1,                                                                                 \
+         .unit = "1",                                                                              \
+         .offset = offsetof(struct CFG, num.e),                                                    \
+         .description = "normal restitution coefficient"},                                         \
+        {.name = "mu",                                                                             \
+         .type = GP_PARAM_DOUBLE,                                                                  \
+         .default_value = "0.4",                                                                   \
+         .max = 10,                                                                                \
+         .unit = "1",                                                                              \
+         .offset = offsetof(struct CFG, num.mu),                                                   \
+         .description = "particle-particle coulomb friction"},                                     \
+        {.name = "mu_wall",                                                                        \
+         .type = GP_PARAM_DOUBLE,                                                                  \
+         .default_value = "0.4",                                                                   \
+         .max = 10,                                                                                \
+         .unit = "1",                                                                              \
+         .offset = offsetof(struct CFG, num.mu_wall),                                              \
+         .description = "particle-wall friction of the flat walls"},                               \
+        {.name = "frame_dt",                                                                       \
+         .type = GP_PARAM_DOUBLE,                                                                  \
+         .flags = GP_PARAM_MIN_EXCL,                                                               \
+         .default_value = FRAME_DT,                                                                \
+         .max = 100,                                                                               \
+         .unit = "s",                                                                              \
+         .offset = offsetof(struct CFG, num.frame_dt),                                             \
+         .description = "interval between trajectory frames"},                                     \
     {                                                                                              \
-        "checkpoint_min", GP_PARAM_DOUBLE, GP_PARAM_RESOURCE | GP_PARAM_MIN_EXCL, "3", 0, 1e4,     \
-            "min", NULL, offsetof(struct CFG, num.checkpoint_min),                                 \
-            "wall-clock minutes between checkpoints in the task's scratch directory"               \
+        .name = "checkpoint_min", .type = GP_PARAM_DOUBLE,                                         \
+        .flags = GP_PARAM_RESOURCE | GP_PARAM_MIN_EXCL, .default_value = "3", .max = 1e4,          \
+        .unit = "min", .offset = offsetof(struct CFG, num.checkpoint_min),                         \
+        .description = "wall-clock minutes between checkpoints in the task's scratch directory"    \
     }
 
 void dem_numerics_apply(const struct dem_numerics *n, struct gp_dem_params *p);
