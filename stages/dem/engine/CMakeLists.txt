@@ -49,9 +49,9 @@ set_target_properties(gp_dem_order PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT
 
 if(BUILD_TESTING)
   # The tests that run 2 OpenMP threads (the rest run 1) reserve 2 of ctest's -j slots.
-  set(two_threaded gas packing checkpoint insertion threads forces waves)
+  set(two_threaded gas packing checkpoint insertion threads forces)
   foreach(t collision rolling gas periodic packing pile checkpoint segregation walls insertion
-            history threads forces waves)
+            history threads forces)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${t}.c)
       set(procs 1)
       if(t IN_LIST two_threaded)

@@ -1,7 +1,7 @@
 # stages/dem/tests: the DEM stages through the mock host (tests/mock) on small or quick setups.
 # Labels: dem (all); dem-slow (the heavier ones, skipped by the sanitizer build).
 
-foreach(t tumbler heap heap_feed checkpoint segregation)
+foreach(t tumbler heap heap_feed checkpoint threads segregation)
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_dem_${t}.c)
     continue()
   endif()
@@ -10,7 +10,8 @@ foreach(t tumbler heap heap_feed checkpoint segregation)
     list(APPEND labels dem-slow)
   endif()
   set(procs 1)
-  if(t STREQUAL "checkpoint") # runs the stages on 2 threads: reserves 2 of ctest's -j slots
+  # these run the stages on 2 threads: they reserve 2 of ctest's -j slots
+  if(t STREQUAL "checkpoint" OR t STREQUAL "threads")
     set(procs 2)
   endif()
   gp_add_test(test_stage_dem_${t} test_dem_${t}.c dem_test_util.c

@@ -307,12 +307,11 @@ static int cmd_run(int argc, char **argv)
                "contacts_per_particle=%.4f bed_angle_deg=%.2f spinup_bed_angle_deg=%.2f "
                "end_bed_angle_deg=%.2f engine_bytes_per_particle=%.0f peak_rss_kb=%ld "
                "rss_bytes_per_particle=%.0f rebuilds=%llu loop_s=%.3f cpu_s=%.3f rebuild_s=%.3f "
-               "list_entries_per_particle=%.2f wave_steps=%llu skin_overruns=%llu",
+               "list_entries_per_particle=%.2f",
                pss, N, steps, T, smp.n ? smp.z_sum / smp.n : 0.0, smp.n ? smp.th_sum / smp.n : 0.0,
                spin_angle, bed_angle(s2), (double)st.bytes / (double)N, ru.ru_maxrss,
                1024.0 * (double)ru.ru_maxrss / (double)N, (unsigned long long)(st.rebuilds - rb0),
-               tb - ta, cb - ca, st.wall_rebuild - rbt0, (double)st.neighbour_pairs / (double)N,
-               (unsigned long long)st.wave_steps, (unsigned long long)st.skin_overruns);
+               tb - ta, cb - ca, st.wall_rebuild - rbt0, (double)st.neighbour_pairs / (double)N);
         /* the result line goes on: where each thread's time went */
         print_thread_times(s2);
         fflush(stdout);

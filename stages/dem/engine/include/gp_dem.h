@@ -29,10 +29,8 @@
  *    not): pair forces and torques are summed in fixed point (integers add exactly, in any order),
  *    with a resolution of 2^-56 of the force of the heaviest particle pressed a whole diameter
  *    into another (about 1e-16 N for a 3 mm glass bead; finer than 1e-10 of any particle's
- *    weight in the benchmarks). One thread runs waves of steps (the rebuild test once per wave,
- *    its steps as a wavefront): the rebuilds come at the same steps as with the test before
- *    every step, and the bits are the same, unless gp_dem_stats.skin_overruns says a wave
- *    overran the skin (never seen so far).
+ *    weight in the benchmarks). Every thread count steps one step at a time, the rebuild test
+ *    before each, so the neighbour list and every value are the same (docs/dem-engine.md).
  *  - Memory: all buffers are sized outside the time-step loop. gp_dem_step allocates nothing in
  *    steady state; a buffer grows (doubling) only on the rare rebuild that outgrows it, e.g. after
  *    a large insertion. Call gp_dem_reserve to pre-size for a known final particle count.
@@ -346,13 +344,6 @@ struct gp_dem_stats {
     size_t wall_contacts;        /* particle-wall contacts with overlap > 0 */
     size_t neighbour_pairs;      /* entries in the neighbour list */
     uint64_t rebuilds;           /* neighbour-list rebuilds so far */
-    uint64_t skin_overruns;      /* steps computed with a list the skin test would have rebuilt
-                                    first (a particle sped up by more than the margin within a
-                                    wave of steps; since the handle was created or read): 0 in
-                                    a sound run, see docs/dem-engine.md */
-    uint64_t wave_steps;         /* steps run in waves of more than one step (the rebuild test
-                                    skipped before them; on one thread, as a wavefront): since
-                                    the handle was created or read */
     size_t bytes;                /* bytes allocated by the engine (all buffers) */
     double wall_step;            /* wall-clock seconds spent in gp_dem_step so far */
     double wall_rebuild;         /* ... of which in neighbour-list rebuilds */

@@ -23,8 +23,8 @@
 
 /* Rank of slab c of n along the outer axis: in order, or folded when the axis is periodic
  * (0, n-1, 1, n-2, ... at ranks 0, 1, 2, 3, ...), so that the slabs across the periodic boundary
- * are neighbours in memory as well and no row's partner lies at the far end of the list (the
- * step's waves need every partner within a bounded distance of its row, step.c). */
+ * are neighbours in memory as well and no row's partner lies at the far end of the list (every
+ * partner within a bounded distance of its row: the pair pass finds it still in the cache). */
 static inline size_t fold(size_t c, size_t n, int periodic)
 {
     if (!periodic) return c;
@@ -60,14 +60,14 @@ void gp__order_set(struct gp_dem *sim, int outer, int pin)
  * (a layer of cells across an axis) holds, summed over the team's threads: the axis whose
  * fullest slab holds the fewest, a periodic one counted twice (folded, a slab's neighbours lie
  * up to two slabs away in the order, and a cut between threads is two planes). A row's partners
- * lie within two slabs of it, so this keeps them close in memory (the waves of steps trail by
- * that reach), and a split between threads is a plane across that axis, so it cuts the fewest
- * particles' contacts: their forces and positions cross between cores every step (in a drum
- * whose two cross-section axes have equally many cells, the cut then runs down through the bed,
- * not across its widest chord). The current axis stays unless another's count is a tenth
- * lower (so equal ones do not alternate). The order changes no result (forces are summed
- * exactly and each pair's force is the same seen from either particle; test_threads), so it is
- * not state: a restarted run may start in another order. Lead thread, serial. */
+ * lie within two slabs of it, so this keeps them close in memory, and a split between threads is a
+ * plane across that axis, so it cuts the fewest particles' contacts: their forces and positions
+ * cross between cores every step (in a drum whose two cross-section axes have equally many cells,
+ * the cut then runs down through the bed, not across its widest chord). The current axis stays
+ * unless another's count is a tenth lower (so equal ones do not alternate). The order changes no
+ * result (forces are summed exactly and each pair's force is the same seen from either particle;
+ * test_threads), so it is not state: a restarted run may start in another order. Lead thread,
+ * serial. */
 static void order_choose(struct gp_dem *sim)
 {
     struct gp__grid *g = &sim->grid;
@@ -780,19 +780,17 @@ void gp__partition_run(struct gp_dem *sim)
 }
 
 /* Mark thread t's buffer as holding the partners of its rows beyond them (bit t), and note how
- * far ahead of its row a partner lies: th->lead without a periodic shift (for the pair pass's
- * prefetch), th->reach with any (for the step's waves). */
+ * far ahead of its row a partner without a periodic shift lies (th->lead, for the pair pass's
+ * prefetch). */
 static void map_foreign(struct gp_dem *sim, int t)
 {
     struct gp__thread *th = &sim->th[t];
     const uint64_t bit = (uint64_t)1 << t;
     th->lead = 0;
-    th->reach = 0;
     th->held_hi = th->pair_hi;
     for (uint32_t k = sim->nb_start[th->pair_lo]; k < sim->nb_start[th->pair_hi]; k++) {
         const uint32_t j = sim->nb_j[k];
         if (j >= th->held_hi) th->held_hi = (size_t)j + 1;
-        if (j - sim->nb_i[k] > th->reach) th->reach = j - sim->nb_i[k];
         if ((sim->nb_img[k] & 0x7f) == GP__NOSHIFT && j - sim->nb_i[k] > th->lead)
             th->lead = j - sim->nb_i[k];
         /* only thread t sets bit t: a relaxed load sees its own marks */

@@ -262,10 +262,9 @@ static void linear_pair_rows(struct gp_dem *sim, struct gp__thread *th, size_t i
      * time: whole lines of the arrays the pair pass reads. In systems too large for the cache
      * (GP__PREFETCH_EACH_N) a partner's lines are gone again when its pair is computed: there the
      * lines of each entry's partner are also prefetched as the entry is tested, a batch before
-     * the gather and the scatter use them (not in a wave's later steps, th->warm, which find
-     * them in the cache). */
+     * the gather and the scatter use them. */
     const size_t lead = th->lead, n = sim->n;
-    const int each = n >= GP__PREFETCH_EACH_N && !th->warm;
+    const int each = n >= GP__PREFETCH_EACH_N;
     size_t pf = i0 + lead;
     for (size_t k = sim->nb_start[i0], k1 = sim->nb_start[i1]; k < k1; k++) {
         const size_t i = ni[k], j = nj[k];

@@ -132,8 +132,6 @@ struct gp__thread {
     size_t buf_lo, buf_hi;   /* its rows (= pair_lo, pair_hi; kept in checkpoints) */
     size_t part_lo, part_hi; /* particles it integrates */
     size_t lead;    /* farthest partner (j - i) of its rows without a periodic shift (not state) */
-    int warm;       /* its pair rows' data is in the cache (a wave's later steps; not state) */
-    size_t reach;   /* farthest partner (j - i) of its rows, any shift (not state) */
     size_t held_hi; /* its buffer holds particles below this (not state) */
     double max_disp2, max_disp2b;   /* largest and second-largest squared displacement */
     struct gp_dem_thread_time time; /* timers (not state) */
@@ -180,8 +178,6 @@ struct gp_dem {
     uint64_t step;
     double time;
     uint64_t rebuilds;
-    uint64_t skin_overruns;         /* steps run with the skin closed (step.c, waves; not state) */
-    uint64_t wave_steps;            /* steps run in waves of more than one (not state) */
     uint64_t part_step;             /* step of the last partition (not state) */
     double wall_step, wall_rebuild; /* timers (not state) */
     int need_rebuild;

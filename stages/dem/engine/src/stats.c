@@ -64,8 +64,6 @@ void gp_dem_stats_get(const struct gp_dem *sim, struct gp_dem_stats *st)
         }
     }
     st->rebuilds = sim->rebuilds;
-    st->skin_overruns = sim->skin_overruns;
-    st->wave_steps = sim->wave_steps;
     st->wall_step = sim->wall_step;
     st->wall_rebuild = sim->wall_rebuild;
     st->bytes = gp__bytes(sim);
