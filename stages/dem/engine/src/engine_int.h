@@ -243,7 +243,7 @@ struct gp_dem {
  * flags) for one array, W(...) for an array per wall (whist[k], k < nwalls). The storage
  * (gp__ensure_particles, gp_dem_destroy, gp__bytes), the rebuild's sort (cells.c), the
  * checkpoint, insertion (slot zeroed) and removal (compaction, insert.c) go through this list, so
- * a new array is one line here (docs/dem-engine.md, "Adding a per-particle array"). Flags:
+ * a new array is one line here (docs/dem-engine.md, "A per-particle array"). Flags:
  * GP__PA_STATE: part of the state (checkpointed, moved by removal, zeroed for a new particle);
  * GP__PA_SORT: reordered by the rebuild's sort; GP__PA_SORT_VV: reordered only under velocity
  * Verlet (the stored forces it kicks with); GP__PA_ZERO: new slots zeroed when the storage grows;
