@@ -71,7 +71,9 @@ static const char *task_preset(const struct gp_plan_task *t, size_t *over)
 {
     const struct gp_preset *pr = t->desc->presets;
     json_error_t je;
-    json_t *params = pr ? json_loads(t->params_json, 0, &je) : NULL;
+    char *ptext = pr ? gp_plan_task_params(t) : NULL;
+    json_t *params = ptext ? json_loads(ptext, 0, &je) : NULL;
+    free(ptext);
     const char *found = NULL;
     double best = 0;
     for (; params && pr && pr->name; pr++) {

@@ -280,17 +280,19 @@ static void print_diff(void *ctx, const char *path, const char *x, const char *y
  * task of the same stage. */
 static void explain_new(struct gp_store *s, const struct gp_plan_task *t)
 {
-    char *key = NULL, *pre = NULL;
+    char *key = NULL, *pre = NULL, *mine = gp_plan_task_preimage(t);
     size_t n_diff = 0;
-    if (gp_store_closest(s, t->desc->name, t->preimage_json, NULL, &key, &pre, &n_diff, NULL) !=
-        GP_OK) {
+    if (!mine ||
+        gp_store_closest(s, t->desc->name, mine, NULL, &key, &pre, &n_diff, NULL) != GP_OK) {
         printf("      no cached task of stage '%s' yet\n", t->desc->name);
+        free(mine);
         return;
     }
     printf("      closest cached: %.12s (%zu field%s differ)\n", key, n_diff,
            n_diff == 1 ? "" : "s");
     struct diff_print d = {0};
-    gp_store_preimage_diff(pre, t->preimage_json, print_diff, &d);
+    gp_store_preimage_diff(pre, mine, print_diff, &d);
+    free(mine);
     free(key);
     free(pre);
 }
@@ -385,7 +387,9 @@ static double param_distance(const json_t *a, const json_t *b)
  * over the task's parameters; ties: the most recent), or -1 when there is none. */
 static double nearest_wall(const struct est_stage *e, const struct gp_plan_task *t)
 {
-    json_t *params = json_loads(t->params_json, 0, NULL);
+    char *ptext = gp_plan_task_params(t);
+    json_t *params = ptext ? json_loads(ptext, 0, NULL) : NULL;
+    free(ptext);
     double best = -1, best_d = HUGE_VAL;
     for (size_t i = 0; params && i < e->n_cands; i++) {
         double d = 0;

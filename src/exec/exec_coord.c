@@ -49,7 +49,7 @@ static json_t *sweep_json(const struct gp_plan_task *t)
 {
     json_t *o = json_object();
     for (size_t i = 0; i < t->n_values; i++)
-        json_object_set(o, t->values[i].name, t->values[i].json);
+        json_object_set(o, t->values[i]->name, t->values[i]->json);
     return o;
 }
 
@@ -66,11 +66,15 @@ json_t *gp_coord_planned_payload(const struct gp_plan *plan, const struct gp_pla
     json_t *labels = json_array();
     for (size_t i = 0; i < t->n_labels; i++)
         json_array_append_new(labels, json_string(t->labels[i]));
-    return json_pack("{s:s,s:s,s:s,s:s,s:o,s:o,s:o,s:o,s:o,s:s}", "stage", t->desc->name,
-                     "stage_version", t->desc->version, "node", t->node, "label", t->label,
-                     "labels", labels, "preimage", json_loads(t->preimage_json, 0, NULL), "params",
-                     json_loads(t->params_json, 0, NULL), "sweep", sweep_json(t), "inputs", inputs,
-                     "library", t->library ? t->library : "");
+    char *pre = gp_plan_task_preimage(t), *params = gp_plan_task_params(t);
+    json_t *o = json_pack("{s:s,s:s,s:s,s:s,s:o,s:o,s:o,s:o,s:o,s:s}", "stage", t->desc->name,
+                          "stage_version", t->desc->version, "node", t->node, "label", t->label,
+                          "labels", labels, "preimage", pre ? json_loads(pre, 0, NULL) : NULL,
+                          "params", params ? json_loads(params, 0, NULL) : NULL, "sweep",
+                          sweep_json(t), "inputs", inputs, "library", t->library ? t->library : "");
+    free(pre);
+    free(params);
+    return o;
 }
 
 char *gp_coord_log_tail(const char *path, size_t max_lines)

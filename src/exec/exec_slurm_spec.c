@@ -24,9 +24,9 @@ int gp_slurm_spec_write(const struct gp_plan *plan, const struct gp_plan_task *t
             json_array_append_new(paths, json_string(input_paths[a]));
             json_t *vals = json_array();
             for (size_t s = 0; s < up->n_values; s++)
-                json_array_append_new(vals, json_pack("{s:s,s:f,s:b}", "name", up->values[s].name,
-                                                      "value", up->values[s].number, "is_number",
-                                                      up->values[s].is_number));
+                json_array_append_new(vals, json_pack("{s:s,s:f,s:b}", "name", up->values[s]->name,
+                                                      "value", up->values[s]->number, "is_number",
+                                                      up->values[s]->is_number));
             json_array_append_new(sweeps, vals);
         }
         json_array_append_new(
@@ -42,7 +42,9 @@ int gp_slurm_spec_write(const struct gp_plan *plan, const struct gp_plan_task *t
     char outcome[4200], exitp[4200];
     snprintf(outcome, sizeof outcome, "%s/outcome.json", attempt_dir);
     snprintf(exitp, sizeof exitp, "%s/exit.json", attempt_dir);
-    json_t *params = json_loads(t->params_json, 0, NULL);
+    char *ptext = gp_plan_task_params(t);
+    json_t *params = ptext ? json_loads(ptext, 0, NULL) : NULL;
+    free(ptext);
     json_t *root = json_pack(
         "{s:i,s:s,s:s,s:s,s:s,s:s,s:o,s:o,s:o,s:s,s:s,s:s,s:s,s:s,s:i,s:f,s:i}", "spec_version", 1,
         "key", t->key, "label", t->label, "stage", d->name, "stage_version", d->version, "library",

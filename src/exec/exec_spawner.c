@@ -176,9 +176,9 @@ static int launch_build(const struct gp_plan *plan, const struct gp_plan_task *t
             l->sweep[a] = &l->values[v];
             l->n_sweep[a] = up->n_values;
             for (size_t s = 0; s < up->n_values; s++, v++) {
-                l->values[v].name = up->values[s].name;
-                l->values[v].is_number = up->values[s].is_number;
-                l->values[v].value = up->values[s].number;
+                l->values[v].name = up->values[s]->name;
+                l->values[v].is_number = up->values[s]->is_number;
+                l->values[v].value = up->values[s]->number;
             }
         }
     }
@@ -189,7 +189,11 @@ static int launch_build(const struct gp_plan *plan, const struct gp_plan_task *t
     l->spec.label = t->label;
     l->spec.desc = d;
     char err[512];
-    if (gp_plugins_cfg_from_json(d, t->params_json, &l->cfg, err, sizeof err) != GP_OK) return -1;
+    char *params = gp_plan_task_params(t);
+    enum gp_status st =
+        params ? gp_plugins_cfg_from_json(d, params, &l->cfg, err, sizeof err) : GP_ENOMEM;
+    free(params);
+    if (st != GP_OK) return -1;
     l->spec.cfg = gp_plugins_cfg_data(l->cfg);
     l->spec.inputs = l->inputs;
     l->spec.n_inputs = t->n_inputs;

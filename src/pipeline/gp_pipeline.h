@@ -87,11 +87,11 @@ struct gp_sweep_value {
  * point equal to a fixed node, range values that round alike) name one task: it is planned, run
  * and recorded once, and every point that names it shares its outputs. */
 struct gp_plan_point {
-    size_t task;                         /* index into the plan's tasks */
-    const char *node;                    /* the node the point belongs to */
-    const char *label;                   /* "mix[R_rho=2,c_bar=0.1]", or "mix" */
-    size_t n_values;                     /* the node's sweep values at this point, in sweep */
-    const struct gp_sweep_value *values; /* declaration order */
+    size_t task;       /* index into the plan's tasks */
+    const char *node;  /* the node the point belongs to */
+    const char *label; /* "mix[R_rho=2,c_bar=0.1]", or "mix" */
+    size_t n_values;   /* the node's sweep values at this point, in sweep declaration order */
+    const struct gp_sweep_value *const *values; /* (one table per variable, shared) */
 };
 
 /* One connected input port of a task: every artifact given to it, in order (the entries of a
@@ -105,24 +105,28 @@ struct gp_plan_input {
                                                 are the ones the stage reads) */
 };
 
+struct gp__task_src; /* internal */
+
 struct gp_plan_task {
-    size_t index;                     /* position in gp_plan_task(), topological order */
-    char key[65];                     /* SHA-256 hex of preimage_json */
-    const char *node;                 /* node name ("mix") */
-    size_t node_index;                /* index for gp_plan_node() */
-    const char *label;                /* "mix[R_rho=2,c_bar=0.1]", or "mix" when no variables */
-    size_t n_labels;                  /* every point's label that names this task: labels[0] is */
-    const char *const *labels;        /* `label`, then the others in plan order */
+    char key[65];              /* SHA-256 hex of the pre-image (gp_plan_task_preimage) */
+    int threads;               /* resources.threads, else a `threads` resource param, else 1 */
+    int cpus;                  /* resources.cpus (--cpus-per-task), else threads */
+    size_t index;              /* position in gp_plan_task(), topological order */
+    const char *node;          /* node name ("mix") */
+    size_t node_index;         /* index for gp_plan_node() */
+    const char *label;         /* "mix[R_rho=2,c_bar=0.1]", or "mix" when no variables */
+    size_t n_labels;           /* every point's label that names this task: labels[0] is */
+    const char *const *labels; /* `label`, then the others in plan order */
     const struct gp_stage_desc *desc; /* borrowed from the registry */
     const char *library;              /* absolute path of the stage library */
-    const char *params_json;   /* canonical params {name: {type, value, hashed}}; the executors
-                                  fill the config struct from it (gp_plugins_cfg_from_json) */
-    const char *preimage_json; /* canonical pre-image, what key hashes */
-    size_t n_values;           /* sweep values of this task's first point, in sweep declaration */
-    const struct gp_sweep_value *values; /* order */
+    /* internal: what gp_plan_task_params and gp_plan_task_preimage make the texts from (a
+     * task keeps no texts of its own: they are made again when asked for) */
+    const struct gp__task_src *gp__src;
+    const long *gp__idx;
+    size_t n_values; /* sweep values of this task's first point, in sweep declaration order */
+    const struct gp_sweep_value *const *values; /* (one table per variable, shared) */
     size_t n_inputs; /* connected input ports, in the stage's port order, one per port */
     const struct gp_plan_input *inputs;
-    int threads;    /* resources.threads, else a `threads` resource param, else 1 */
     double timeout; /* resources.timeout in seconds; 0 = none */
     /* Slurm resources of the node (resources: partition, account, memory, time, cpus), the
      * same for every task of a node and never part of the key. NULL: not given. */
@@ -132,7 +136,6 @@ struct gp_plan_task {
                             * (a plain number is MiB); suffix upper-cased */
     const char *time;      /* resources.time, a validated Slurm walltime ("90", "2:00:00",
                             * "1-12:00:00"); NULL: timeout + 1 min when there is a timeout */
-    int cpus;              /* resources.cpus (--cpus-per-task), else threads */
 };
 
 struct gp_plan_node {
@@ -215,6 +218,13 @@ const struct gp_plan_node *gp_plan_find_node(const struct gp_plan *plan, const c
 
 /* The sweep value of variable `name` for task t, or NULL when t does not vary over it. */
 const struct gp_sweep_value *gp_plan_task_value(const struct gp_plan_task *t, const char *name);
+/* The canonical params of task t, {name: {type, value, hashed}}, from which the executors fill
+ * the config struct (gp_plugins_cfg_from_json); and its canonical pre-image, the text its key is
+ * the SHA-256 of. Made from the plan on each call, byte for byte what was keyed. Ownership: the
+ * caller frees the text (free). Errors: NULL when out of memory. Thread-safe (reads the plan
+ * only); t must belong to a plan that is not yet destroyed. */
+char *gp_plan_task_params(const struct gp_plan_task *t);
+char *gp_plan_task_preimage(const struct gp_plan_task *t);
 /* The sweep value of variable `name` at point pt, or NULL when its node does not vary over it. */
 const struct gp_sweep_value *gp_plan_point_value(const struct gp_plan_point *pt, const char *name);
 

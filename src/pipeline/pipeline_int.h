@@ -90,6 +90,7 @@ struct gp__svar {
     int bad;       /* its definition had an error (reported); nodes using it are skipped */
     size_t n;
     struct gp__svalue *values;
+    struct gp_sweep_value *table; /* per value: what points refer to (made at expansion) */
 };
 
 struct gp__edge {
@@ -197,6 +198,7 @@ int gp__hasher_hex(struct gp__hasher *h, const char *text, size_t len, char key[
 #endif
 
 /* ------------------------------------------------------------------ plan */
+struct node_plan; /* tasks.c */
 struct gp__shared_label {
     size_t task;
     const char *label;
@@ -218,7 +220,12 @@ struct gp_plan {
     size_t n_nodes;
     const char **sweep_names;
     size_t max_tasks;
+    struct node_plan **tmpls; /* per expanded node: the template its fast tasks' texts come from */
+    size_t n_tmpls;
 };
+
+/* Free the node templates (gp_plan_destroy). */
+void gp__plan_templates_free(struct gp_plan *p);
 
 /* The index of the task with `key` (64 lowercase hex digits), or (size_t)-1. */
 size_t gp__plan_key_find(const struct gp_plan *p, const char *key);

@@ -134,6 +134,7 @@ void gp_plan_destroy(struct gp_plan *p)
 {
     if (!p) return;
     json_decref(p->spec.owned);
+    gp__plan_templates_free(p);
     free(p->tasks);
     free(p->key_index);
     free(p->shared);
@@ -211,11 +212,11 @@ const struct gp_plan_node *gp_plan_find_node(const struct gp_plan *p, const char
     return NULL;
 }
 
-static const struct gp_sweep_value *value_named(const struct gp_sweep_value *v, size_t n,
+static const struct gp_sweep_value *value_named(const struct gp_sweep_value *const *v, size_t n,
                                                 const char *name)
 {
     for (size_t i = 0; i < n; i++)
-        if (!strcmp(v[i].name, name)) return &v[i];
+        if (!strcmp(v[i]->name, name)) return v[i];
     return NULL;
 }
 

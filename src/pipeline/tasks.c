@@ -280,6 +280,13 @@ struct swept {
     char **pre;           /* per value index: canonical V */
 };
 
+/* Where a task's texts come from: its node's template and the point's value indices (fast), or
+ * texts of its own (the general path). */
+struct gp__task_src {
+    const struct node_plan *tmpl; /* NULL: params and preimage below */
+    const char *params, *preimage;
+};
+
 /* What every point of a node shares: the canonical pieces of its pre-image, its input port
  * names, and (fast: 1) its parameter template. A node is fast when each ${...} in its `with:`
  * is a whole entry ${var} of a DOUBLE, INT, BOOL, STRING or ENUM parameter (not `preset`, not
@@ -288,6 +295,8 @@ struct swept {
  * from canonical pieces, byte for byte what the general path makes. A point with a refused
  * value takes the general path, which reports it. */
 struct node_plan {
+    struct gp__task_src src; /* what the node's fast tasks point to */
+    struct gp_plan *plan;
     char *image_head, *image_mid, *image_tail; /* the pre-image around inputs and params */
     int fast;
     size_t np;         /* the stage's parameters, sorted by name: */
@@ -311,8 +320,34 @@ static int cmp_name(const void *a, const void *b)
     return strcmp(x->name, y->name);
 }
 
+/* Drop what only expansion needs (the template's config, scratch texts, the hasher, resolved
+ * values), keeping the canonical pieces the tasks' texts are made from. */
+static void node_plan_finish(struct node_plan *np)
+{
+    for (size_t i = 0; i < np->nsw; i++) {
+        struct swept *w = &np->sw[i];
+        for (size_t k = 0; w->value && k < w->nvals; k++) json_decref(w->value[k]);
+        free(w->value);
+        free(w->state);
+        w->value = NULL;
+        w->state = NULL;
+    }
+    json_decref(np->params);
+    np->params = NULL;
+    gp_plugins_cfg_destroy(np->cfg);
+    np->cfg = NULL;
+    free(np->ptext.p);
+    free(np->pre.p);
+    free(np->in.p);
+    free(np->image.p);
+    np->ptext = np->pre = np->in = np->image = (struct sbuf){0};
+    gp__hasher_free(np->hasher);
+    np->hasher = NULL;
+}
+
 static void node_plan_free(struct node_plan *np)
 {
+    node_plan_finish(np);
     for (size_t i = 0; i < np->np; i++) {
         free(np->pfixed ? np->pfixed[i] : NULL);
         free(np->prefixed ? np->prefixed[i] : NULL);
@@ -325,27 +360,28 @@ static void node_plan_free(struct node_plan *np)
     for (size_t i = 0; i < np->nsw; i++) {
         struct swept *w = &np->sw[i];
         for (size_t k = 0; k < w->nvals; k++) {
-            if (w->value) json_decref(w->value[k]);
             if (w->entry) free(w->entry[k]);
             if (w->pre) free(w->pre[k]);
         }
-        free(w->state);
-        free(w->value);
         free(w->entry);
         free(w->pre);
     }
     free(np->sw);
-    json_decref(np->params);
-    gp_plugins_cfg_destroy(np->cfg);
     free(np->image_head);
     free(np->image_mid);
     free(np->image_tail);
-    free(np->ptext.p);
-    free(np->pre.p);
-    free(np->in.p);
-    free(np->image.p);
-    gp__hasher_free(np->hasher);
     memset(np, 0, sizeof *np);
+}
+
+void gp__plan_templates_free(struct gp_plan *p)
+{
+    for (size_t i = 0; i < p->n_tmpls; i++) {
+        node_plan_free(p->tmpls[i]);
+        free(p->tmpls[i]);
+    }
+    free(p->tmpls);
+    p->tmpls = NULL;
+    p->n_tmpls = 0;
 }
 /* The variable a whole-entry ${var} scalar names, or (size_t)-1 when v is not one. */
 static size_t whole_var(const struct gp__spec *s, const struct gp__ynode *v)
@@ -485,9 +521,41 @@ static int swept_value(struct node_plan *np, const struct gp__spec *s, struct sw
     return 1;
 }
 
-/* The params text (np->ptext) and the pre-image params text (np->pre) of point idx of a fast
- * node. Returns 0 when the point must take the general path (a refused value, check() refused,
- * out of memory). */
+/* The params text (into ptext unless NULL) and the pre-image params text (into pre unless NULL)
+ * of point idx of a fast node whose swept values at idx were made: the canonical pieces of the
+ * template put together. Reads np only. */
+static void fast_texts(const struct node_plan *np, const long *idx, struct sbuf *ptext,
+                       struct sbuf *pre)
+{
+    if (ptext) *ptext = (struct sbuf){.p = ptext->p, .cap = ptext->cap};
+    if (pre) *pre = (struct sbuf){.p = pre->p, .cap = pre->cap};
+    if (ptext) sb_put(ptext, "{", 1);
+    if (pre) sb_put(pre, "{", 1);
+    int first_pre = 1;
+    for (size_t i = 0; i < np->np; i++) {
+        const struct swept *x = np->psw[i] >= 0 ? &np->sw[np->psw[i]] : NULL;
+        if (ptext) {
+            if (i) sb_put(ptext, ",", 1);
+            sb_puts(ptext, np->pkey[i]);
+            sb_put(ptext, ":", 1);
+            sb_puts(ptext, x ? x->entry[idx[x->var]] : np->pfixed[i]);
+        }
+        const char *v =
+            x ? (x->ps->flags & GP_PARAM_RESOURCE ? NULL : x->pre[idx[x->var]]) : np->prefixed[i];
+        if (!pre || !v) continue;
+        if (!first_pre) sb_put(pre, ",", 1);
+        first_pre = 0;
+        sb_puts(pre, np->pkey[i]);
+        sb_put(pre, ":", 1);
+        sb_puts(pre, v);
+    }
+    if (ptext) sb_put(ptext, "}", 1);
+    if (pre) sb_put(pre, "}", 1);
+}
+
+/* The pre-image params text (np->pre) of point idx of a fast
+ * node, after check() accepted its swept values. Returns 0 when the point must take the general
+ * path (a refused value, check() refused, out of memory). */
 static int fast_params(struct gp_plan *p, struct gp__node *n, struct node_plan *np, const long *idx)
 {
     const struct gp__spec *s = &p->spec;
@@ -500,48 +568,41 @@ static int fast_params(struct gp_plan *p, struct gp__node *n, struct node_plan *
     }
     if (n->desc->check && gp_plugins_cfg_check(n->desc, np->cfg, err, sizeof err) != GP_OK)
         return 0;
-    np->ptext.n = np->pre.n = 0;
-    np->ptext.oom = np->pre.oom = 0;
-    sb_put(&np->ptext, "{", 1);
-    sb_put(&np->pre, "{", 1);
-    int first_pre = 1;
-    for (size_t i = 0; i < np->np; i++) {
-        const struct swept *x = np->psw[i] >= 0 ? &np->sw[np->psw[i]] : NULL;
-        const char *entry = x ? x->entry[idx[x->var]] : np->pfixed[i];
-        const char *pre =
-            x ? (x->ps->flags & GP_PARAM_RESOURCE ? NULL : x->pre[idx[x->var]]) : np->prefixed[i];
-        if (i) sb_put(&np->ptext, ",", 1);
-        sb_puts(&np->ptext, np->pkey[i]);
-        sb_put(&np->ptext, ":", 1);
-        sb_puts(&np->ptext, entry);
-        if (!pre) continue;
-        if (!first_pre) sb_put(&np->pre, ",", 1);
-        first_pre = 0;
-        sb_puts(&np->pre, np->pkey[i]);
-        sb_put(&np->pre, ":", 1);
-        sb_puts(&np->pre, pre);
+    fast_texts(np, idx, NULL, &np->pre);
+    return !np->pre.oom;
+}
+
+/* The table of sweep variable v's values that points refer to (made once). NULL when out of
+ * memory. */
+static const struct gp_sweep_value *value_table(struct gp_plan *p, size_t v)
+{
+    struct gp__svar *var = &p->spec.vars[v];
+    if (var->table || !var->n) return var->table;
+    struct gp_sweep_value *sv = gp__alloc(&p->arena, var->n * sizeof *sv);
+    for (size_t i = 0; sv && i < var->n; i++) {
+        const struct gp__svalue *x = &var->values[i];
+        sv[i].name = var->name;
+        sv[i].is_number = json_is_number(x->json);
+        sv[i].number = json_is_number(x->json) ? json_number_value(x->json) : 0;
+        sv[i].text = x->text;
+        sv[i].json = x->json;
     }
-    sb_put(&np->ptext, "}", 1);
-    sb_put(&np->pre, "}", 1);
-    return !np->ptext.oom && !np->pre.oom;
+    return var->table = sv;
 }
 
 /* The sweep values of point idx, in declaration order (arena); *count gets their number. */
-static struct gp_sweep_value *point_values(struct gp_plan *p, const long *idx, size_t *count)
+static const struct gp_sweep_value *const *point_values(struct gp_plan *p, const long *idx,
+                                                        size_t *count)
 {
     struct gp__spec *s = &p->spec;
     size_t nvals = 0;
     for (size_t v = 0; v < s->n_vars; v++) nvals += idx[v] >= 0;
-    struct gp_sweep_value *sv = gp__alloc(&p->arena, nvals * sizeof *sv);
+    const struct gp_sweep_value **sv = gp__alloc(&p->arena, (nvals ? nvals : 1) * sizeof *sv);
     for (size_t v = 0, k = 0; sv && v < s->n_vars; v++) {
         if (idx[v] < 0) continue;
-        const struct gp__svalue *x = &s->vars[v].values[idx[v]];
-        sv[k].name = s->vars[v].name;
-        sv[k].is_number = json_is_number(x->json);
-        sv[k].number = json_is_number(x->json) ? json_number_value(x->json) : 0;
-        sv[k].text = x->text;
-        sv[k].json = x->json;
-        k++;
+        const struct gp_sweep_value *table = value_table(p, v);
+        if (!table) return NULL;
+        sv[k++] = &table[idx[v]];
     }
     *count = sv ? nvals : 0;
     return sv;
@@ -555,6 +616,55 @@ static int points_agree(const struct gp__spec *s, const long *uidx, const long *
     return 1;
 }
 
+/* The canonical text of {port: [upstream keys]} of nin inputs into b (emptied first), what the
+ * task key hashes (ports sorted bytewise). Returns 0 when out of memory. */
+static int inputs_text(const struct gp_plan *p, const struct gp_plan_input *in, size_t nin,
+                       struct sbuf *b)
+{
+    size_t order[64]; /* ports in bytewise order (a stage has few ports) */
+    if (nin > sizeof order / sizeof *order) return 0;
+    b->n = 0;
+    b->oom = 0;
+    sb_put(b, "{", 1);
+    for (size_t i = 0; i < nin; i++) {
+        size_t j = i;
+        for (; j > 0 && strcmp(in[order[j - 1]].port, in[i].port) > 0; j--) order[j] = order[j - 1];
+        order[j] = i;
+    }
+    for (size_t o = 0; o < nin; o++) {
+        const struct gp_plan_input *x = &in[order[o]];
+        char *port = canon_new(json_string(x->port));
+        if (!port) return 0;
+        if (o) sb_put(b, ",", 1);
+        sb_puts(b, port);
+        free(port);
+        sb_put(b, ":[", 2);
+        for (size_t e = 0; e < x->n; e++) {
+            if (e) sb_put(b, ",", 1);
+            sb_put(b, "\"", 1);
+            sb_put(b, p->tasks[x->tasks[e]].key, 64);
+            sb_put(b, "\"", 1);
+        }
+        sb_put(b, "]", 1);
+    }
+    sb_put(b, "}", 1);
+    return !b->oom;
+}
+
+/* The pre-image of a task into b (emptied first): the node's pieces around the inputs text
+ * (with its braces) and the params text. */
+static void image_text(const struct node_plan *np, const struct sbuf *in, const char *pre,
+                       struct sbuf *b)
+{
+    b->n = 0;
+    b->oom = 0;
+    sb_puts(b, np->image_head);
+    sb_put(b, in->p + 1, in->n - 2); /* without its braces */
+    sb_puts(b, np->image_mid);
+    sb_puts(b, pre);
+    sb_puts(b, np->image_tail);
+}
+
 /* The inputs of node n at point idx: one entry per connected input port, in the stage's port
  * order, holding every edge into that port in the order written. Fills *out and returns their
  * number; np->in gets the canonical text of {port: [upstream keys]}, what the task key hashes
@@ -566,9 +676,6 @@ static size_t point_inputs(struct gp_plan *p, const struct gp__node *n, const lo
     static struct gp_plan_input none[1]; /* a node without edges: never written */
     struct gp_plan_input *in = n->n_edges ? gp__alloc(&p->arena, n->n_edges * sizeof *in) : none;
     size_t nin = 0;
-    np->in.n = 0;
-    np->in.oom = 0;
-    sb_put(&np->in, "{", 1);
     *out = NULL;
     for (const struct gp_port_spec *ps = n->desc->ports; in && ps && ps->name; ps++) {
         if (ps->dir != GP_PORT_IN) continue;
@@ -597,32 +704,7 @@ static size_t point_inputs(struct gp_plan *p, const struct gp__node *n, const lo
             .port = ps->name, .n = m, .tasks = tasks, .from_ports = ports, .from = from};
         nin++;
     }
-    /* the text, ports in bytewise order (a stage has few ports) */
-    size_t order[64];
-    if (nin > sizeof order / sizeof *order) return 0;
-    for (size_t i = 0; i < nin; i++) {
-        size_t j = i;
-        for (; j > 0 && strcmp(in[order[j - 1]].port, in[i].port) > 0; j--) order[j] = order[j - 1];
-        order[j] = i;
-    }
-    for (size_t o = 0; o < nin; o++) {
-        const struct gp_plan_input *x = &in[order[o]];
-        char *port = canon_new(json_string(x->port));
-        if (!port) return 0;
-        if (o) sb_put(&np->in, ",", 1);
-        sb_puts(&np->in, port);
-        free(port);
-        sb_put(&np->in, ":[", 2);
-        for (size_t e = 0; e < x->n; e++) {
-            if (e) sb_put(&np->in, ",", 1);
-            sb_put(&np->in, "\"", 1);
-            sb_put(&np->in, p->tasks[x->tasks[e]].key, 64);
-            sb_put(&np->in, "\"", 1);
-        }
-        sb_put(&np->in, "]", 1);
-    }
-    sb_put(&np->in, "}", 1);
-    if (np->in.oom) return 0;
+    if (!inputs_text(p, in, nin, &np->in)) return 0;
     *out = in;
     return nin;
 }
@@ -721,37 +803,35 @@ static int make_point(struct gp_plan *p, size_t oi, struct gp__node *n, struct n
     pt->values = point_values(p, idx, &pt->n_values);
     struct gp_plan_input *in = NULL;
     size_t nin = point_inputs(p, n, idx, &in, np);
-    struct sbuf image = np->image;
-    image.n = 0;
-    image.oom = 0;
-    sb_puts(&image, np->image_head);
-    if (in) sb_put(&image, np->in.p + 1, np->in.n - 2); /* without its braces */
-    sb_puts(&image, np->image_mid);
-    sb_puts(&image, params ? pre_text : np->pre.p);
-    sb_puts(&image, np->image_tail);
+    if (in) image_text(np, &np->in, params ? pre_text : np->pre.p, &np->image);
     free(pre_text);
     char key[65];
-    int keyed =
-        !image.oom && in && pt->values && gp__hasher_hex(np->hasher, image.p, image.n, key) == 0;
+    int keyed = in && !np->image.oom && pt->values &&
+                gp__hasher_hex(np->hasher, np->image.p, np->image.n, key) == 0;
     size_t same = keyed ? gp__plan_key_find(p, key) : (size_t)-1;
-    np->image = image;
     if (same != (size_t)-1) { /* an equal point made this task already: name it */
         json_decref(params);
         pt->task = same;
         return add_shared_label(p, pt->task, pt->label);
     }
     struct gp_plan_task *t = keyed ? new_task(p) : NULL;
-    char *pj = t && params ? gp_canon_json(params) : NULL;
-    json_decref(params);
-    const char *ptext = params ? pj : np->ptext.p;
-    if (t) {
-        t->preimage_json = gp__strndup(&p->arena, image.p, image.n);
-        t->params_json = ptext ? gp__strdup(&p->arena, ptext) : NULL;
+    if (t && params) { /* the general path: the task keeps its texts */
+        struct gp__task_src *src = gp__alloc(&p->arena, sizeof *src);
+        char *pj = src ? gp_canon_json(params) : NULL;
+        if (pj) {
+            src->params = gp__strdup(&p->arena, pj);
+            src->preimage = gp__strndup(&p->arena, np->image.p, np->image.n);
+        }
+        free(pj);
+        t->gp__src = src && src->params && src->preimage ? src : NULL;
+    } else if (t) { /* the fast path: made again from the template when asked for */
+        t->gp__src = &np->src;
+        t->gp__idx = idx;
     }
-    free(pj);
+    json_decref(params);
     if (!t) return 0;
     memcpy(t->key, key, sizeof key);
-    if (!t->preimage_json || !t->params_json) return 0;
+    if (!t->gp__src) return 0;
     t->node = n->name;
     t->node_index = oi;
     t->label = pt->label;
@@ -772,6 +852,73 @@ static int make_point(struct gp_plan *p, size_t oi, struct gp__node *n, struct n
     pt->task = p->n_tasks++;
     return 1;
 }
+/* Room for `more` tasks in the task array and the key index, made once per node rather than by
+ * doubling (a doubling copies the array and, for a moment, holds it twice). Returns 0 when out
+ * of memory. */
+static int reserve_tasks(struct gp_plan *p, size_t more)
+{
+    size_t want = p->n_tasks + more;
+    if (want > p->cap_tasks) {
+        struct gp_plan_task *t = realloc(p->tasks, want * sizeof *t);
+        if (!t) return 0;
+        p->tasks = t;
+        p->cap_tasks = want;
+    }
+    size_t cap = p->key_cap ? p->key_cap : 128;
+    while (2 * (want + 1) > cap) cap *= 2;
+    if (cap == p->key_cap) return 1;
+    uint64_t *x = calloc(cap, sizeof *x);
+    if (!x) return 0;
+    for (size_t i = 0; i < p->key_cap; i++)
+        if (p->key_index[i])
+            key_place(x, cap, p->key_index[i] >> 32, (size_t)(p->key_index[i] & 0xffffffffu) - 1);
+    free(p->key_index);
+    p->key_index = x;
+    p->key_cap = cap;
+    return 1;
+}
+
+/* The texts of task t: params into ptext and the pre-image into image (either NULL: not made).
+ * Returns 0 when out of memory. */
+static int task_texts(const struct gp_plan_task *t, struct sbuf *ptext, struct sbuf *image)
+{
+    const struct gp__task_src *src = t->gp__src;
+    if (!src->tmpl) {
+        if (ptext) sb_puts(ptext, src->params);
+        if (image) sb_puts(image, src->preimage);
+        return (!ptext || !ptext->oom) && (!image || !image->oom);
+    }
+    const struct node_plan *np = src->tmpl;
+    struct sbuf pre = {0}, in = {0};
+    fast_texts(np, t->gp__idx, ptext, image ? &pre : NULL);
+    int ok = !ptext || !ptext->oom;
+    if (image && ok && inputs_text(np->plan, t->inputs, t->n_inputs, &in) && !pre.oom) {
+        image_text(np, &in, pre.p, image);
+        ok = !image->oom;
+    } else if (image) {
+        ok = 0;
+    }
+    free(pre.p);
+    free(in.p);
+    return ok;
+}
+
+char *gp_plan_task_params(const struct gp_plan_task *t)
+{
+    struct sbuf b = {0};
+    if (task_texts(t, &b, NULL)) return b.p;
+    free(b.p);
+    return NULL;
+}
+
+char *gp_plan_task_preimage(const struct gp_plan_task *t)
+{
+    struct sbuf b = {0};
+    if (task_texts(t, NULL, &b)) return b.p;
+    free(b.p);
+    return NULL;
+}
+
 /* Every task's labels: its own, then those of the other points that name it, in plan order. */
 static void gather_labels(struct gp_plan *p)
 {
@@ -844,26 +991,33 @@ void gp__plan_expand(struct gp_plan *p)
             failed[ni] = 1;
             continue;
         }
-        struct node_plan np = {0};
-        if (!image_pieces(&np, n->desc)) {
-            node_plan_free(&np);
+        struct node_plan *np = calloc(1, sizeof *np);
+        struct node_plan **tl = np ? realloc(p->tmpls, (p->n_tmpls + 1) * sizeof *tl) : NULL;
+        if (tl) {
+            p->tmpls = tl;
+            p->tmpls[p->n_tmpls++] = np;
+        }
+        if (!tl || !image_pieces(np, n->desc) || !reserve_tasks(p, count)) {
+            if (!tl) free(np);
             gp__err(s, n->src, n->line, n->col, NULL, "out of memory expanding node '%s'", n->name);
             failed[ni] = 1;
             continue;
         }
-        np.hasher = gp__hasher_new();
-        if (count) node_template(p, n, &np, pts);
+        np->src.tmpl = np;
+        np->plan = p;
+        np->hasher = gp__hasher_new();
+        if (count) node_template(p, n, np, pts);
         for (size_t i = 0; i < count; i++) {
             const long *idx = &pts[i * s->n_vars];
             struct gp_plan_point *pt = &n->points[n->n_tasks];
-            if (!make_point(p, oi, n, &np, idx, pt)) {
+            if (!make_point(p, oi, n, np, idx, pt)) {
                 failed[ni] = 1;
                 continue;
             }
             n->point_idx[n->n_tasks] = idx;
             n->tasks[n->n_tasks++] = pt->task;
         }
-        node_plan_free(&np);
+        node_plan_finish(np);
         pn->tasks = n->tasks;
         pn->points = n->points;
         pn->n_tasks = n->n_tasks;

@@ -10,11 +10,13 @@
  */
 #include "gp_pipeline.h"
 #include "gp_plugins.h"
+#include "gp_sha256.h"
 #include "gp_test.h"
 #include "pipeline_int.h"
 
 #include <dirent.h>
 #include <stdlib.h>
+#include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -57,8 +59,19 @@ static void same_plan(int *gp_test_failed_, const char *path, const char *text, 
         for (size_t i = 0; i < n && i < gp_plan_task_count(g.plan); i++) {
             const struct gp_plan_task *a = gp_plan_task(f.plan, i), *b = gp_plan_task(g.plan, i);
             GP_ASSERT_STREQ(a->key, b->key);
-            GP_ASSERT_STREQ(a->params_json, b->params_json);
-            GP_ASSERT_STREQ(a->preimage_json, b->preimage_json);
+            char *ap = gp_plan_task_params(a), *bp = gp_plan_task_params(b);
+            char *ai = gp_plan_task_preimage(a), *bi = gp_plan_task_preimage(b);
+            GP_ASSERT(ap && bp && ai && bi);
+            GP_ASSERT_STREQ(ap, bp);
+            GP_ASSERT_STREQ(ai, bi);
+            /* the texts made again from the template are what was keyed */
+            char hex[65];
+            GP_ASSERT_EQ_INT(ai ? gp_sha256_hex(ai, strlen(ai), hex) : -1, 0);
+            GP_ASSERT_STREQ(hex, a->key);
+            free(ap);
+            free(bp);
+            free(ai);
+            free(bi);
             GP_ASSERT_EQ_INT(a->n_labels, b->n_labels);
             for (size_t k = 0; k < a->n_labels && k < b->n_labels; k++)
                 GP_ASSERT_STREQ(a->labels[k], b->labels[k]);

@@ -6,6 +6,8 @@
 #include "gp_pipeline.h"
 #include "gp_test.h"
 
+#include <stdlib.h>
+
 static struct gp_plugins *reg;
 
 static struct gp_plan *load(const char *text, const char *const *sets, struct gp_diags **d)
@@ -63,12 +65,18 @@ GP_TEST(grid_and_fan_in)
     }
     /* the sweep value keeps its type: 1.5 as a double, tag interpolated */
     const struct gp_plan_task *t0 = gp_plan_task(p, src->tasks[0]);
-    GP_ASSERT_CONTAINS(t0->params_json,
+    char *t0_params = gp_plan_task_params(t0), *t0_pre = gp_plan_task_preimage(t0);
+    char *s1_pre = gp_plan_task_preimage(s1);
+    GP_ASSERT(t0_params && t0_pre && s1_pre);
+    GP_ASSERT_CONTAINS(t0_params,
                        "\"tag\":{\"hashed\":true,\"type\":\"string\",\"value\":\"c=0.1\"}");
-    GP_ASSERT_CONTAINS(t0->preimage_json, "\"schema\":1");
-    GP_ASSERT_CONTAINS(t0->preimage_json, "\"params\":{\"tag\":\"c=0.1\",\"value\":1.5}");
+    GP_ASSERT_CONTAINS(t0_pre, "\"schema\":1");
+    GP_ASSERT_CONTAINS(t0_pre, "\"params\":{\"tag\":\"c=0.1\",\"value\":1.5}");
     GP_ASSERT(gp_plan_task_value(t0, "c") && gp_plan_task_value(t0, "c")->number == 0.1);
-    GP_ASSERT_CONTAINS(s1->preimage_json, gp_plan_task(p, s1->inputs[0].tasks[0])->key);
+    GP_ASSERT_CONTAINS(s1_pre, gp_plan_task(p, s1->inputs[0].tasks[0])->key);
+    free(t0_params);
+    free(t0_pre);
+    free(s1_pre);
     GP_ASSERT(gp_plan_find_task(p, s1->key) == s1);
     gp_plan_destroy(p);
     gp_diags_destroy(d);
@@ -261,8 +269,12 @@ GP_TEST(set_overrides)
     struct gp_plan *p = load(GRID, sets, &d);
     GP_ASSERT(p);
     GP_ASSERT_EQ_INT(gp_plan_task_count(p), 3 + 3 + 1);
-    GP_ASSERT_CONTAINS(gp_plan_task(p, gp_plan_find_node(p, "sink")->tasks[0])->params_json,
+    char *sink_params =
+        gp_plan_task_params(gp_plan_task(p, gp_plan_find_node(p, "sink")->tasks[0]));
+    GP_ASSERT(sink_params);
+    GP_ASSERT_CONTAINS(sink_params,
                        "\"scale\":{\"hashed\":true,\"type\":\"double\",\"value\":2.0}");
+    free(sink_params);
     gp_plan_destroy(p);
     gp_diags_destroy(d);
     const char *bad[] = {"R_rh=2", "snk.scale=1", "sink.scal=3", NULL};
@@ -290,8 +302,10 @@ GP_TEST(worker_rebuilds_cfg)
         const struct gp_plan_task *t = gp_plan_task(p, i);
         struct gp_plugins_cfg *cfg;
         char err[256];
-        GP_ASSERT_EQ_INT(gp_plugins_cfg_from_json(t->desc, t->params_json, &cfg, err, sizeof err),
-                         GP_OK);
+        char *params = gp_plan_task_params(t);
+        GP_ASSERT(params);
+        GP_ASSERT_EQ_INT(gp_plugins_cfg_from_json(t->desc, params, &cfg, err, sizeof err), GP_OK);
+        free(params);
         GP_ASSERT_EQ_INT(gp_plugins_cfg_size(cfg), t->desc->cfg_size);
         gp_plugins_cfg_destroy(cfg);
     }
