@@ -18,9 +18,10 @@ add_executable(granpipe
   cli/cmd_export.c cli/cmd_path.c cli/cmd_report.c cli/cli_tune.c cli/cmd_archive.c
   cli/cmd_init.c)
 target_link_libraries(granpipe PRIVATE gp_exec gp_contours gp_html gp_warnings)
-# `granpipe archive` reads and writes tar files with libarchive (libarchive-dev).
-pkg_check_modules(LIBARCHIVE REQUIRED IMPORTED_TARGET libarchive)
-target_link_libraries(granpipe PRIVATE PkgConfig::LIBARCHIVE)
+# `granpipe archive` reads and writes tar files with libarchive (libarchive-dev), which it opens
+# with dlopen when an archive command runs: only its headers at build time.
+pkg_check_modules(LIBARCHIVE REQUIRED libarchive)
+target_include_directories(granpipe PRIVATE ${LIBARCHIVE_INCLUDE_DIRS})
 # The XDMF exporter reads HDF5: a module `granpipe export` opens (dlopen), so that HDF5 and the
 # libraries it pulls in are not mapped into every granpipe process.
 find_package(HDF5 REQUIRED COMPONENTS C)

@@ -23,6 +23,7 @@
 
 #include <archive.h>
 #include <archive_entry.h>
+#include <dlfcn.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <getopt.h>
@@ -43,6 +44,69 @@
 #define EVENTS_MAX       (1ull << 30)  /* bytes the event file may have */
 #define DEFAULT_LARGE    (16ull << 20) /* --without-large without a size */
 #define PAYLOAD_MAX_TEXT (64u << 20)
+
+/* libarchive is opened when an archive command runs (dlopen), not linked: linked, it and the
+ * dozen libraries it pulls in (ICU, libxml2, libstdc++, the compressors) would be loaded by
+ * every granpipe process, and every fork of a task would copy their page tables (measured: ~4
+ * ms per process start-up, ~0.1 ms per fork). The functions used, through pointers p_NAME: */
+#define GP__ARCHIVE_FUNCS(X)                                                                       \
+    X(archive_entry_filetype)                                                                      \
+    X(archive_entry_free)                                                                          \
+    X(archive_entry_hardlink)                                                                      \
+    X(archive_entry_new)                                                                           \
+    X(archive_entry_pathname)                                                                      \
+    X(archive_entry_set_filetype)                                                                  \
+    X(archive_entry_set_mtime)                                                                     \
+    X(archive_entry_set_pathname)                                                                  \
+    X(archive_entry_set_perm)                                                                      \
+    X(archive_entry_set_size)                                                                      \
+    X(archive_entry_size)                                                                          \
+    X(archive_entry_size_is_set)                                                                   \
+    X(archive_entry_symlink)                                                                       \
+    X(archive_error_string)                                                                        \
+    X(archive_read_data)                                                                           \
+    X(archive_read_free)                                                                           \
+    X(archive_read_new)                                                                            \
+    X(archive_read_next_header)                                                                    \
+    X(archive_read_open_filename)                                                                  \
+    X(archive_read_support_filter_gzip)                                                            \
+    X(archive_read_support_filter_xz)                                                              \
+    X(archive_read_support_format_tar)                                                             \
+    X(archive_write_close)                                                                         \
+    X(archive_write_data)                                                                          \
+    X(archive_write_fail)                                                                          \
+    X(archive_write_free)                                                                          \
+    X(archive_write_header)                                                                        \
+    X(archive_write_new)                                                                           \
+    X(archive_write_open_filename)                                                                 \
+    X(archive_write_set_format_pax_restricted)
+#define GP__AR_POINTER(f) static __typeof__(f) *p_##f;
+GP__ARCHIVE_FUNCS(GP__AR_POINTER)
+
+/* Open libarchive (3.x: soname libarchive.so.13) and look its functions up, once. Returns 0,
+ * or -1 after saying why. */
+static int archive_lib_open(void)
+{
+    static void *lib;
+    if (lib) return 0;
+    const char *names[] = {"libarchive.so.13", "libarchive.so"};
+    for (size_t i = 0; !lib && i < sizeof names / sizeof *names; i++)
+        lib = dlopen(names[i], RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        const char *why = dlerror();
+        gp_cli_fail("archive: cannot open libarchive: %s", why ? why : "dlopen failed");
+        return -1;
+    }
+#define GP__AR_LOOKUP(f)                                                                           \
+    if (!(p_##f = (__typeof__(f) *)(uintptr_t)dlsym(lib, #f))) {                                   \
+        gp_cli_fail("archive: libarchive has no %s", #f);                                          \
+        dlclose(lib);                                                                              \
+        lib = NULL;                                                                                \
+        return -1;                                                                                 \
+    }
+    GP__ARCHIVE_FUNCS(GP__AR_LOOKUP)
+    return 0;
+}
 
 static int is_hex64(const char *h)
 {
@@ -246,22 +310,22 @@ static char *concat(const char *a, const char *b)
 /* Write one regular entry header. */
 static int put_header(struct archive *a, const char *name, uint64_t size, time_t mtime)
 {
-    struct archive_entry *e = archive_entry_new();
+    struct archive_entry *e = p_archive_entry_new();
     if (!e) return -1;
-    archive_entry_set_pathname(e, name);
-    archive_entry_set_filetype(e, AE_IFREG);
-    archive_entry_set_perm(e, 0444);
-    archive_entry_set_size(e, (la_int64_t)size);
-    archive_entry_set_mtime(e, mtime, 0);
-    int rc = archive_write_header(a, e);
-    archive_entry_free(e);
+    p_archive_entry_set_pathname(e, name);
+    p_archive_entry_set_filetype(e, AE_IFREG);
+    p_archive_entry_set_perm(e, 0444);
+    p_archive_entry_set_size(e, (la_int64_t)size);
+    p_archive_entry_set_mtime(e, mtime, 0);
+    int rc = p_archive_write_header(a, e);
+    p_archive_entry_free(e);
     return rc == ARCHIVE_OK ? 0 : -1;
 }
 
 static int put_data(struct archive *a, const char *buf, size_t n)
 {
     while (n) {
-        la_ssize_t w = archive_write_data(a, buf, n);
+        la_ssize_t w = p_archive_write_data(a, buf, n);
         if (w <= 0) return -1;
         buf += w;
         n -= (size_t)w;
@@ -291,7 +355,7 @@ static int put_object(struct archive *a, struct gp_store *s, const struct ex_obj
     }
     if (!md || EVP_DigestInit_ex(md, EVP_sha256(), NULL) != 1) goto out;
     if (put_header(a, name, o->size, mtime) != 0) {
-        gp_cli_fail("cannot write the archive: %s", archive_error_string(a));
+        gp_cli_fail("cannot write the archive: %s", p_archive_error_string(a));
         goto out;
     }
     static char buf[1 << 16];
@@ -308,7 +372,7 @@ static int put_object(struct archive *a, struct gp_store *s, const struct ex_obj
         if (total > o->size) break;
         EVP_DigestUpdate(md, buf, (size_t)n);
         if (put_data(a, buf, (size_t)n) != 0) {
-            gp_cli_fail("cannot write the archive: %s", archive_error_string(a));
+            gp_cli_fail("cannot write the archive: %s", p_archive_error_string(a));
             goto out;
         }
     }
@@ -550,9 +614,11 @@ static int archive_export(struct gp_store *s, const char *file, char **args, int
     size_t part_size = strlen(file) + sizeof ".part";
     if (!(part = malloc(part_size))) goto oom;
     snprintf(part, part_size, "%s.part", file);
-    if (!(a = archive_write_new()) || archive_write_set_format_pax_restricted(a) != ARCHIVE_OK ||
-        archive_write_open_filename(a, part) != ARCHIVE_OK) {
-        gp_cli_fail("cannot create '%s': %s", part, a ? archive_error_string(a) : "out of memory");
+    if (!(a = p_archive_write_new()) ||
+        p_archive_write_set_format_pax_restricted(a) != ARCHIVE_OK ||
+        p_archive_write_open_filename(a, part) != ARCHIVE_OK) {
+        gp_cli_fail("cannot create '%s': %s", part,
+                    a ? p_archive_error_string(a) : "out of memory");
         goto done;
     }
     wrote = 1;
@@ -560,13 +626,13 @@ static int archive_export(struct gp_store *s, const char *file, char **args, int
         put_data(a, man_text, strlen(man_text)) != 0 ||
         put_header(a, EVENTS_NAME, ev_len, now) != 0 ||
         put_data(a, ev_text ? ev_text : "", ev_len)) {
-        gp_cli_fail("cannot write '%s': %s", part, archive_error_string(a));
+        gp_cli_fail("cannot write '%s': %s", part, p_archive_error_string(a));
         goto done;
     }
     for (size_t i = 0; i < n_objs; i++)
         if (objs[i].included && put_object(a, s, &objs[i], now) != 0) goto done;
-    if (archive_write_close(a) != ARCHIVE_OK) {
-        gp_cli_fail("cannot write '%s': %s", part, archive_error_string(a));
+    if (p_archive_write_close(a) != ARCHIVE_OK) {
+        gp_cli_fail("cannot write '%s': %s", part, p_archive_error_string(a));
         goto done;
     }
     if (rename(part, file) != 0) {
@@ -599,8 +665,8 @@ dberr:
     gp_cli_fail("%s", err.msg);
 done:
     if (a) {
-        if (wrote) archive_write_fail(a);
-        archive_write_free(a);
+        if (wrote) p_archive_write_fail(a);
+        p_archive_write_free(a);
     }
     if (wrote && part) unlink(part);
     free(part);
@@ -669,21 +735,21 @@ static int valid_run_id(const char *r)
  * buffer. */
 static char *read_entry(struct archive *a, struct archive_entry *e, uint64_t max, const char *name)
 {
-    if (!archive_entry_size_is_set(e) || archive_entry_size(e) < 0 ||
-        (uint64_t)archive_entry_size(e) > max) {
+    if (!p_archive_entry_size_is_set(e) || p_archive_entry_size(e) < 0 ||
+        (uint64_t)p_archive_entry_size(e) > max) {
         gp_cli_fail("archive: %s has no size or is larger than %llu bytes", name,
                     (unsigned long long)max);
         return NULL;
     }
-    size_t size = (size_t)archive_entry_size(e), n = 0;
+    size_t size = (size_t)p_archive_entry_size(e), n = 0;
     char *buf = malloc(size + 1);
     if (!buf) return gp_cli_fail("out of memory"), NULL;
     while (n < size) {
-        la_ssize_t r = archive_read_data(a, buf + n, size - n);
+        la_ssize_t r = p_archive_read_data(a, buf + n, size - n);
         if (r <= 0) {
             free(buf);
             gp_cli_fail("archive: %s is truncated (%s)", name,
-                        r < 0 ? archive_error_string(a) : "ends early");
+                        r < 0 ? p_archive_error_string(a) : "ends early");
             return NULL;
         }
         n += (size_t)r;
@@ -835,7 +901,7 @@ static int parse_events(struct importer *im, char *text)
 
 static long read_cb(void *ctx, void *buf, size_t cap)
 {
-    la_ssize_t n = archive_read_data(ctx, buf, cap);
+    la_ssize_t n = p_archive_read_data(ctx, buf, cap);
     return n < 0 ? -1 : (long)n;
 }
 
@@ -868,7 +934,7 @@ static void im_free(struct importer *im)
 static int archive_import(struct gp_store *s, const char *file)
 {
     struct importer im = {0};
-    struct archive *a = archive_read_new();
+    struct archive *a = p_archive_read_new();
     struct archive_entry *e;
     char *man_text = NULL, *ev_text = NULL;
     int rc = 2, in_txn = 0;
@@ -876,25 +942,25 @@ static int archive_import(struct gp_store *s, const char *file)
     struct keyset runs = {0};
     struct gp_store_err err = {{0}};
     if (!a) return gp_cli_fail("out of memory");
-    archive_read_support_format_tar(a);
-    archive_read_support_filter_gzip(a);
-    archive_read_support_filter_xz(a);
-    if (archive_read_open_filename(a, file, 1 << 16) != ARCHIVE_OK) {
-        gp_cli_fail("cannot open '%s': %s", file, archive_error_string(a));
+    p_archive_read_support_format_tar(a);
+    p_archive_read_support_filter_gzip(a);
+    p_archive_read_support_filter_xz(a);
+    if (p_archive_read_open_filename(a, file, 1 << 16) != ARCHIVE_OK) {
+        gp_cli_fail("cannot open '%s': %s", file, p_archive_error_string(a));
         goto done;
     }
     size_t n_obj_added = 0, n_obj_had = 0, idx = 0;
     for (;; idx++) {
-        int r = archive_read_next_header(a, &e);
+        int r = p_archive_read_next_header(a, &e);
         if (r == ARCHIVE_EOF) break;
         if (r != ARCHIVE_OK && r != ARCHIVE_WARN) {
-            gp_cli_fail("archive '%s': %s", file, archive_error_string(a));
+            gp_cli_fail("archive '%s': %s", file, p_archive_error_string(a));
             goto done;
         }
-        const char *name = archive_entry_pathname(e);
+        const char *name = p_archive_entry_pathname(e);
         if (!name) name = "";
-        if (archive_entry_filetype(e) != AE_IFREG || archive_entry_hardlink(e) ||
-            archive_entry_symlink(e)) {
+        if (p_archive_entry_filetype(e) != AE_IFREG || p_archive_entry_hardlink(e) ||
+            p_archive_entry_symlink(e)) {
             gp_cli_fail("archive: entry '%s' is not a regular file (links and directories are "
                         "refused); nothing more is imported",
                         name);
@@ -930,10 +996,10 @@ static int archive_import(struct gp_store *s, const char *file)
         }
         struct im_object *o = &im.objs[oi];
         o->seen = 1;
-        if (!archive_entry_size_is_set(e) || (uint64_t)archive_entry_size(e) != o->size) {
+        if (!p_archive_entry_size_is_set(e) || (uint64_t)p_archive_entry_size(e) != o->size) {
             gp_cli_fail("archive: %s has %lld bytes, the manifest says %llu; nothing more is "
                         "imported",
-                        name, (long long)archive_entry_size(e), (unsigned long long)o->size);
+                        name, (long long)p_archive_entry_size(e), (unsigned long long)o->size);
             goto done;
         }
         if (gp_store_object_check(s, h, o->size, 0, NULL) == GP_OK) {
@@ -1074,7 +1140,7 @@ dberr:
     gp_cli_fail("%s", err.msg);
 done:
     if (in_txn) gp_store_rollback(s, NULL);
-    archive_read_free(a);
+    p_archive_read_free(a);
     free(man_text);
     free(ev_text);
     free(skip);
@@ -1117,6 +1183,7 @@ int cmd_archive(int argc, char **argv)
     sets[n_sets] = NULL;
     if (argc - optind < 2) return gp_cli_usage(stderr, argv[0], archive_text), 2;
     const char *sub = argv[optind], *file = argv[optind + 1];
+    if (archive_lib_open() != 0) return 2;
     int rc;
     if (!strcmp(sub, "export")) {
         struct gp_store *s = gp_cli_store(dir, GP_STORE_READ_ONLY);
