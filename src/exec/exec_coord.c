@@ -727,10 +727,16 @@ static void count_recorded(struct gp_coord *c)
     gp_coord_flush(c, 0.0);
     struct gp_exec_summary n = {0};
     struct gp_store_err err = {{0}};
-    char sql[256];
+    /* the run_tasks view's rows of this run, counted from its two sources: the view itself would
+     * look every key up in p_tasks for its label and expand the tasks_cached events of every
+     * run before selecting this one's (a cost that grew with the store's history) */
+    char sql[512];
     snprintf(sql, sizeof sql,
-             "SELECT outcome, count(*) FROM run_tasks WHERE run_id = '%s' GROUP BY outcome",
-             c->run_id); /* run ids are [0-9A-Za-z-] (gp_coord_run_id) */
+             "SELECT outcome, sum(n) FROM (SELECT outcome, count(*) AS n FROM p_run_tasks "
+             "WHERE run_id = '%s' GROUP BY outcome UNION ALL SELECT 'cached', "
+             "json_array_length(payload, '$.keys') FROM events WHERE kind = 'tasks_cached' AND "
+             "run_id = '%s') GROUP BY outcome",
+             c->run_id, c->run_id); /* run ids are [0-9A-Za-z-] (gp_coord_run_id) */
     if (gp_store_query_rows(c->store, sql, NULL, outcome_row, &n, &err) != GP_OK) {
         gp_progress_note(c->progress,
                          "granpipe: warning: cannot read this run's outcomes back from the store "
