@@ -171,7 +171,8 @@ enum gp_status gp_store_cache_load(struct gp_store *s, struct gp_store_cache **o
     struct gp_store_cache *c = calloc(1, sizeof *c);
     if (!c) return gp__store_fail(err, GP_ENOMEM, "store: out of memory");
     /* one statement (one consistent snapshot) over succeeded tasks LEFT JOIN artifacts, in key
-     * order, which is the binary search order (SQLite's BINARY collation = strcmp) */
+     * order, which is the binary search order (SQLite's BINARY collation = strcmp); a task's
+     * artifacts in any order (they are found by port), which spares a sort of every row */
     sqlite3_stmt *q = NULL;
     int rc = sqlite3_prepare_v2(s->db,
                                 "SELECT t.task_key, a.port, a.sha256, a.size, a.format, "
@@ -179,7 +180,7 @@ enum gp_status gp_store_cache_load(struct gp_store *s, struct gp_store_cache **o
                                 "FROM p_tasks t LEFT JOIN p_artifacts a "
                                 "ON a.task_key = t.task_key LEFT JOIN object_fingerprints f "
                                 "ON f.sha256 = a.sha256 WHERE t.status = 'succeeded' "
-                                "ORDER BY t.task_key, a.port",
+                                "ORDER BY t.task_key",
                                 -1, &q, NULL);
     const char *last = NULL;
     int last_bad = 0;
