@@ -158,9 +158,9 @@ out:
     return st;
 }
 
-/* check_object() on the object `hex` (at path) in dir_fd, its objects/xx (-1: none). */
-static enum gp_status check_in_dir(struct gp_store *s, int dir_fd, const char *hex,
-                                   const char *path, uint64_t size,
+/* check_object() on the object `hex` (a valid name) in dir_fd, its objects/xx (-1: none). Its
+ * path is made only for a message: a no-op re-run checks every cached artifact. */
+static enum gp_status check_in_dir(struct gp_store *s, int dir_fd, const char *hex, uint64_t size,
                                    const struct gp_store_fingerprint *snap, int deep,
                                    struct gp_store_err *err)
 {
@@ -171,9 +171,13 @@ static enum gp_status check_in_dir(struct gp_store *s, int dir_fd, const char *h
             return gp__store_fail(err, GP_ENOTFOUND, "store: object %s is missing", hex);
         return gp__store_fail(err, GP_EIO, "store: object %s: %s", hex, strerror(e));
     }
-    if (S_ISLNK(sb.st_mode)) return gp__store_link_refused(err, path);
-    if (!S_ISREG(sb.st_mode))
+    if (S_ISLNK(sb.st_mode) || !S_ISREG(sb.st_mode)) {
+        char path[4200];
+        if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
+            return gp__store_fail(err, GP_EINVAL, "store: bad object name \"%s\"", hex);
+        if (S_ISLNK(sb.st_mode)) return gp__store_link_refused(err, path);
         return gp__store_fail(err, GP_EFORMAT, "store: %s is not a regular file", path);
+    }
     if ((uint64_t)sb.st_size != size)
         return gp__store_fail(err, GP_EFORMAT,
                               "store: object %s has %llu bytes, %llu were recorded", hex,
@@ -227,7 +231,7 @@ static enum gp_status check_object(struct gp_store *s, const char *hex, uint64_t
         if (err) *err = e2;
         return GP_ESTORE;
     }
-    enum gp_status st = check_in_dir(s, dir_fd, hex, path, size, snap, deep, err);
+    enum gp_status st = check_in_dir(s, dir_fd, hex, size, snap, deep, err);
     if (dir_fd >= 0) close(dir_fd);
     return st;
 }
@@ -236,10 +240,9 @@ enum gp_status gp__store_object_check_in(struct gp_store *s, int dir_fd, const c
                                          uint64_t size, const struct gp_store_fingerprint *snap,
                                          int deep, struct gp_store_err *err)
 {
-    char path[4200];
-    if (gp_store_object_path(s, hex, path, sizeof path) != GP_OK)
+    if (!hex || !is_hex64(hex))
         return gp__store_fail(err, GP_EINVAL, "store: bad object name \"%s\"", hex ? hex : "");
-    return check_in_dir(s, dir_fd, hex, path, size, snap, deep, err);
+    return check_in_dir(s, dir_fd, hex, size, snap, deep, err);
 }
 
 enum gp_status gp_store_object_check(struct gp_store *s, const char *hex, uint64_t size, int deep,
