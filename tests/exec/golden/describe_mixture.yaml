@@ -1,6 +1,6 @@
 name: mixture
 version: "1.0.0"
-cache_version: 1
+cache_version: 2
 abi: "1.0"
 flags: [deterministic]
 summary: "species table of a size+density bidisperse mixture and its particle counts"
@@ -57,6 +57,15 @@ parameters:
     unit: "m3"
     hashed: true
     description: "solid volume the particle counts fill (default: the paper's half-full 7.5 cm drum)"
+  size_spread:
+    type: list
+    default: 0.05
+    min: 0
+    max: 0.5
+    max_exclusive: true
+    unit: "1"
+    hashed: true
+    description: "size spread f: each particle's diameter is uniform in d (1 +- f); one value for both species or [large, small] (default: the smallest spread that removes the ordering of a monodisperse heap against flat walls, docs/dem-stages.md)"
 ports:
   species:
     dir: out
