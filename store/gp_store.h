@@ -60,9 +60,9 @@ struct gp_store_err {
 #define GP_STORE_READ_ONLY  0x0u /* SQLITE_OPEN_READONLY; works while a writer runs */
 #define GP_STORE_WRITE      0x1u /* create dirs and db, migrate, take the exclusive lock */
 #define GP_STORE_WAIT       0x2u /* with WRITE: block until the lock is free instead of failing */
+#define GP_STORE_INIT_EMPTY 0x4u /* with WRITE: replace a 0-byte store.db by a new empty store */
 /* In the message of a WRITE open that failed because another process holds the lock. */
 #define GP_STORE_BUSY_TEXT "is in use by another granpipe"
-#define GP_STORE_INIT_EMPTY 0x4u /* with WRITE: replace a 0-byte store.db by a new empty store */
 
 /* The directory to use when the user gave none: $GRANPIPE_STORE if set and not empty, else
  * ".granpipe". Returns a static or environment string; do not free. Thread-safe. */

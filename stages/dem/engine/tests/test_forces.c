@@ -4,8 +4,8 @@
  * velocities and spins) on a lattice tighter than their diameters, so that most neighbours
  * overlap, takes one step (no gravity, no walls) with 1 and with 3 threads. Each particle's force
  * must equal the sum, in double precision, of gp_dem_contact_eval over its overlapping pairs (the
- * same law, one pair at a time): the engine sums in fixed point (engine_int.h, struct gp__fix), whose
- * unit is ~1e-16 N here. Tolerance: 1e-12 of the largest force (measured: 9e-16 N, 1.2e-14 of
+ * same law, one pair at a time): the engine sums in fixed point (engine_int.h, struct gp__fix),
+ * whose unit is ~1e-16 N here. Tolerance: 1e-12 of the largest force (measured: 9e-16 N, 1.2e-14 of
  * it). The forces of all particles sum to exactly zero (each pair's two contributions are the
  * same integer with opposite signs; summed in floating point they would not), and the two thread
  * counts give the same bits. Torques: rolling friction between two pressed spheres spinning
