@@ -4,10 +4,6 @@
 # resumes, an existing object is never overwritten, and hostile archives (path traversal, links,
 # wrong sizes or hashes, foreign event kinds) are refused before anything is appended.
 . "$GP_TEST_SRC/../exec/lib.sh"
-# Under ctest in the sanitizer build, LeakSanitizer's tracer dies (signal 11) at the exit of some
-# of these commands, though not when the script runs from a shell; AddressSanitizer and UBSan
-# stay on, only the exit-time leak scan is off here.
-export ASAN_OPTIONS="${ASAN_OPTIONS:-}${ASAN_OPTIONS:+:}detect_leaks=0"
 cat > p.yaml <<'Y'
 name: fan
 sweep:

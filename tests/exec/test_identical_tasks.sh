@@ -2,10 +2,6 @@
 # node, and sweep values that round alike are planned once, run once (at any -j), and share their
 # outputs; every label resolves to the task; `verify` flags a key that succeeded twice in a run.
 . "$GP_TEST_SRC/lib.sh"
-# Under ctest in the sanitizer build, LeakSanitizer's tracer dies (signal 11) at the exit of some
-# of these commands, though not when the script runs from a shell; AddressSanitizer and UBSan
-# stay on, only the exit-time leak scan is off here.
-export ASAN_OPTIONS="${ASAN_OPTIONS:-}${ASAN_OPTIONS:+:}detect_leaks=0"
 cat > twin.yaml <<'Y'
 name: twin
 stages:
