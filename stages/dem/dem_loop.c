@@ -15,11 +15,21 @@
 #include <time.h>
 #include <unistd.h>
 
-double dem_wall_now(void)
+static double dem_clock_s(clockid_t id)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(id, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+double dem_wall_now(void)
+{
+    return dem_clock_s(CLOCK_MONOTONIC);
+}
+
+double dem_cpu_now(void)
+{
+    return dem_clock_s(CLOCK_PROCESS_CPUTIME_ID);
 }
 
 static int any_periodic(const struct dem_loop *L)

@@ -199,6 +199,8 @@ int dem_loop_run(struct dem_loop *L);
 int dem_loop_frame(struct dem_loop *L);
 int dem_loop_images_grow(struct dem_loop *L, size_t n);
 double dem_wall_now(void);
+/* CPU seconds of this process (all its threads) since it started */
+double dem_cpu_now(void);
 void dem_loop_release(struct dem_loop *L);
 
 /* the two descriptors */

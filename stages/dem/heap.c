@@ -487,13 +487,6 @@ static int heap_archive(struct heap *h)
 }
 
 /* CPU seconds of the process (all threads): the cost measure that survives a loaded machine. */
-static double heap_cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* Per block: move the feed columns to the surface below them and follow the fed particles; at
  * frame steps sample the surface and archive the deep deposit. */
 static int heap_hook(struct dem_loop *L, void *user)
@@ -503,7 +496,7 @@ static int heap_hook(struct dem_loop *L, void *user)
     uint64_t step = gp_dem_step_count(L->sim);
     double dt = c->num.dt, t = (double)step * dt;
     /* benchmark windows: [0.1, 0.2] and [0.85, 0.95] of the run */
-    double now = dem_wall_now(), cpu = heap_cpu_now(), f = t / c->duration;
+    double now = dem_wall_now(), cpu = dem_cpu_now(), f = t / c->duration;
     for (int w = 0; w < 2; w++) {
         double a = w ? 0.85 : 0.1, b = w ? 0.95 : 0.2;
         if (f > a && f <= b) {
@@ -731,7 +724,7 @@ static int heap_outputs(struct heap *h)
     api->metric(h->task, "steps", (double)gp_dem_step_count(L->sim), "1");
     api->metric(h->task, "frames", (double)L->st.nframes, "1");
     api->metric(h->task, "wall_s", L->st.wall_used, "s");
-    api->metric(h->task, "cpu_s", heap_cpu_now(), "s");
+    api->metric(h->task, "cpu_s", dem_cpu_now(), "s");
     struct gp_dem_stats est;
     gp_dem_stats_get(L->sim, &est);
     api->metric(h->task, "rebuilds", (double)est.rebuilds, "1");
@@ -795,7 +788,7 @@ static int heap_run(void *state)
     L->fs = &h->fs;
     L->hook = heap_hook, L->user = h;
     h->last_wall = dem_wall_now();
-    h->last_cpu = heap_cpu_now();
+    h->last_cpu = dem_cpu_now();
     rc = dem_loop_run(L);
     if (rc != GP_OK) return rc;
     rc = heap_outputs(h);
