@@ -5,7 +5,9 @@
 # one; and the paper tumbler at (1.5, 4), c_bar 0.3, 12 rotations from a mixed start (its core
 # concentration against rotations). The tumbler has the key of the mixed start of
 # pipelines/tumbler-start.yaml, so either pipeline reuses the other's run. What was run, the
-# commands, the figures and the cost: docs/validation.md.
+# commands, the figures and the cost: docs/validation.md. Each DEM task takes one thread: run
+# with -j set to the cores, so the tumbler and the heaps go side by side (two one-thread runs
+# give more than one two-thread run; the thread count is not part of a task's key).
 name: validation
 description: paper and quick heaps at (2, 4) and (1.5, 4) -> flux fits; paper tumbler, 12 rotations
 sweep:
@@ -20,7 +22,7 @@ stages:
     needs: { species: tmix.species }
     preset: paper
     with: { rotations: 12, init: mixed }
-    resources: { threads: 2 }
+    resources: { threads: 1 }
   tbin:
     use: bin
     needs: { trajectory: tumbler.trajectory }
@@ -32,7 +34,7 @@ stages:
     use: dem.heap
     needs: { species: mix.species }
     preset: paper
-    resources: { threads: 2 }
+    resources: { threads: 1 }
   binned:
     use: bin
     needs: { trajectory: heap.trajectory, deposit: heap.deposit }
