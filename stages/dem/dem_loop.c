@@ -107,14 +107,17 @@ static int loop_checkpoint(struct dem_loop *L)
     L->st.step = gp_dem_step_count(L->sim);
     L->st.log_bytes = (uint64_t)ftell(L->log);
     L->st.nrows_img = any_periodic(L) ? L->nimg : 0;
-    double used = L->st.wall_used;
+    double used = L->st.wall_used, cpu_used = L->st.cpu_used, cpu = dem_cpu_now();
     L->st.wall_used = used + (now - L->wall_start);
+    L->st.cpu_used = cpu_used + (cpu - L->cpu_start);
     if (dem_ckpt_save(L->scratch, &L->st, L->sim, L->img, L->last_wrapped, L->fs, L->archive, err,
                       sizeof err)) {
         L->st.wall_used = used;
+        L->st.cpu_used = cpu_used;
         return L->api->error(L->task, GP_EIO, "%s", err);
     }
     L->wall_start = now;
+    L->cpu_start = cpu;
     L->wall_last_ckpt = dem_wall_now();
     L->api->log(L->task, GP_LOG_INFO, "checkpoint %llu at step %llu", (unsigned long long)L->st.gen,
                 (unsigned long long)L->st.step);
@@ -215,6 +218,7 @@ int dem_loop_run(struct dem_loop *L)
             return L->api->error(L->task, GP_EIO, "cannot rewind the frame log '%s'", L->log_path);
     }
     L->wall_start = L->wall_last_ckpt = dem_wall_now();
+    L->cpu_start = dem_cpu_now();
     uint64_t step = gp_dem_step_count(L->sim);
     if (step == L->step0 && L->st.nframes == 0) {
         if (L->hook) {
@@ -239,7 +243,9 @@ int dem_loop_run(struct dem_loop *L)
     if (fflush(L->log) != 0)
         return L->api->error(L->task, GP_EIO, "cannot flush the frame log '%s'", L->log_path);
     L->st.wall_used += dem_wall_now() - L->wall_start;
+    L->st.cpu_used += dem_cpu_now() - L->cpu_start;
     L->wall_start = dem_wall_now();
+    L->cpu_start = dem_cpu_now();
     return GP_OK;
 }
 

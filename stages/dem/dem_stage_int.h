@@ -145,7 +145,9 @@ struct dem_ckpt_state {
     uint64_t nrows_img; /* entries of the image state */
     double wall_used;   /* wall seconds spent before this checkpoint (all attempts) */
     double next_frame;  /* simulated time of the next frame (stage clock) */
-    int64_t aux[8];     /* stage-specific counters */
+    int64_t aux[7];     /* stage-specific counters */
+    double cpu_used;    /* process CPU seconds before this checkpoint (all attempts; 0 in the
+                           checkpoints of versions that kept an eighth counter here instead) */
 };
 #define DEM_CKPT_MAGIC 0x31504b434d454447ull /* "GDEMCKP1" */
 /* Write engine checkpoint + state (+ images and surface history) atomically into dir. */
@@ -188,7 +190,7 @@ struct dem_loop {
     uint64_t every;        /* callback interval (steps) */
     uint64_t frame_every;  /* frame interval (steps), a multiple of every */
     double ckpt_wall;      /* checkpoint interval, wall seconds */
-    double wall_start, wall_last_ckpt;
+    double wall_start, wall_last_ckpt, cpu_start;
     dem_hook hook;
     void *user;
     int status;
