@@ -85,7 +85,8 @@ static const struct gp_param_spec heap_params[] = {
      .max = 1,
      .unit = "m",
      .offset = OFF(T),
-     .description = "thickness between the front and back walls (not given in the paper)"},
+     .description = "thickness between the front and back walls (not given in the paper; the "
+                    "paper preset's 2 cm gives its heap's surface angle, docs/dem-stages.md)"},
     {.name = "beta",
      .type = GP_PARAM_DOUBLE,
      .default_value = "28",
@@ -182,14 +183,14 @@ static const struct gp_param_spec heap_params[] = {
     {0},
 };
 
-static const char *const heap_paper[] = {"W=0.5",        "W_f=0.033",   "T=0.012",
+static const char *const heap_paper[] = {"W=0.5",        "W_f=0.033",   "T=0.02",
                                          "q=2e-3",       "duration=60", "freeze_depth=0.03",
                                          "frame_dt=0.1", NULL};
 static const char *const heap_quick[] = {"W=0.08",        "W_f=0.012",  "T=0.0075",
                                          "q=3.2e-4",      "duration=8", "freeze_depth=0.012",
                                          "frame_dt=0.05", NULL};
 static const struct gp_preset heap_presets[] = {
-    {"paper", "the paper's heap: W = 50 cm, W_f = 3.3 cm, q = 20 cm2/s, T = 1.2 cm, 60 s",
+    {"paper", "the paper's heap: W = 50 cm, W_f = 3.3 cm, q = 20 cm2/s, T = 2 cm, 60 s",
      heap_paper},
     {"quick", "W = 8 cm, W_f = 1.2 cm, T = 7.5 mm, q = 3.2 cm2/s (v_r as the paper), 8 s",
      heap_quick},
