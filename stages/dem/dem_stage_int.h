@@ -146,8 +146,8 @@ struct dem_ckpt_state {
     double wall_used;   /* wall seconds spent before this checkpoint (all attempts) */
     double next_frame;  /* simulated time of the next frame (stage clock) */
     int64_t aux[7];     /* stage-specific counters */
-    double cpu_used;    /* process CPU seconds before this checkpoint (all attempts; 0 in the
-                           checkpoints of versions that kept an eighth counter here instead) */
+    double cpu_used;    /* process CPU seconds before this checkpoint, all attempts (0 from a
+                           checkpoint that did not record it) */
 };
 #define DEM_CKPT_MAGIC 0x31504b434d454447ull /* "GDEMCKP1" */
 /* Write engine checkpoint + state (+ images and surface history) atomically into dir. */
