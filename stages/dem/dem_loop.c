@@ -32,6 +32,11 @@ double dem_cpu_now(void)
     return dem_clock_s(CLOCK_PROCESS_CPUTIME_ID);
 }
 
+double dem_loop_cpu_used(const struct dem_loop *L)
+{
+    return L->st.cpu_used + (dem_cpu_now() - L->cpu_start);
+}
+
 static int any_periodic(const struct dem_loop *L)
 {
     return L->periodic[0] || L->periodic[1] || L->periodic[2];

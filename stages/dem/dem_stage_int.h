@@ -203,6 +203,8 @@ int dem_loop_images_grow(struct dem_loop *L, size_t n);
 double dem_wall_now(void);
 /* CPU seconds of this process (all its threads) since it started */
 double dem_cpu_now(void);
+/* CPU seconds of the run so far, every attempt recorded in its checkpoints included */
+double dem_loop_cpu_used(const struct dem_loop *L);
 void dem_loop_release(struct dem_loop *L);
 
 /* the two descriptors */

@@ -725,7 +725,7 @@ static int heap_outputs(struct heap *h)
     api->metric(h->task, "steps", (double)gp_dem_step_count(L->sim), "1");
     api->metric(h->task, "frames", (double)L->st.nframes, "1");
     api->metric(h->task, "wall_s", L->st.wall_used, "s");
-    api->metric(h->task, "cpu_s", L->st.cpu_used + dem_cpu_now() - L->cpu_start, "s");
+    api->metric(h->task, "cpu_s", dem_loop_cpu_used(L), "s");
     struct gp_dem_stats est;
     gp_dem_stats_get(L->sim, &est);
     api->metric(h->task, "rebuilds", (double)est.rebuilds, "1");

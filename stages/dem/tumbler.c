@@ -454,7 +454,7 @@ static int tumbler_run(void *state)
     api->metric(t->task, "frames", (double)L->st.nframes, "1");
     api->metric(t->task, "wall_s", wall, "s");
     api->metric(t->task, "wall_attempt_s", dem_wall_now() - t0, "s");
-    api->metric(t->task, "cpu_s", L->st.cpu_used + dem_cpu_now() - L->cpu_start, "s");
+    api->metric(t->task, "cpu_s", dem_loop_cpu_used(L), "s");
     api->progress(t->task, 1.0, NULL);
     return GP_OK;
 }
