@@ -2,14 +2,15 @@
  * cells.c: the cell grid and the neighbour-list rebuild. Cells are ranked in lexicographic
  * order, the outer axis the one whose slabs hold the fewest particles (order_choose) and of the
  * other two the one with fewer cells inner (a periodic outer axis folded, see fold()), so that
- * the cells around any cell lie within two slabs of the outer axis, four when folded (so a row's
+ * the cells searched around any cell lie within GP__REACH slabs of it along the outer axis,
+ * 2 GP__REACH in the order when folded (so a row's
  * partners are near it in memory, and a split between threads is a plane across that axis, not
  * a staircase as along a Morton curve); at every rebuild particles are wrapped
  * into the periodic box, sorted by cell rank (counting sort, stable) so that neighbours are close
  * in memory, and a half neighbour list (partners j > i within r_i + r_j + skin) is built from the
- * 27 surrounding cells, searched as runs of consecutive particles (9 runs of 3 cells along the
- * innermost axis, computed once per cell, so that a row's candidates stream and its partners come
- * out ascending).
+ * cells within GP__REACH along each axis that lie within the particle's reach, searched as runs of
+ * consecutive particles (one run per column along the innermost axis, so that a row's candidates
+ * stream and its partners come out ascending).
  * Tangential contact history survives the reordering: the old list is kept, and each new entry
  * finds its pair there through the sort's permutation. Also computes the per-thread work partition
  * used by the step.
@@ -59,15 +60,15 @@ void gp__order_set(struct gp_dem *sim, int outer, int pin)
 /* The outer axis of the cell order, chosen at every rebuild from how many particles each slab
  * (a layer of cells across an axis) holds, summed over the team's threads: the axis whose
  * fullest slab holds the fewest, a periodic one counted twice (folded, a slab's neighbours lie
- * up to two slabs away in the order, and a cut between threads is two planes). A row's partners
- * lie within two slabs of it, so this keeps them close in memory, and a split between threads is a
- * plane across that axis, so it cuts the fewest particles' contacts: their forces and positions
- * cross between cores every step (in a drum whose two cross-section axes have equally many cells,
- * the cut then runs down through the bed, not across its widest chord). The current axis stays
- * unless another's count is a tenth lower (so equal ones do not alternate). The order changes no
- * result (forces are summed exactly and each pair's force is the same seen from either particle;
- * test_threads), so it is not state: a restarted run may start in another order. Lead thread,
- * serial. */
+ * twice as far away in the order, and a cut between threads is two planes). A row's partners
+ * lie within GP__REACH slabs of it, so this keeps them close in memory, and a split between threads
+ * is a plane across that axis, so it cuts the fewest particles' contacts: their forces and
+ * positions cross between cores every step (in a drum whose two cross-section axes have equally
+ * many cells, the cut then runs down through the bed, not across its widest chord). The current
+ * axis stays unless another's count is a tenth lower (so equal ones do not alternate). The order
+ * changes no result (forces are summed exactly and each pair's force is the same seen from either
+ * particle; test_threads), so it is not state: a restarted run may start in another order. Lead
+ * thread, serial. */
 static void order_choose(struct gp_dem *sim)
 {
     struct gp__grid *g = &sim->grid;
@@ -92,7 +93,9 @@ static void order_choose(struct gp_dem *sim)
 int gp__grid_setup(struct gp_dem *sim)
 {
     struct gp__grid *g = &sim->grid;
-    double hmin = gp__dmax(sim) + sim->p.skin; /* the largest particle, size spread included */
+    /* half the largest cutoff (the largest particle, size spread included, plus skin): a
+     * partner lies within GP__REACH cells */
+    double hmin = (gp__dmax(sim) + sim->p.skin) / GP__REACH;
     /* cap the grid at ~2M cells (a large, mostly empty box): grow the cells uniformly */
     for (;;) {
         double c = 1;
@@ -109,9 +112,10 @@ int gp__grid_setup(struct gp_dem *sim)
         double nk = floor(g->len[k] / hmin);
         if (nk < 1) nk = 1;
         if (nk > 1 << 20) nk = 1 << 20;
-        if (sim->p.periodic[k] && nk < 3)
-            return gp__error(sim, GP_DEM_EINVAL, "periodic axis %d is shorter than 3 cells of %g m",
-                             k, hmin);
+        if (sim->p.periodic[k] && nk < 2 * GP__REACH + 1)
+            return gp__error(sim, GP_DEM_EINVAL,
+                             "periodic axis %d is shorter than %d cells of %g m", k,
+                             2 * GP__REACH + 1, hmin);
         g->n[k] = (int)nk;
         g->h[k] = g->len[k] / nk;
         g->inv_h[k] = 1.0 / g->h[k];
@@ -286,48 +290,104 @@ static int grow_scratch(struct gp__thread *th, size_t more)
     return 0;
 }
 
-/* The particles to search for the rows of one cell's particles: its 27 surrounding cells (those
- * inside the box or across a periodic boundary) visited in rank order, cells whose particles
- * follow each other in memory with the same periodic image merged into one run (without
- * wrapping, the 3 cells along the innermost axis are one run: 9 runs instead of 27 cells, and a
- * row's partners come out in ascending order). */
+/* The particles to search for the row of particle i: the cells within two of its own along
+ * each axis (cells are at least half the largest cutoff wide, gp__grid_setup), inside the box or
+ * across a periodic boundary, trimmed to those whose box lies within i's reach (r_i + the largest
+ * radius + skin: no partner of i lies beyond it), in rank order; cells whose particles follow each
+ * other in memory with the same periodic image are merged into one run (without wrapping, a
+ * column of cells along the innermost axis is one run, and a row's partners come out in
+ * ascending order). Trimming only leaves out cells with no particle near i, so the row is the
+ * same as from the full stencil; it is conservative by a relative 1e-9 against rounding. */
 struct stencil {
     int n;
-    uint32_t j0[27], j1[27]; /* run k: particles [j0, j1) */
-    uint8_t code[27];        /* periodic image code of run k */
+    uint32_t j0[64], j1[64]; /* run k: particles [j0, j1) */
+    uint8_t code[64];        /* periodic image code of run k */
 };
 
-static void stencil_of_cell(const struct gp_dem *sim, const int c[3], struct stencil *st)
+/* Distance in cells from u (in cell units, inside cell c) to the box of cell c + d. */
+static inline double cell_gap(double u, int c, int d)
+{
+    return d > 0 ? c + d - u : d < 0 ? u - (c + d + 1) : 0.0;
+}
+
+/* Append run [j0, j1) with image code to the stencil, merged with the last one when it follows
+ * it in memory with the same image. */
+static inline void stencil_push(struct stencil *st, uint32_t j0, uint32_t j1, uint8_t code)
+{
+    if (j0 == j1) return; /* empty cells */
+    const int m = st->n;
+    if (m && st->j1[m - 1] == j0 && st->code[m - 1] == code) {
+        st->j1[m - 1] = j1;
+    } else {
+        st->j0[m] = j0;
+        st->j1[m] = j1;
+        st->code[m] = code;
+        st->n = m + 1;
+    }
+}
+
+static void stencil_of_particle(const struct gp_dem *sim, const double x[3], double reach,
+                                struct stencil *st)
 {
     const struct gp__grid *g = &sim->grid;
     const int *ax = g->ax;
+    const int i0 = ax[0], i1 = ax[1], i2 = ax[2];
+    int c[3];
+    double u[3], R[3];
+    int trim = 1;
+    for (int k = 0; k < 3; k++) {
+        u[k] = (x[k] - sim->p.box_lo[k]) * g->inv_h[k];
+        c[k] = u[k] < 0 ? 0 : (u[k] >= g->n[k] ? g->n[k] - 1 : (int)u[k]);
+        trim &= u[k] >= c[k] && u[k] <= c[k] + 1; /* outside the box: search it all */
+        R[k] = reach * g->inv_h[k] * (1 + 1e-9);
+    }
+    int lo0 = -GP__REACH, hi0 = GP__REACH;
+    if (trim) { /* the innermost axis: the cells [u - R, u + R] covers */
+        const int a = (int)floor(u[i0] - R[i0]) - c[i0], b = (int)floor(u[i0] + R[i0]) - c[i0];
+        lo0 = a > lo0 ? a : lo0;
+        hi0 = b < hi0 ? b : hi0;
+    }
+    /* the innermost axis's cells c0 + [lo0, hi0]: one range of ranks unless it wraps */
+    const int n0 = g->n[i0], p0 = sim->p.periodic[i0];
+    int f0 = c[i0] + lo0, l0 = c[i0] + hi0, wraps = 0;
+    if (!p0) {
+        f0 = f0 < 0 ? 0 : f0;
+        l0 = l0 >= n0 ? n0 - 1 : l0;
+    } else {
+        wraps = f0 < 0 || l0 >= n0;
+    }
     st->n = 0;
-    for (int d2 = -1; d2 <= 1; d2++)
-        for (int d1 = -1; d1 <= 1; d1++)
-            for (int d0 = -1; d0 <= 1; d0++) {
-                const int d[3] = {d0, d1, d2};
-                int cc[3], sh[3] = {0, 0, 0}, inside = 1;
-                for (int q = 0; q < 3 && inside; q++) {
-                    const int k = ax[q];
-                    inside =
-                        neighbour_cell(c[k] + d[q], g->n[k], sim->p.periodic[k], &cc[k], &sh[k]);
+    for (int d2 = -GP__REACH; d2 <= GP__REACH; d2++) {
+        const double e2 = trim ? cell_gap(u[i2], c[i2], d2) / R[i2] : 0.0;
+        int c2, s2;
+        if (e2 >= 1 || !neighbour_cell(c[i2] + d2, g->n[i2], sim->p.periodic[i2], &c2, &s2))
+            continue;
+        for (int d1 = -GP__REACH; d1 <= GP__REACH; d1++) {
+            const double e1 = trim ? cell_gap(u[i1], c[i1], d1) / R[i1] : 0.0;
+            int c1, s1;
+            if (e1 * e1 + e2 * e2 >= 1 || /* the column lies beyond i's reach */
+                !neighbour_cell(c[i1] + d1, g->n[i1], sim->p.periodic[i1], &c1, &s1))
+                continue;
+            int cc[3], sh[3];
+            cc[i1] = c1, sh[i1] = s1, cc[i2] = c2, sh[i2] = s2;
+            for (int k0 = f0; k0 <= l0;) { /* one range, or one per image when it wraps */
+                int e = l0, s0 = 0;
+                if (wraps) {
+                    neighbour_cell(k0, n0, 1, &cc[i0], &s0);
+                    e = k0 < 0 ? (l0 < -1 ? l0 : -1) : k0 < n0 ? (l0 < n0 - 1 ? l0 : n0 - 1) : l0;
+                } else {
+                    cc[i0] = k0;
                 }
-                if (!inside) continue;
+                sh[i0] = s0;
                 const size_t lin =
                     (size_t)cc[0] + (size_t)g->n[0] * ((size_t)cc[1] + (size_t)g->n[1] * cc[2]);
-                const uint32_t r = g->rank[lin], j0 = g->start[r], j1 = g->start[r + 1];
-                if (j0 == j1) continue; /* an empty cell */
+                const uint32_t r = g->rank[lin]; /* consecutive along the innermost axis */
                 const uint8_t code = (uint8_t)((sh[0] + 1) + 3 * (sh[1] + 1) + 9 * (sh[2] + 1));
-                const int m = st->n;
-                if (m && st->j1[m - 1] == j0 && st->code[m - 1] == code) {
-                    st->j1[m - 1] = j1;
-                } else {
-                    st->j0[m] = j0;
-                    st->j1[m] = j1;
-                    st->code[m] = code;
-                    st->n = m + 1;
-                }
+                stencil_push(st, g->start[r], g->start[r + (uint32_t)(e - k0) + 1], code);
+                k0 = e + 1;
             }
+        }
+    }
 }
 
 /* Append the neighbour-list row of particle i (partners j > i within r_i + r_j + skin, not both
@@ -370,18 +430,13 @@ static uint32_t build_row(struct gp_dem *sim, size_t i, const struct stencil *st
 }
 
 /* The rows of particles [a, b) (sorted by cell) into the thread's scratch, their lengths into
- * row_count; the stencil is computed once per cell. */
+ * row_count. */
 static void build_rows(struct gp_dem *sim, size_t a, size_t b, struct gp__thread *th)
 {
-    struct stencil st = {0};
-    uint32_t cur = UINT32_MAX;
+    struct stencil st;
+    const double rmax = 0.5 * gp__dmax(sim), skin = sim->p.skin;
     for (size_t i = a; i < b; i++) {
-        int c[3];
-        const uint32_t r = sim->grid.rank[gp__cell_linear(sim, sim->x + 3 * i, c)];
-        if (r != cur) {
-            stencil_of_cell(sim, c, &st);
-            cur = r;
-        }
+        stencil_of_particle(sim, sim->x + 3 * i, sim->rad[i] + rmax + skin, &st);
         sim->row_count[i] = build_row(sim, i, &st, th);
     }
 }

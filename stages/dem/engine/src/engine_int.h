@@ -73,6 +73,11 @@ struct gp__feed {
 
 /* The cell grid (cells.c). Cells are ranked in lexicographic order (the outer axis chosen at
  * every rebuild, the inner two by cell count); particles are sorted by rank. */
+/* Cells are at least 1 / GP__REACH of the largest cutoff (the largest diameter plus skin)
+ * wide, so every particle that can touch or be listed with one lies within GP__REACH cells of
+ * it along each axis. */
+#define GP__REACH 2
+
 struct gp__grid {
     int n[3];    /* cells per axis */
     int ax[3];   /* rank nesting: ax[0] the innermost (fastest varying) axis, ax[2] the outermost */
@@ -359,6 +364,8 @@ extern const struct gp__wall_type_ops *const gp__wall_ops[2];
 void gp__walls_apply(struct gp_dem *sim, size_t i, double f[3], double tq[3]);
 void gp__walls_mark(struct gp_dem *sim, const double *pos);
 void gp__motion_move(const struct gp__motion *m, double dt, double x[3], double v[3], double w[3]);
+void gp__motion_turn(const struct gp__motion *m, double c, double s, double x[3], double v[3],
+                     double w[3]);
 
 /* The calling thread's share [lo, hi) of n items, in thread order (all of them outside a
  * parallel region). Functions that use it are called by every thread of a team. */

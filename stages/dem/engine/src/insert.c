@@ -216,9 +216,9 @@ static int overlaps_any(const struct gp_dem *sim, const double x[3], double r)
     int c[3];
     wrap_pos(sim, x, y);
     gp__cell_linear(sim, y, c);
-    for (int dz = -1; dz <= 1; dz++)
-        for (int dy = -1; dy <= 1; dy++)
-            for (int dx = -1; dx <= 1; dx++) {
+    for (int dz = -GP__REACH; dz <= GP__REACH; dz++)
+        for (int dy = -GP__REACH; dy <= GP__REACH; dy++)
+            for (int dx = -GP__REACH; dx <= GP__REACH; dx++) {
                 int cc[3] = {c[0] + dx, c[1] + dy, c[2] + dz}, s[3] = {0, 0, 0}, skip = 0;
                 for (int k = 0; k < 3; k++) {
                     if (cc[k] >= 0 && cc[k] < g->n[k]) continue;

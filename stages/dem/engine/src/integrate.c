@@ -7,6 +7,7 @@
  */
 #include "engine_int.h"
 
+#include <math.h>
 #include <string.h>
 
 /* Contact force and torque of particles [lo, hi) into f, t (gravity and walls excluded): the
@@ -195,6 +196,11 @@ static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double 
                               int store)
 {
     double dmax = 0, dmax2 = 0, d2[GP__IBLOCK], fs[3 * GP__IBLOCK], ts[3 * GP__IBLOCK];
+    double mc[GP_DEM_MAX_MOTIONS], ms[GP_DEM_MAX_MOTIONS]; /* each motion's turn this step */
+    for (int k = 0; k < sim->nmotions; k++) {
+        const double a = sim->motions[k].omega * sim->p.dt;
+        mc[k] = cos(a), ms[k] = sin(a);
+    }
     if (sim->nthreads > 1) prefetch_shared(sim, th);
     for (size_t lo = th->part_lo; lo < th->part_hi; lo += GP__IBLOCK) {
         const size_t hi = gp__iblock_end(lo, th->part_hi);
@@ -204,8 +210,9 @@ static inline void kick_drift(struct gp_dem *sim, struct gp__thread *th, double 
         kick_block(sim, lo, hi, kick, fb, tb, d2);
         for (size_t i = lo; i < hi; i++) {
             if (sim->kind[i] == GP_DEM_DRIVEN) {
-                gp__motion_move(&sim->motions[sim->motion[i]], sim->p.dt, sim->x + 3 * i,
-                                sim->v + 3 * i, sim->w + 3 * i);
+                const int k = sim->motion[i];
+                gp__motion_turn(&sim->motions[k], mc[k], ms[k], sim->x + 3 * i, sim->v + 3 * i,
+                                sim->w + 3 * i);
                 d2[i - lo] = disp2(sim, i);
             }
             gp__keep_two_largest(d2[i - lo], &dmax, &dmax2);

@@ -269,7 +269,7 @@ int gp_dem_species_add(struct gp_dem *sim, double diameter, double density)
         double hmin = sim->grid.h[0];
         for (int k = 1; k < 3; k++)
             if (sim->grid.h[k] < hmin) hmin = sim->grid.h[k];
-        if (diameter + sim->p.skin > hmin)
+        if (diameter + sim->p.skin > GP__REACH * hmin)
             return gp__error(sim, GP_DEM_EINVAL,
                              "species larger than the cell grid of a running sim");
     }
@@ -310,7 +310,7 @@ int gp_dem_species_spread_set(struct gp_dem *sim, int s, double f)
         double hmin = sim->grid.h[0];
         for (int k = 1; k < 3; k++)
             if (sim->grid.h[k] < hmin) hmin = sim->grid.h[k];
-        if (sim->sp_diam[s] * (1 + f) + sim->p.skin > hmin)
+        if (sim->sp_diam[s] * (1 + f) + sim->p.skin > GP__REACH * hmin)
             return gp__error(sim, GP_DEM_EINVAL,
                              "size spread makes species %d larger than the cell grid", s);
     }

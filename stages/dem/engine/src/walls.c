@@ -108,8 +108,15 @@ void gp__walls_mark(struct gp_dem *sim, const double *pos)
 /* Rotate a driven particle by omega dt about the motion's axis and set v = omega x r, w = omega. */
 void gp__motion_move(const struct gp__motion *m, double dt, double x[3], double v[3], double w[3])
 {
+    const double th = m->omega * dt;
+    gp__motion_turn(m, cos(th), sin(th), x, v, w);
+}
+
+/* The same with c = cos(omega dt), s = sin(omega dt) given (computed once per step). */
+void gp__motion_turn(const struct gp__motion *m, double c, double s, double x[3], double v[3],
+                     double w[3])
+{
     const int a = m->axis, a1 = (a + 1) % 3, a2 = (a + 2) % 3;
-    const double th = m->omega * dt, c = cos(th), s = sin(th);
     const double p1 = x[a1] - m->center[a1], p2 = x[a2] - m->center[a2];
     const double q1 = c * p1 - s * p2, q2 = s * p1 + c * p2;
     x[a1] = m->center[a1] + q1;
