@@ -53,7 +53,8 @@ struct heap {
     double beta, z_top, feed_gap, feed_thick;
     int nfeed; /* feed columns of equal width over 0 <= x <= W_f; feed k is engine feed k */
     struct heap_impact imp;
-    int resumed; /* 1 until the first hook after a resume */
+    int resumed;         /* 1 until the first hook after a resume */
+    int64_t deep_frozen; /* mobile particles frozen under the archive depth (heap_archive) */
     /* cost bookkeeping for the benchmark: wall/simulated time in two windows */
     double win_wall[2], win_cpu[2], win_n[2], win_mob[2];
     int64_t win_steps[2];
@@ -427,10 +428,26 @@ static double heap_archive_depth(const struct heap *h)
     return c->archive_depth > 0 ? c->archive_depth : c->freeze_depth + 2 * h->sp.d[0];
 }
 
+/* The station column of a particle at x deeper than depth below its station's surface, or -1. */
+static long heap_archive_col(const double x[3], const double *row, size_t k, double dx,
+                             double depth)
+{
+    long col = (long)floor(x[0] / dx);
+    if (col < 0 || col >= (long)k || !isfinite(row[col]) || x[2] >= row[col] - depth) return -1;
+    return col;
+}
+
 /* Move frozen particles deeper than archive_depth below their station's surface out of the
  * engine (they are fixed obstacles under a frozen layer no mobile particle reaches; keeping
- * them costs neighbour-list work every rebuild). A column with a mobile particle below the
- * threshold is left alone. The archive keeps their final state for frames and the deposit. */
+ * them costs neighbour-list work every rebuild). The archive keeps their final state for frames
+ * and the deposit. A mobile particle that deep downstream of the feed zone (its station's
+ * surface is the deposit's, not that of particles falling from the feed) is inside the fixed
+ * deposit: a rattler, or a small particle creeping along the bottom under the frozen packing.
+ * It is frozen and archived with the deposit (counted in h->deep_frozen): left mobile, it would
+ * keep its column in the engine while the columns beside it left, and then slide along the
+ * bare bottom where the archived deposit no longer holds it, ever faster (a speed that also
+ * forces a neighbour-list rebuild every few steps). In the feed zone such a column is left
+ * alone. */
 static int heap_archive(struct heap *h)
 {
     const struct heap_cfg *c = h->cfg;
@@ -448,22 +465,34 @@ static int heap_archive(struct heap *h)
     const double *x = gp_dem_positions(sim), *r = gp_dem_radii(sim);
     const uint8_t *kind = gp_dem_kinds(sim), *sp = gp_dem_species_ids(sim);
     const uint32_t *ids = gp_dem_ids(sim);
-    for (int pass = 0; pass < 2; pass++)
-        for (size_t i = 0; i < n; i++) {
-            long col = (long)floor(x[3 * i] / dx);
-            if (col < 0 || col >= (long)k || !isfinite(row[col])) continue;
-            if (x[3 * i + 2] >= row[col] - depth) continue;
-            if (pass == 0 && kind[i] != GP_DEM_FROZEN) blocked[col] = 1;
-            if (pass == 1 && kind[i] == GP_DEM_FROZEN && !blocked[col]) {
-                if (dem_archive_push(&h->ar, ids[i], x + 3 * i, r[i], sp[i])) {
-                    free(blocked), free(take);
-                    return h->api->error(h->task, GP_ENOMEM, "out of memory for the archive");
-                }
-            }
-        }
+    const double x_deposit = c->W_f + 2 * h->sp.d[0]; /* where surface.c's fit starts */
+    size_t nd = 0; /* mobile particles to freeze with the deposit, their ids in take */
+    for (size_t i = 0; i < n; i++) {
+        long col = heap_archive_col(x + 3 * i, row, k, dx, depth);
+        if (col < 0 || kind[i] == GP_DEM_FROZEN) continue;
+        if (kind[i] == GP_DEM_MOBILE && x[3 * i] >= x_deposit)
+            take[nd++] = ids[i];
+        else
+            blocked[col] = 1;
+    }
+    int rc = GP_OK;
+    for (size_t q = 0; q < nd && rc == GP_OK; q++)
+        if (gp_dem_particle_kind_set(sim, take[q], GP_DEM_FROZEN) < 0)
+            rc = h->api->error(h->task, GP_EINTERNAL, "archive: %s", gp_dem_errmsg(sim));
+    h->deep_frozen += (int64_t)nd;
+    h->L.st.aux[6] = h->deep_frozen; /* in the checkpoint */
+    for (size_t i = 0; i < n && rc == GP_OK; i++) {
+        long col = heap_archive_col(x + 3 * i, row, k, dx, depth);
+        if (col < 0 || kind[i] != GP_DEM_FROZEN || blocked[col]) continue;
+        if (dem_archive_push(&h->ar, ids[i], x + 3 * i, r[i], sp[i]))
+            rc = h->api->error(h->task, GP_ENOMEM, "out of memory for the archive");
+    }
+    if (rc != GP_OK) {
+        free(blocked), free(take);
+        return rc;
+    }
     size_t nt = h->ar.n - na0;
     for (size_t q = 0; q < nt; q++) take[q] = h->ar.id[na0 + q];
-    int rc = GP_OK;
     for (size_t q = 0; q < nt && rc == GP_OK; q++)
         if (gp_dem_particle_kind_set(sim, take[q], GP_DEM_MOBILE) < 0)
             rc = h->api->error(h->task, GP_EINTERNAL, "archive: %s", gp_dem_errmsg(sim));
@@ -487,7 +516,6 @@ static int heap_archive(struct heap *h)
     return rc;
 }
 
-/* CPU seconds of the process (all threads): the cost measure that survives a loaded machine. */
 /* Per block: move the feed columns to the surface below them and follow the fed particles; at
  * frame steps sample the surface and archive the deep deposit. */
 static int heap_hook(struct dem_loop *L, void *user)
@@ -673,6 +701,7 @@ static int heap_outputs(struct heap *h)
     api->metric(h->task, "fed", (double)fed, "1");
     api->metric(h->task, "frozen", (double)frozen, "1");
     api->metric(h->task, "archived", (double)h->ar.n, "1");
+    api->metric(h->task, "deep_frozen", (double)h->deep_frozen, "1");
     api->metric(h->task, "outside", (double)outside, "1");
     api->metric(h->task, "solid_volume", vol[0] + vol[1], "m3");
     api->metric(h->task, "feed_volume_ratio", (vol[0] + vol[1]) / fed_expected, "1");
@@ -768,6 +797,7 @@ static int heap_run(void *state)
         memcpy(acc, L->st.aux, sizeof acc);
         h->imp.n = acc[0], h->imp.sum_v = acc[1], h->imp.max_v = acc[2];
         h->imp.max_fall = acc[3], h->imp.sum_fall = acc[4], h->imp.bounced = acc[5];
+        h->deep_frozen = L->st.aux[6];
         h->resumed = 1;
     }
     if (rc == 0) {
@@ -801,8 +831,9 @@ const struct gp_stage_desc dem_heap_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "dem.heap",
     .version = "1.0.0",
-    .cache_version = 5, /* 2: UTF-8 strings; 3: quantized; 4: gentle feed following the surface;
-                           5: particle diameters drawn from the table's size_spread */
+    .cache_version = 6, /* 2: UTF-8 strings; 3: quantized; 4: gentle feed following the surface;
+                           5: particle diameters drawn from the table's size_spread; 6: mobile
+                           particles under the archive depth frozen with the deposit */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC | GP_STAGE_USES_RNG, /* for any thread count */
     .summary = "DEM of a quasi-2D bounded heap (paper §2): trajectory, free surface, deposit",

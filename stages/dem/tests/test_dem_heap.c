@@ -6,7 +6,9 @@
  * against the nominal q with feed_phi = 0.6, is printed); the repose angle lies in
  * 20..35 deg; mass balance: every fed particle is in the deposit, inside the domain, and the
  * fed solid volume is feed_phi q T t within 3%; particles were frozen; the trajectory carries
- * the free-surface history and the deposit every particle.
+ * the free-surface history and the deposit every particle; no particle moves inside the fixed
+ * deposit (a mobile particle downstream of the feed zone deeper than the archive depth is frozen
+ * with the deposit, so none lies 2 d_l deeper still in any frame).
  */
 #include "dem_test_util.h"
 #include "gp_mock_host.h"
@@ -14,6 +16,42 @@
 
 #include <math.h>
 #include <stdlib.h>
+
+/* Mobile particles at x >= x0 deeper than depth below their station's surface (stations of
+ * equal width over [0, W]), summed over the frames of the second half; the fastest is printed. */
+static long deep_mobile(const char *tr, double W, double depth, double x0)
+{
+    size_t nt, ns, nh, d[3], dh[3];
+    double *ft = dem_test_read(tr, "/particles/all/position/time", &nt, d);
+    double *st = dem_test_read(tr, "/observables/free_surface/time", &ns, d);
+    double *ht = dem_test_read(tr, "/observables/free_surface/height", &nh, dh);
+    if (!ft || !st || !ht || dh[0] != ns) return -1;
+    const size_t k = dh[1];
+    long bad = 0;
+    double vmax = 0;
+    for (size_t t = nt / 2; t < nt; t++) {
+        size_t s = 0; /* the surface sample at the frame's time */
+        while (s + 1 < ns && fabs(st[s + 1] - ft[t]) < fabs(st[s] - ft[t])) s++;
+        size_t n, nv, nf;
+        double *x = dem_test_frame(tr, "/particles/all/position/value", t, &n);
+        double *v = dem_test_frame(tr, "/particles/all/velocity/value", t, &nv);
+        double *fz = dem_test_frame(tr, "/particles/all/frozen/value", t, &nf);
+        if (!x || !v || !fz || nv != n || nf != n) return -1;
+        for (size_t i = 0; i < n; i++) {
+            long col = (long)floor(x[3 * i] / (W / (double)k));
+            if (fz[i] != 0 || x[3 * i] < x0 || col < 0 || col >= (long)k) continue;
+            const double top = ht[s * k + (size_t)col];
+            if (!isfinite(top) || x[3 * i + 2] >= top - depth) continue;
+            bad++;
+            vmax = fmax(vmax, sqrt(v[3 * i] * v[3 * i] + v[3 * i + 1] * v[3 * i + 1] +
+                                   v[3 * i + 2] * v[3 * i + 2]));
+        }
+        free(x), free(v), free(fz);
+    }
+    printf("mobile particles inside the fixed deposit: %ld (fastest %.3f m/s)\n", bad, vmax);
+    free(ft), free(st), free(ht);
+    return bad;
+}
 
 GP_TEST(heap_rise_angle_mass)
 {
@@ -48,6 +86,9 @@ GP_TEST(heap_rise_angle_mass)
     double *pos = dem_test_read(gp_mock_output(m, "deposit"), "/deposit/position", &n, d);
     GP_ASSERT(pos && d[0] == (size_t)gp_mock_metric(m, "particles") && d[1] == 3);
     free(pos);
+    /* archive depth freeze_depth + 2 d_l, 2 d_l deeper; downstream of W_f + 2 d_l */
+    GP_ASSERT(deep_mobile(gp_mock_output(m, "trajectory"), 0.06, 0.012 + 4 * 3e-3, 0.01 + 6e-3) ==
+              0);
     gp_mock_free(m);
 }
 
