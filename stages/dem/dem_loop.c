@@ -194,6 +194,13 @@ static void loop_report_speed(struct dem_loop *L, uint64_t steps, const struct l
     L->api->log(L->task, GP_LOG_INFO, "engine: %.3g particle-steps/s over %llu steps, %d thread%s",
                 (double)gp_dem_count(L->sim) * (double)steps / wall, (unsigned long long)steps, T,
                 T == 1 ? "" : "s");
+    struct gp_dem_stats st;
+    gp_dem_stats_get(L->sim, &st);
+    if (st.team_shrinks)
+        L->api->log(L->task, GP_LOG_INFO,
+                    "engine: stepped on one thread for a while %llu times, its threads waiting "
+                    "for each other beside other load (docs/dem-engine.md)",
+                    (unsigned long long)st.team_shrinks);
     if (T < 2 || t0->nthreads != T) return;
     for (int t = 0; t < T; t++) {
         const double pair = t1.th[t].pair - t0->th[t].pair, wait = t1.th[t].wait - t0->th[t].wait,

@@ -117,7 +117,9 @@ const char *gp_dem_errmsg(const struct gp_dem *sim);
 int gp_dem_reserve(struct gp_dem *sim, size_t n);
 
 /* Change the thread count used by subsequent steps (0 = omp_get_max_threads()). Changes no
- * result (see Determinism). */
+ * result (see Determinism). A team whose threads mostly wait for each other, because another
+ * process takes their CPUs, steps on one thread for a while and then tries the full count again
+ * (docs/dem-engine.md, "Threads and barriers"). Not thread-safe: call between steps. */
 int gp_dem_threads_set(struct gp_dem *sim, int nthreads);
 
 /* Change gravity for the following steps (e.g. tilt a chute after settling). */
@@ -347,6 +349,7 @@ struct gp_dem_stats {
     size_t bytes;                /* bytes allocated by the engine (all buffers) */
     double wall_step;            /* wall-clock seconds spent in gp_dem_step so far */
     double wall_rebuild;         /* ... of which in neighbour-list rebuilds */
+    uint64_t team_shrinks; /* times the team stepped on one thread beside other load (timer) */
 };
 
 /* Compute the statistics of the current state (O(N + contacts); call it outside hot loops). */
@@ -364,7 +367,9 @@ struct gp_dem_thread_time {
 };
 
 /* Thread t's times, 0 <= t < the number of threads the steps use (t = 0, 1, ... until
- * GP_DEM_EINVAL lists them all). Returns GP_DEM_EINVAL for t out of range (*out unchanged). */
+ * GP_DEM_EINVAL lists them all; while the team steps on one thread beside other load, see
+ * gp_dem_threads_set, thread 0 does the work of all and the others' times stand still). Returns
+ * GP_DEM_EINVAL for t out of range (*out unchanged). */
 int gp_dem_thread_time_get(const struct gp_dem *sim, int t, struct gp_dem_thread_time *out);
 
 /* ---------------------------------------------------------------------------------------------

@@ -146,6 +146,17 @@ struct gp__thread {
     uint8_t *tmp_img;
     size_t tmp_cap, tmp_used;
     int tmp_err;
+    double bar_wait; /* wall seconds it waited in team barriers (not state) */
+};
+
+/* The team's size against other load (step.c): the barrier waits of the current window, and
+ * when the full team is tried again after a shrink (not state). */
+struct gp__adapt {
+    double wait, span; /* barrier waits summed over the team, and team size x wall time */
+    double retry_at;   /* wall time to try the full team again (0: not shrunk) */
+    double backoff;    /* how long the last shrink lasted (0: none since a good window) */
+    uint64_t shrinks;  /* shrinks so far */
+    uint64_t chunk;    /* steps a team of several threads runs before its size is decided again */
 };
 
 /* The team barrier's state (team.c), on cache lines no other data shares. */
@@ -153,7 +164,7 @@ struct gp__barrier {
     char before[64];
     _Atomic unsigned arrived, gen;
     _Atomic unsigned sleepers; /* waiters asleep on gen (futex), or about to be */
-    int spins;                 /* pauses before a waiter yields (set when the team starts) */
+    int yield;                 /* waiters yield the CPU: more threads than CPUs (set per team) */
     char after[64];
 };
 
@@ -242,6 +253,7 @@ struct gp_dem {
     int nthreads;
     struct gp__thread th[64];
     struct gp__barrier bar;
+    struct gp__adapt adapt;
 };
 
 /* The per-particle arrays of struct gp_dem, in checkpoint order: X(member, entries per particle,
@@ -330,9 +342,10 @@ double gp__dmax(const struct gp_dem *sim);
 size_t gp__bytes(const struct gp_dem *sim);
 /* The thread count of a request (nthreads 0: OpenMP's default), 1..64. */
 int gp__threads_of(int nthreads);
-/* Step on t threads from now on: their force buffers (zeroed), timers and meters afresh, and the
+/* Step on t threads from now on: their force buffers (zeroed), timers and meters afresh when
+ * `reset` (a new configured count; the steps' own changes of the team size keep them), and the
  * partition if the grid is set; GP_DEM_ENOMEM if the buffers cannot be allocated. Serial. */
-int gp__threads_use(struct gp_dem *sim, int t);
+int gp__threads_use(struct gp_dem *sim, int t, int reset);
 /* Set 1/mass and 1/inertia of particle i from its own radius, species density and kind. */
 void gp__set_inertia(struct gp_dem *sim, size_t i);
 

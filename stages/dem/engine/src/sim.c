@@ -227,10 +227,10 @@ int gp_dem_threads_set(struct gp_dem *sim, int nthreads)
     if (nthreads < 0 || nthreads > 64)
         return gp__error(sim, GP_DEM_EINVAL, "nthreads %d out of 0..64", nthreads);
     sim->p.nthreads = nthreads;
-    return gp__threads_use(sim, gp__threads_of(nthreads));
+    return gp__threads_use(sim, gp__threads_of(nthreads), 1);
 }
 
-int gp__threads_use(struct gp_dem *sim, int t)
+int gp__threads_use(struct gp_dem *sim, int t, int reset)
 {
     const size_t cap = sim->cap ? sim->cap : 1;
     for (int k = 0; k < t; k++) /* first all buffers, so that a failure changes nothing */
@@ -238,8 +238,10 @@ int gp__threads_use(struct gp_dem *sim, int t)
             return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
     sim->nthreads = t;
     for (int k = 0; k < t; k++) {
-        sim->th[k].time = (struct gp_dem_thread_time){0, 0, 0};
-        sim->th[k].pair_m = sim->th[k].integ_m = (struct gp__meter){0, 0, 0};
+        if (reset) {
+            sim->th[k].time = (struct gp_dem_thread_time){0, 0, 0};
+            sim->th[k].pair_m = sim->th[k].integ_m = (struct gp__meter){0, 0, 0};
+        }
         memset(sim->th[k].buf, 0, 6 * sizeof *sim->th[k].buf * cap);
     }
     if (sim->resolved) gp__partition_run(sim);

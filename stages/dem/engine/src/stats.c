@@ -66,12 +66,14 @@ void gp_dem_stats_get(const struct gp_dem *sim, struct gp_dem_stats *st)
     st->rebuilds = sim->rebuilds;
     st->wall_step = sim->wall_step;
     st->wall_rebuild = sim->wall_rebuild;
+    st->team_shrinks = sim->adapt.shrinks;
     st->bytes = gp__bytes(sim);
 }
 
 int gp_dem_thread_time_get(const struct gp_dem *sim, int t, struct gp_dem_thread_time *out)
 {
-    if (t < 0 || t >= sim->nthreads) return GP_DEM_EINVAL;
+    const int want = gp__threads_of(sim->p.nthreads); /* also while the team is shrunk */
+    if (t < 0 || t >= (sim->nthreads > want ? sim->nthreads : want)) return GP_DEM_EINVAL;
     *out = sim->th[t].time;
     return GP_DEM_OK;
 }

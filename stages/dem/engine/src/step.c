@@ -77,6 +77,7 @@ double gp__max_approach(const struct gp_dem *sim)
  * on the team's lead thread, and their outcome is read by all after the next barrier. */
 struct steps_ctx {
     uint64_t k; /* steps to run */
+    int ends;   /* the last of them ends the caller's run (its forces are stored) */
     int rc;     /* the first error (set by the lead thread) */
     int rebuild;
     struct gp__rebuild_ctx rb;
@@ -149,7 +150,7 @@ static void steps_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
             gp__team_barrier(sim);
             if (rebuild_team(sim, th, cx)) return;
         }
-        post_force(sim, th, integ, s + 1 == cx->k); /* gp_dem_forces: the run's last step */
+        post_force(sim, th, integ, cx->ends && s + 1 == cx->k); /* gp_dem_forces: the last */
         gp__team_barrier(sim);
         gp__buffers_release(sim, th); /* before the next step's first barrier */
         /* the others go on to the next step's first barrier, after which they read rc */
@@ -157,7 +158,71 @@ static void steps_team(struct gp_dem *sim, struct gp__thread *th, void *arg)
     }
 }
 
-/* k steps on one team. */
+/* The team's size against other load. A team of T threads on T CPUs that another runnable
+ * process shares advances only while all of its threads run at once: beside one busy process on
+ * two CPUs a team of two keeps a small part of its rate, while one thread keeps nearly all of its
+ * own. The barrier waits tell (a waiter spins while its partner is off its CPU): over windows of
+ * GP__ADAPT_WINDOW seconds per thread, a team whose threads spent more than GP__ADAPT_WAIT of
+ * their time waiting steps on one thread for a while (0.5 s, doubling up to 8 s while retries
+ * wait as much), then tries the full team again. Alone on its CPUs, or
+ * beside a nice-19 process, a team waits far less than that (load imbalance), beside a nice-0
+ * one far more. Results do not depend on the thread count (Determinism in
+ * docs/dem-engine.md), so the size may follow timing. */
+#define GP__ADAPT_WINDOW 0.05
+#define GP__ADAPT_WAIT   0.4
+
+/* The team size for the next run of steps: the configured t, or 1 while a shrink lasts. */
+static int adapt_size(struct gp_dem *sim, int t)
+{
+    struct gp__adapt *a = &sim->adapt;
+    if (t == 1 || a->retry_at == 0) return t;
+    if (omp_get_wtime() < a->retry_at) return 1;
+    a->retry_at = 0;
+    a->wait = a->span = 0;
+    return t;
+}
+
+/* After a run of steps that took `wall` seconds on the team (barrier waits bar_wait - w0[t]). */
+static void adapt_after(struct gp_dem *sim, double wall, const double *w0)
+{
+    struct gp__adapt *a = &sim->adapt;
+    const int T = sim->nthreads;
+    if (T == 1) return;
+    for (int t = 0; t < T; t++) a->wait += sim->th[t].bar_wait - w0[t];
+    a->span += T * wall;
+    if (a->span < GP__ADAPT_WINDOW * T) return;
+    const int waited = a->wait > GP__ADAPT_WAIT * a->span;
+    a->wait = a->span = 0;
+    if (!waited) {
+        a->backoff = 0;
+        return;
+    }
+    a->backoff = a->backoff == 0 ? 0.5 : (a->backoff < 8 ? 2 * a->backoff : 8);
+    a->retry_at = omp_get_wtime() + a->backoff;
+    a->shrinks++;
+}
+
+/* k steps on one team of t threads; the last ends the caller's run when `ends`. */
+static int team_steps(struct gp_dem *sim, int t, uint64_t k, int ends)
+{
+    int rc;
+    if (t != sim->nthreads && (rc = gp__threads_use(sim, t, 0))) return rc;
+    struct steps_ctx cx = {.k = k, .ends = ends, .rc = GP_DEM_OK};
+    double w0[64];
+    for (int q = 0; q < sim->nthreads; q++) w0[q] = sim->th[q].bar_wait;
+    const double t0 = omp_get_wtime();
+    gp__team_run(sim, steps_team, &cx);
+    const double wall = omp_get_wtime() - t0;
+    sim->wall_step += wall;
+    adapt_after(sim, wall, w0);
+    /* the next team runs about a quarter of a window, so that the team's size follows the load
+     * whatever the caller's blocks */
+    const double per_step = wall / (double)k;
+    sim->adapt.chunk = per_step > 0 ? (uint64_t)(0.25 * GP__ADAPT_WINDOW / per_step) + 1 : k;
+    return cx.rc;
+}
+
+/* k steps, on teams of the configured size or of one thread (adapt_size). */
 static int steps_run(struct gp_dem *sim, uint64_t k)
 {
     int rc;
@@ -165,15 +230,16 @@ static int steps_run(struct gp_dem *sim, uint64_t k)
     /* Inside a caller's parallel region that cannot nest another, OpenMP runs the team on the
      * calling thread alone: step on one thread then (the partition's shares of the others would
      * be left out), and on the configured count again once called outside (the same bits). */
-    const int t = omp_in_parallel() && omp_get_active_level() >= omp_get_max_active_levels()
-                      ? 1
-                      : gp__threads_of(sim->p.nthreads);
-    if (t != sim->nthreads && (rc = gp__threads_use(sim, t))) return rc;
-    struct steps_ctx cx = {.k = k, .rc = GP_DEM_OK};
-    const double t0 = omp_get_wtime();
-    gp__team_run(sim, steps_team, &cx);
-    sim->wall_step += omp_get_wtime() - t0;
-    return cx.rc;
+    const int nested = omp_in_parallel() && omp_get_active_level() >= omp_get_max_active_levels();
+    const int want = gp__threads_of(sim->p.nthreads);
+    for (uint64_t s = 0; s < k;) {
+        const int t = nested ? 1 : adapt_size(sim, want);
+        uint64_t m = k - s;
+        if (want > 1 && !nested && sim->adapt.chunk && m > sim->adapt.chunk) m = sim->adapt.chunk;
+        if ((rc = team_steps(sim, t, m, s + m == k))) return rc;
+        s += m;
+    }
+    return GP_DEM_OK;
 }
 
 int gp_dem_step(struct gp_dem *sim)
@@ -181,7 +247,8 @@ int gp_dem_step(struct gp_dem *sim)
     return steps_run(sim, 1);
 }
 
-/* The steps between two callbacks run on one team (no team start per step). */
+/* The steps between two callbacks run on teams of about a quarter of an adaptation window each
+ * (steps_run; no team start per step). */
 int gp_dem_run(struct gp_dem *sim, uint64_t nsteps, gp_dem_step_cb cb, uint64_t every, void *user)
 {
     const uint64_t chunk = cb && every ? every : nsteps;

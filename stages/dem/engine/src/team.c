@@ -5,12 +5,14 @@
  * The barrier is the engine's own, not OpenMP's, because libgomp's makes a system call at every
  * barrier even when no thread sleeps, a sizeable part of a short step (docs/dem-engine.md,
  * "Threads and barriers"). It is a centralised generation-counting barrier on C11 atomics:
- * waiters spin on the generation with a pause, then yield the CPU (at once if the team has more
- * threads than the process has CPUs, so that such a team still advances). A waiter whose yields
- * have long run nothing else sleeps on the generation (a futex on Linux), woken by the last to
- * arrive, which makes the system call only when someone sleeps. A wait that long means the host
- * has stopped a partner's CPU; spinning through it would keep the host's demand up and bring
- * the next stop on sooner.
+ * waiters spin on the generation with a pause (yield the CPU instead when the team has more
+ * threads than the process has CPUs, so that such a team still advances) for up to
+ * GP__SPIN_S, then sleep on the generation (a futex on Linux), woken by the last to arrive,
+ * which makes the system call only when someone sleeps. A waiter never yields its CPU while the
+ * team has a CPU per thread: a yield hands it to any other runnable process, even a nice-19
+ * one, for a whole time slice. Each waiter's time in barriers is counted (th->bar_wait): the
+ * steps shrink the team when the waits show that another process takes a partner's CPU
+ * (step.c).
  */
 #include "engine_int.h"
 
@@ -21,15 +23,11 @@
 #include <unistd.h>
 #endif
 
-/* Pauses before a waiter starts yielding its CPU: longer than the usual spread of the threads'
- * arrivals at a barrier, short against the cost of a yield. */
-#define GP__SPINS 1024
-/* Idle yields before a waiter goes to sleep: a yield is idle if it came back within
- * GP__IDLE_YIELD seconds, so no other thread ran on the CPU meanwhile. A waiter whose yields run
- * other threads (more threads than cores) keeps yielding instead: there the partner it waits for
- * is queued, not stopped, and a sleep would only add the wake-up. */
-#define GP__YIELDS     800
-#define GP__IDLE_YIELD 10e-6
+/* Wall seconds a waiter spins before it sleeps: well beyond the spread of the threads' arrivals
+ * at a barrier and a scheduler's time slice, so that a partner the scheduler took away is
+ * waited for on the CPU; a longer wait is a partner whose CPU the host has stopped, and
+ * spinning through it would keep the host's demand up. */
+#define GP__SPIN_S 10e-3
 
 void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thread *, void *),
                   void *arg)
@@ -39,8 +37,8 @@ void gp__team_run(struct gp_dem *sim, void (*fn)(struct gp_dem *, struct gp__thr
         return;
     }
     /* more threads than CPUs: a spinning waiter would hold the CPU the thread it waits for
-     * needs, so waiters yield at once */
-    sim->bar.spins = sim->nthreads > omp_get_num_procs() ? 0 : GP__SPINS;
+     * needs, so waiters yield */
+    sim->bar.yield = sim->nthreads > omp_get_num_procs();
 #pragma omp parallel num_threads(sim->nthreads)
     fn(sim, &sim->th[omp_get_thread_num()], arg);
 }
@@ -90,20 +88,18 @@ void gp__team_barrier(struct gp_dem *sim)
         if (atomic_load_explicit(&b->sleepers, memory_order_seq_cst)) futex_wake_all(&b->gen);
         return;
     }
-    /* idle: yields that came straight back (no other thread wanted this CPU) */
-    int spins = 0, idle = 0;
+    const double t0 = omp_get_wtime();
+    unsigned k = 0;
     while (atomic_load_explicit(&b->gen, memory_order_acquire) == g) {
-        if (spins < b->spins) {
-            cpu_relax();
-            spins++;
-        } else if (idle < GP__YIELDS) {
-            const double t0 = omp_get_wtime();
+        if (b->yield)
             sched_yield();
-            idle += omp_get_wtime() - t0 < GP__IDLE_YIELD;
-        } else {
+        else
+            cpu_relax();
+        if ((++k & 63) == 0 && omp_get_wtime() - t0 > GP__SPIN_S) {
             atomic_fetch_add_explicit(&b->sleepers, 1, memory_order_seq_cst);
             futex_wait(&b->gen, g); /* returns at once if gen has moved on */
             atomic_fetch_sub_explicit(&b->sleepers, 1, memory_order_relaxed);
         }
     }
+    sim->th[omp_get_thread_num()].bar_wait += omp_get_wtime() - t0;
 }

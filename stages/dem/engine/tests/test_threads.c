@@ -25,6 +25,7 @@
 #include "tilted_bed.h"
 
 #include <omp.h>
+#include <pthread.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -65,7 +66,8 @@ static double *run_from(const char *ck, int threads, int then, int steps, size_t
     return run_ordered(ck, threads, then, steps, n, rebuilds, -1, NULL);
 }
 
-static void compare_threads(int *gp_test_failed_, int integrator)
+/* The settled bed (one integrator) in checkpoint ck (a mkstemp template); 0 on success. */
+static int bed_checkpoint(int integrator, char *ck)
 {
     struct gp_dem_params p;
     tilted_bed_params(&p, L);
@@ -76,15 +78,21 @@ static void compare_threads(int *gp_test_failed_, int integrator)
     gp_dem_plane_add(sim, pt, nz, 0.5, NULL);
     const double xf[3] = {0.5 * L, 0.5 * L, 0.002};
     uint32_t frozen;
-    GP_ASSERT_EQ_INT(gp_dem_particle_add(sim, large, xf, NULL, &frozen), GP_DEM_OK);
-    GP_ASSERT_EQ_INT(gp_dem_particle_kind_set(sim, frozen, GP_DEM_FROZEN), GP_DEM_OK);
     struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0.004}, {L, L, 0.04}, 0, {0, 0}, 0};
     struct gp_dem_mix mix = {2, {small, large}, {0.5, 0.5}, 1};
-    GP_ASSERT_EQ_INT(gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL), GP_DEM_OK);
-    gp_dem_run(sim, 6000, NULL, 0, NULL); /* settle: 0.3 s */
-    char ck[] = "/tmp/gp_dem_threads_XXXXXX";
-    GP_ASSERT_EQ_INT(tilted_bed_checkpoint(sim, ck), GP_DEM_OK);
+    int rc = gp_dem_particle_add(sim, large, xf, NULL, &frozen);
+    if (!rc) rc = gp_dem_particle_kind_set(sim, frozen, GP_DEM_FROZEN);
+    if (!rc) rc = gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL) < 0;
+    if (!rc) rc = gp_dem_run(sim, 6000, NULL, 0, NULL); /* settle: 0.3 s */
+    if (!rc) rc = tilted_bed_checkpoint(sim, ck);
     gp_dem_destroy(sim);
+    return rc;
+}
+
+static void compare_threads(int *gp_test_failed_, int integrator)
+{
+    char ck[] = "/tmp/gp_dem_threads_XXXXXX";
+    GP_ASSERT_EQ_INT(bed_checkpoint(integrator, ck), GP_DEM_OK);
 
     size_t n1 = 0;
     uint64_t rb1 = 0;
@@ -189,10 +197,12 @@ GP_TEST(thread_times)
 }
 
 /* The team barrier holds everyone until the last arrives, also when the waiters went to sleep
- * (after ~1 ms, team.c), and sleeping waiters cost no CPU: each round one thread arrives 5 ms
- * late; spinning through that would cost the other ~100 ms of CPU time in all. The team's own
- * threads' CPU time is counted (OpenMP's idle workers of earlier, larger teams may still spin). */
+ * (after 10 ms, team.c), and sleeping waiters cost no CPU: each round one thread arrives 30 ms
+ * late; spinning through that would cost the other ~600 ms of CPU time in all, spinning 10 ms
+ * and then sleeping a third of it. The team's own threads' CPU time is counted (OpenMP's idle
+ * workers of earlier, larger teams may still spin). */
 #define LATE_ROUNDS 20
+#define LATE_S      0.03
 struct late {
     _Atomic int arrived[LATE_ROUNDS];
     _Atomic int wrong;
@@ -212,7 +222,7 @@ static void late_fn(struct gp_dem *sim, struct gp__thread *th, void *arg)
     const int me = (int)(th - sim->th), T = omp_get_num_threads();
     const double c0 = thread_cpu_seconds();
     for (int r = 0; r < LATE_ROUNDS; r++) {
-        if (r % T == me) usleep(5000);
+        if (r % T == me) usleep((useconds_t)(LATE_S * 1e6));
         atomic_fetch_add(&lt->arrived[r], 1);
         gp__team_barrier(sim);
         if (atomic_load(&lt->arrived[r]) != T) atomic_fetch_add(&lt->wrong, 1);
@@ -234,11 +244,69 @@ GP_TEST(barrier_waiters_sleep)
     const double wall = omp_get_wtime() - w0, cpu = lt.cpu[0] + lt.cpu[1];
     const unsigned sleepers = atomic_load(&sim->bar.sleepers);
     gp_dem_destroy(sim);
-    printf("barrier with a late thread: %.3f s wall, %.3f s CPU for 20 waits of 5 ms\n", wall, cpu);
+    printf("barrier with a late thread: %.3f s wall, %.3f s CPU for %d waits of %g s\n", wall, cpu,
+           LATE_ROUNDS, LATE_S);
     GP_ASSERT_EQ_INT(atomic_load(&lt.wrong), 0);
     GP_ASSERT_EQ_INT((int)sleepers, 0);
-    GP_ASSERT(wall >= LATE_ROUNDS * 0.005);
-    if (omp_get_num_procs() >= 2) GP_ASSERT(cpu < 0.6 * LATE_ROUNDS * 0.005);
+    GP_ASSERT(wall >= LATE_ROUNDS * LATE_S);
+    if (omp_get_num_procs() >= 2) GP_ASSERT(cpu < 0.6 * LATE_ROUNDS * LATE_S);
 }
 
-GP_TEST_MAIN(threads_match_euler, threads_match_verlet, thread_times, barrier_waiters_sleep)
+/* Beside as many busy threads as the process has CPUs, less one, a team of two mostly waits for
+ * a partner the scheduler took away: it shrinks to one thread (stats team_shrinks), tries two
+ * again, and the positions are bitwise those of one thread. Steps run in blocks of 20 between
+ * callbacks, as the DEM stages run them (the team's size is decided per block). */
+struct busy {
+    _Atomic int stop;
+};
+
+static void *busy_loop(void *arg)
+{
+    struct busy *b = arg;
+    while (!atomic_load_explicit(&b->stop, memory_order_relaxed)) {
+    }
+    return NULL;
+}
+
+static int block_cb(struct gp_dem *sim, void *user)
+{
+    (void)sim, (void)user;
+    return 0;
+}
+
+GP_TEST(team_shrinks_beside_load)
+{
+    char ck[] = "/tmp/gp_dem_shrink_XXXXXX";
+    GP_ASSERT_EQ_INT(bed_checkpoint(GP_DEM_SYMPLECTIC_EULER, ck), GP_DEM_OK);
+    size_t n1 = 0;
+    uint64_t rb1 = 0;
+    const int steps = 6000;
+    double *x1 = run_from(ck, 1, 1, steps, &n1, &rb1);
+    GP_ASSERT(x1 != NULL);
+    struct busy b = {0};
+    const int nb = omp_get_num_procs() - 1 > 0 ? omp_get_num_procs() - 1 : 1;
+    pthread_t tid[64];
+    for (int k = 0; k < nb && k < 64; k++)
+        GP_ASSERT(pthread_create(&tid[k], NULL, busy_loop, &b) == 0);
+    struct gp_dem *sim = gp_dem_checkpoint_read(ck, 2, NULL);
+    GP_ASSERT(sim != NULL);
+    tilted_bed_tilt(sim);
+    GP_ASSERT_EQ_INT(gp_dem_run(sim, (uint64_t)steps, block_cb, 20, NULL), GP_DEM_OK);
+    atomic_store(&b.stop, 1);
+    for (int k = 0; k < nb && k < 64; k++) pthread_join(tid[k], NULL);
+    struct gp_dem_stats st;
+    gp_dem_stats_get(sim, &st);
+    size_t n = 0;
+    double *x = tilted_bed_positions(sim, &n);
+    printf("two threads beside %d busy ones: %llu shrinks in %.2f s of steps\n", nb,
+           (unsigned long long)st.team_shrinks, st.wall_step);
+    GP_ASSERT(st.team_shrinks >= 1);
+    GP_ASSERT(x && n == n1 && memcmp(x, x1, 3 * n * sizeof(double)) == 0);
+    free(x);
+    free(x1);
+    gp_dem_destroy(sim);
+    unlink(ck);
+}
+
+GP_TEST_MAIN(threads_match_euler, threads_match_verlet, thread_times, barrier_waiters_sleep,
+             team_shrinks_beside_load)
