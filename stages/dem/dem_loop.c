@@ -165,6 +165,7 @@ static int loop_cb(struct gp_dem *sim, void *user)
 /* The engine's timers at one moment: seconds in steps, and per thread (gp_dem_thread_time). */
 struct loop_timers {
     double wall;
+    uint64_t shrinks; /* times the team stepped on one thread (gp_dem_stats team_shrinks) */
     int nthreads;
     struct gp_dem_thread_time th[64];
 };
@@ -174,6 +175,7 @@ static void loop_timers_get(const struct dem_loop *L, struct loop_timers *tm)
     struct gp_dem_stats st;
     gp_dem_stats_get(L->sim, &st);
     tm->wall = st.wall_step;
+    tm->shrinks = st.team_shrinks;
     tm->nthreads = 0;
     while (tm->nthreads < 64 &&
            gp_dem_thread_time_get(L->sim, tm->nthreads, &tm->th[tm->nthreads]) == GP_DEM_OK)
@@ -194,13 +196,11 @@ static void loop_report_speed(struct dem_loop *L, uint64_t steps, const struct l
     L->api->log(L->task, GP_LOG_INFO, "engine: %.3g particle-steps/s over %llu steps, %d thread%s",
                 (double)gp_dem_count(L->sim) * (double)steps / wall, (unsigned long long)steps, T,
                 T == 1 ? "" : "s");
-    struct gp_dem_stats st;
-    gp_dem_stats_get(L->sim, &st);
-    if (st.team_shrinks)
+    if (t1.shrinks > t0->shrinks)
         L->api->log(L->task, GP_LOG_INFO,
                     "engine: stepped on one thread for a while %llu times, its threads waiting "
                     "for each other beside other load (docs/dem-engine.md)",
-                    (unsigned long long)st.team_shrinks);
+                    (unsigned long long)(t1.shrinks - t0->shrinks));
     if (T < 2 || t0->nthreads != T) return;
     for (int t = 0; t < T; t++) {
         const double pair = t1.th[t].pair - t0->th[t].pair, wait = t1.th[t].wait - t0->th[t].wait,

@@ -111,11 +111,8 @@ int gp_dem_checkpoint_write(const struct gp_dem *sim, const char *path)
     ck_put(&c, &h, sizeof h);
     CK_SCALARS(ck_put, &c, sim);
     uint64_t n = sim->n, nb = sim->n ? sim->nb_start[sim->n] : 0;
-    double dmax[2] = {0, 0}; /* the two largest squared displacements since the last build */
-    for (int t = 0; t < sim->nthreads; t++) {
-        gp__keep_two_largest(sim->th[t].max_disp2, &dmax[0], &dmax[1]);
-        gp__keep_two_largest(sim->th[t].max_disp2b, &dmax[0], &dmax[1]);
-    }
+    double dmax[2]; /* the two largest squared displacements since the last build */
+    gp__max_disp2(sim, dmax);
     ck_put(&c, &n, sizeof n);
     ck_put(&c, &nb, sizeof nb);
     ck_put(&c, dmax, sizeof dmax);

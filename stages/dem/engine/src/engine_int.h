@@ -376,7 +376,6 @@ struct gp__wall_type_ops {
 extern const struct gp__wall_type_ops *const gp__wall_ops[2];
 void gp__walls_apply(struct gp_dem *sim, size_t i, double f[3], double tq[3]);
 void gp__walls_mark(struct gp_dem *sim, const double *pos);
-void gp__motion_move(const struct gp__motion *m, double dt, double x[3], double v[3], double w[3]);
 void gp__motion_turn(const struct gp__motion *m, double c, double s, double x[3], double v[3],
                      double w[3]);
 
@@ -473,6 +472,9 @@ static inline size_t gp__iblock_end(size_t lo, size_t hi)
 }
 
 /* ---- step.c ---- */
+/* The two largest squared displacements since the last rebuild over the team's threads (each
+ * keeps the two largest of its particles), largest first. */
+void gp__max_disp2(const struct gp_dem *sim, double d[2]);
 double gp__max_approach(const struct gp_dem *sim);
 
 /* ---- insert.c ---- */

@@ -238,14 +238,9 @@ int gp__threads_use(struct gp_dem *sim, int t, int reset)
             return gp__error(sim, GP_DEM_ENOMEM, "cannot allocate thread buffers");
     /* the two largest displacements since the rebuild, which the next step's rebuild test
      * reads from the threads of the team, into thread 0 (a new team must see the same) */
-    double d[2] = {0, 0};
-    for (int k = 0; k < 64; k++) {
-        if (k < sim->nthreads) {
-            gp__keep_two_largest(sim->th[k].max_disp2, &d[0], &d[1]);
-            gp__keep_two_largest(sim->th[k].max_disp2b, &d[0], &d[1]);
-        }
-        sim->th[k].max_disp2 = sim->th[k].max_disp2b = 0;
-    }
+    double d[2];
+    gp__max_disp2(sim, d);
+    for (int k = 0; k < 64; k++) sim->th[k].max_disp2 = sim->th[k].max_disp2b = 0;
     sim->th[0].max_disp2 = d[0];
     sim->th[0].max_disp2b = d[1];
     sim->nthreads = t;

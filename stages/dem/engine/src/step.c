@@ -46,30 +46,21 @@ static void post_force(struct gp_dem *sim, struct gp__thread *th,
     th->time.integrate += omp_get_wtime() - t2;
 }
 
-/* The two largest squared displacements of one step, merged over blocks or threads. */
-struct approach {
-    double a, b;
-};
-
-static void approach_add(struct approach *ap, double d)
+void gp__max_disp2(const struct gp_dem *sim, double d[2])
 {
-    gp__keep_two_largest(d, &ap->a, &ap->b);
+    d[0] = d[1] = 0;
+    for (int t = 0; t < sim->nthreads; t++) {
+        gp__keep_two_largest(sim->th[t].max_disp2, &d[0], &d[1]);
+        gp__keep_two_largest(sim->th[t].max_disp2b, &d[0], &d[1]);
+    }
 }
 
 /* How far two particles may have closed on each other: the sum of the two displacements. */
-static double approach_of(const struct approach *ap)
-{
-    return sqrt(ap->a) + sqrt(ap->b);
-}
-
 double gp__max_approach(const struct gp_dem *sim)
 {
-    struct approach ap = {0, 0}; /* over all threads */
-    for (int t = 0; t < sim->nthreads; t++) {
-        approach_add(&ap, sim->th[t].max_disp2);
-        approach_add(&ap, sim->th[t].max_disp2b);
-    }
-    return approach_of(&ap);
+    double d[2];
+    gp__max_disp2(sim, d);
+    return sqrt(d[0]) + sqrt(d[1]);
 }
 
 /* Steps run on one team (gp__team_run): every thread goes through the same sequence of phases

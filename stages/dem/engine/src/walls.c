@@ -105,14 +105,9 @@ void gp__walls_mark(struct gp_dem *sim, const double *pos)
     }
 }
 
-/* Rotate a driven particle by omega dt about the motion's axis and set v = omega x r, w = omega. */
-void gp__motion_move(const struct gp__motion *m, double dt, double x[3], double v[3], double w[3])
-{
-    const double th = m->omega * dt;
-    gp__motion_turn(m, cos(th), sin(th), x, v, w);
-}
-
-/* The same with c = cos(omega dt), s = sin(omega dt) given (computed once per step). */
+/* Rotate a driven particle about the motion's axis by the angle whose cosine and sine are c and
+ * s (omega dt, computed once per step; 1, 0 only sets the velocities) and set v = omega x r,
+ * w = omega. */
 void gp__motion_turn(const struct gp__motion *m, double c, double s, double x[3], double v[3],
                      double w[3])
 {
@@ -231,7 +226,7 @@ int gp_dem_rotation_set(struct gp_dem *sim, double omega)
     for (size_t i = 0; i < sim->n; i++) {
         if (sim->kind[i] != GP_DEM_DRIVEN) continue;
         /* refresh v and w for the new rate without moving */
-        gp__motion_move(&sim->motions[sim->motion[i]], 0.0, sim->x + 3 * i, sim->v + 3 * i,
+        gp__motion_turn(&sim->motions[sim->motion[i]], 1.0, 0.0, sim->x + 3 * i, sim->v + 3 * i,
                         sim->w + 3 * i);
     }
     return GP_DEM_OK;
