@@ -11,6 +11,9 @@ target_include_directories(gp_exec PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/exec)
 target_compile_definitions(gp_exec PRIVATE GP_VERSION="${PROJECT_VERSION}")
 target_link_libraries(gp_exec PUBLIC gp_pipeline gp_plugins gp_store gp_stage_api
                       PkgConfig::JANSSON GSL::gsl PRIVATE gp_warnings m)
+if(BUILD_TESTING)
+  gp_add_test(test_exec_progress exec/tests/test_exec_progress.c LIBS gp_exec LABELS exec)
+endif()
 
 add_executable(granpipe
   cli/cli_main.c cli/cli_common.c cli/cmd_run.c cli/cmd_dag.c cli/cmd_query.c cli/cmd_show.c

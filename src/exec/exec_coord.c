@@ -340,8 +340,8 @@ void gp_coord_skip_downstream(struct gp_coord *c, size_t i)
         snprintf(why, sizeof why, "upstream task %s failed", j->t->label);
         gp_coord_emit(c, "task_skipped", d->t->key,
                       json_pack("{s:s,s:s}", "reason", why, "upstream", j->t->key));
-        gp_progress_finished(c->progress, (size_t)-1, d->t->desc->name, d->t->label,
-                             GP_PROGRESS_SKIPPED, 0, why);
+        gp_progress_finished(c->progress, (size_t)-1, d->t->node, d->t->label, GP_PROGRESS_SKIPPED,
+                             0, why);
         c->sum.skipped++;
         gp_coord_skip_downstream(c, j->down[k]);
     }
@@ -357,7 +357,7 @@ void gp_coord_fail(struct gp_coord *c, size_t i, size_t slot, json_t *payload, c
     c->sum.failed++;
     json_object_set_new(payload, "wall_s", json_real(wall));
     gp_coord_emit(c, "task_failed", j->t->key, payload);
-    gp_progress_finished(c->progress, slot, j->t->desc->name, j->t->label, GP_PROGRESS_FAILED, wall,
+    gp_progress_finished(c->progress, slot, j->t->node, j->t->label, GP_PROGRESS_FAILED, wall,
                          message);
     if (c->opt->keep_going) gp_coord_skip_downstream(c, i);
 }
@@ -423,7 +423,7 @@ int gp_coord_succeed(struct gp_coord *c, size_t i, size_t slot, const char *atte
     gp_coord_emit(c, "task_succeeded", j->t->key, payload);
     c->sum.ran++;
     gp_coord_mark_done(c, i);
-    gp_progress_finished(c->progress, slot, d->name, j->t->label, GP_PROGRESS_RAN, wall, NULL);
+    gp_progress_finished(c->progress, slot, j->t->node, j->t->label, GP_PROGRESS_RAN, wall, NULL);
     char scratch[4096];
     gp_coord_scratch_path(c, j->t->key, scratch, sizeof scratch);
     gp_coord_remove(c, scratch);
@@ -520,7 +520,7 @@ int gp_coord_plan_cache(struct gp_coord *c)
         if (rec.status == GP_STORE_TASK_UNKNOWN && labelled)
             gp_coord_emit(c, "task_planned", j->t->key, gp_coord_planned_payload(c->plan, j->t));
         gp_store_task_rec_free(&rec);
-        gp_progress_add_pending(c->progress, j->t->desc->name);
+        gp_progress_add_pending(c->progress, j->t->node);
     }
     emit_cached(c, &keys); /* the hits found before an error stay recorded */
     gp_store_cache_free(cache);

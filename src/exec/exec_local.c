@@ -67,14 +67,29 @@ static int threads_of(const struct gp_plan_task *t)
     return t->threads > 0 ? t->threads : 1;
 }
 
-/* Prior wall-time estimates from the store's history, for the first ETA: only for the stages
- * that have tasks to run (a no-op resume asks nothing), from at most 200 of their succeeded tasks
- * found through the (stage, status) index, never a scan of every task. */
+/* Prior wall-time estimates from the store's history, for the first ETA, per pipeline node (a
+ * node's tasks share a stage and its preset; a stage's tasks may not: a quick and a paper heap):
+ * only for the nodes that have tasks to run (a no-op resume asks nothing), from at most 200
+ * succeeded tasks of the same stage and node found through the (stage, status) index, else of
+ * the same stage; never a scan of every task. */
 static int estimate_row(void *ctx, const struct gp_store_row *row)
 {
     double *mean = ctx;
     if (row->n == 1 && row->type[0] != GP_STORE_NULL) *mean = row->rval[0];
     return 0;
+}
+
+static double history_mean(struct coord *c, const char *stage, const char *node)
+{
+    char sql[512];
+    snprintf(sql, sizeof sql,
+             "SELECT avg(wall_s) FROM (SELECT wall_s FROM tasks WHERE stage = '%s' AND "
+             "status = 'succeeded' AND wall_s > 0%s%s%s LIMIT 200)",
+             stage, node ? " AND node = '" : "", node ? node : "", node ? "'" : "");
+    double mean = -1.0;
+    if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) != GP_OK)
+        return -1.0;
+    return mean;
 }
 
 static void load_estimates(struct coord *c)
@@ -83,20 +98,14 @@ static void load_estimates(struct coord *c)
     size_t n_asked = 0;
     for (size_t i = 0; i < c->base.n && n_asked < 64; i++) {
         const struct gp_coord_job *j = &c->base.jobs[i];
-        const char *stage = j->t->desc->name;
-        int seen = j->state != GP_COORD_WAIT || strchr(stage, '\'') != NULL;
-        for (size_t k = 0; k < n_asked && !seen; k++) seen = strcmp(asked[k], stage) == 0;
+        const char *stage = j->t->desc->name, *node = j->t->node;
+        int seen = j->state != GP_COORD_WAIT || strchr(stage, '\'') || strchr(node, '\'');
+        for (size_t k = 0; k < n_asked && !seen; k++) seen = strcmp(asked[k], node) == 0;
         if (seen) continue;
-        asked[n_asked++] = stage;
-        char sql[512];
-        snprintf(sql, sizeof sql,
-                 "SELECT avg(wall_s) FROM (SELECT wall_s FROM tasks WHERE stage = '%s' AND "
-                 "status = 'succeeded' AND wall_s > 0 LIMIT 200)",
-                 stage);
-        double mean = -1.0;
-        if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) == GP_OK &&
-            mean > 0)
-            gp_progress_set_estimate(c->base.progress, stage, mean);
+        asked[n_asked++] = node;
+        double mean = history_mean(c, stage, node);
+        if (!(mean > 0)) mean = history_mean(c, stage, NULL);
+        if (mean > 0) gp_progress_set_estimate(c->base.progress, node, mean);
     }
 }
 
@@ -194,7 +203,7 @@ static void launch(struct coord *c, size_t i)
     l->timed_out = l->term_sent = 0;
     c->cores_busy += threads_of(j->t);
     c->n_running++;
-    gp_progress_started(c->base.progress, l->slot, j->t->desc->name, j->t->label);
+    gp_progress_started(c->base.progress, l->slot, j->t->node, j->t->label);
 }
 
 static int can_launch(const struct coord *c, const struct gp_coord_job *j)
@@ -268,7 +277,7 @@ static void ingest(struct coord *c, size_t i, int wstatus)
         gp_coord_emit(&c->base, "task_interrupted", j->t->key,
                       json_pack("{s:s}", "reason", "the run was stopped by a signal"));
         c->base.sum.interrupted++;
-        gp_progress_finished(c->base.progress, l->slot, j->t->desc->name, j->t->label,
+        gp_progress_finished(c->base.progress, l->slot, j->t->node, j->t->label,
                              GP_PROGRESS_SKIPPED, wall, "interrupted");
     } else if (WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0 && status &&
                strcmp(status, "OK") == 0) {

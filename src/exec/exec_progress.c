@@ -26,6 +26,10 @@ struct slot {
     double fraction;
     double started;
     double last_plain;
+    /* the rate is measured from the first fraction the task reported: a task resumed from a
+     * checkpoint starts at the fraction it had reached, not at 0 */
+    double fraction0, at0;
+    int reported;
 };
 
 struct gp_progress {
@@ -137,8 +141,9 @@ static void format_duration(double s, char *buf, size_t size)
     }
 }
 
-/* Remaining work divided over the running slots (at least one). Unknown when a stage that
- * still has work has no estimate yet. */
+/* Remaining work divided over the running slots (at least one). A running task's remainder is
+ * extrapolated from its progress since its first report once that is measurable, else taken
+ * from its stage's estimate. Unknown when work is left that has no estimate yet. */
 static double eta_seconds(struct gp_progress *p)
 {
     double work = 0.0;
@@ -155,11 +160,11 @@ static double eta_seconds(struct gp_progress *p)
         if (!s->running) continue;
         running++;
         double e = estimate(stats_of(p, s->stage));
-        double elapsed = now - s->started;
-        if (s->fraction > 0.01)
-            work += elapsed * (1.0 - s->fraction) / s->fraction;
+        double gained = s->fraction - s->fraction0, elapsed = now - s->at0;
+        if (gained > 0.005)
+            work += elapsed * (1.0 - s->fraction) / gained;
         else if (e >= 0)
-            work += e > elapsed ? e - elapsed : 0.0;
+            work += e * (1.0 - s->fraction0) > elapsed ? e * (1.0 - s->fraction0) - elapsed : 0.0;
         else
             return -1.0;
     }
@@ -208,8 +213,9 @@ void gp_progress_started(struct gp_progress *p, size_t slot, const char *stage, 
     snprintf(s->stage, sizeof s->stage, "%s", stage);
     snprintf(s->label, sizeof s->label, "%s", label);
     s->note[0] = '\0';
-    s->fraction = 0.0;
-    s->started = s->last_plain = mono();
+    s->fraction = s->fraction0 = 0.0;
+    s->reported = 0;
+    s->started = s->last_plain = s->at0 = mono();
     struct stage_stats *st = stats_of(p, stage);
     if (st->n_pending) st->n_pending--;
     if (!p->tty && p->total <= GP_PROGRESS_PLAIN_EACH) plain_line(p, "start   %s", label);
@@ -219,6 +225,11 @@ void gp_progress_fraction(struct gp_progress *p, size_t slot, double fraction, c
 {
     if (slot >= p->n_slots) return;
     struct slot *s = &p->slots[slot];
+    if (!s->reported && fraction > 0.01) { /* resumed: measure the rate from here */
+        s->fraction0 = fraction;
+        s->at0 = mono();
+    }
+    s->reported = 1;
     s->fraction = fraction;
     snprintf(s->note, sizeof s->note, "%s", note ? note : "");
     if (!p->tty && mono() - s->last_plain >= 30.0) {

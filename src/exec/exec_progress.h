@@ -1,7 +1,8 @@
 /*
  * exec_progress.h: what a run shows while it works. On a terminal: a bar with tasks done,
- * cached and failed of the total, the running tasks with their own progress, and an ETA that
- * uses the mean wall time of each stage (from this run, else from the store's history). Not on
+ * cached and failed of the total, the running tasks with their own progress, and an ETA from
+ * the running tasks' progress since they started or resumed and the mean wall time of each
+ * pipeline node's tasks (from this run, else from the store's history). Not on
  * a terminal: plain timestamped lines, one per event, and a progress line for long tasks every
  * 30 s.
  *
@@ -26,6 +27,8 @@ enum gp_progress_outcome {
 struct gp_progress *gp_progress_create(FILE *out, int tty, size_t total, size_t n_slots);
 void gp_progress_destroy(struct gp_progress *p);
 
+/* The `stage` arguments below name a group of tasks of like cost: the executors pass the
+ * pipeline node. */
 /* Prior estimate of one task's wall time for stage `stage` (seconds), e.g. from history. */
 void gp_progress_set_estimate(struct gp_progress *p, const char *stage, double seconds);
 /* Count a pending task of `stage` towards the ETA. */

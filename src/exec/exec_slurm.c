@@ -358,7 +358,7 @@ static void submit_array(struct scoord *c, const size_t *idx, size_t n)
                       json_pack("{s:i,s:s,s:s,s:s,s:s}", "attempt", b->attempt, "host",
                                 c->base.host, "executor", "slurm", "slurm_job", j->job_id, "dir",
                                 j->dir));
-        gp_progress_started(c->base.progress, NO_SLOT, b->t->desc->name, b->t->label);
+        gp_progress_started(c->base.progress, NO_SLOT, b->t->node, b->t->label);
     }
     if (id[0])
         gp_progress_note(c->base.progress, "granpipe: submitted %zu task%s of '%s' as Slurm job %s",
@@ -596,7 +596,7 @@ static int adopt(struct gp_coord *base, const struct gp_coord_unfinished *u)
     gp_coord_emit(base, "task_adopted", u->key,
                   json_pack("{s:s,s:s,s:i}", "slurm_job", u->slurm_job, "from_run",
                             u->run_id ? u->run_id : "", "attempt", b->attempt));
-    gp_progress_started(base->progress, NO_SLOT, t->desc->name, t->label);
+    gp_progress_started(base->progress, NO_SLOT, t->node, t->label);
     return 1;
 }
 
