@@ -806,7 +806,7 @@ void gp__partition(struct gp_dem *sim)
     for (size_t i = a; i < b; i++) {
         const int held = __builtin_popcountll(sim->bufmask[i]);
         qw[i] = sim->kind[i] == GP_DEM_MOBILE
-                    ? 2 + 3 * sim->wnear[i] + GP__FOREIGN_COST * (uint32_t)(held - 1)
+                    ? 2 + 3 * (sim->wnear[i] != 0) + GP__FOREIGN_COST * (uint32_t)(held - 1)
                     : sim->kind[i] == GP_DEM_DRIVEN;
     }
     gp__team_barrier(sim);

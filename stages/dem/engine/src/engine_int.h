@@ -209,7 +209,7 @@ struct gp_dem {
     double *rad, *invm, *invI; /* radius, 1/mass, 1/moment of inertia (0 for frozen/driven) */
     double *slow;              /* time spent slow (freezing rule) */
     uint8_t *sp, *kind, *motion;
-    uint8_t *wnear;    /* 1 if within skin of a wall at the last rebuild (not state) */
+    uint16_t *wnear;   /* bit k: within skin of wall k at the last rebuild (not state) */
     uint64_t *bufmask; /* bit t: thread t's force buffer holds particle i (its rows and foreign
                           partners; not state: from the list and the partition) */
     uint32_t *id;
@@ -290,7 +290,7 @@ enum {
     X(kind, 1, GP__SS)                /* GP_DEM_MOBILE, _FROZEN, _DRIVEN or GP__KIND_DEAD */       \
     X(motion, 1, GP__SS)              /* the motion of a driven particle */                        \
     X(id, 1, GP__SS)                  /* particle id */                                            \
-    X(wnear, 1, 0)                    /* near a wall (set by the rebuild) */                       \
+    X(wnear, 1, 0)                    /* the walls it is near (set by the rebuild) */              \
     X(bufmask, 1, 0)                  /* force buffers holding it (set by the partition) */        \
     X(perm, 1, 0)                     /* the rebuild's sort permutation */                         \
     X(key, 1, GP__PA_ROW)             /* the rebuild's sort keys */                                \

@@ -144,7 +144,7 @@ static void forces_block(struct gp_dem *sim, struct gp__thread *th, size_t lo, s
     uint32_t near[GP__IBLOCK];
     for (size_t i = lo; i < hi; i++) {
         near[nw] = (uint32_t)i;
-        nw += sim->wnear[i]; /* only mobile particles are marked */
+        nw += sim->wnear[i] != 0; /* only mobile particles are marked */
     }
     forces_sum_block(sim, (int)(th - sim->th), lo, hi, fb, tb);
     for (int q = 0; q < nw; q++) {

@@ -382,7 +382,7 @@ int gp__add_raw(struct gp_dem *sim, int s, double diam, const double x[3], const
     sim->sp[i] = (uint8_t)s;
     sim->kind[i] = (uint8_t)kind;
     sim->motion[i] = (uint8_t)motion;
-    sim->wnear[i] = 1;
+    sim->wnear[i] = UINT16_MAX; /* every wall until the next rebuild */
     sim->id[i] = sim->next_id;
     sim->index_of[sim->next_id] = (int32_t)i;
     sim->rad[i] = 0.5 * (diam > 0 ? diam : sim->sp_diam[s]);

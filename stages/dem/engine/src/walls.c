@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+_Static_assert(GP_DEM_MAX_WALLS <= 16, "a particle's near walls are a 16-bit mask");
+
 static int plane_contact(const struct gp__wall *w, const double x[3], double r, double n[3],
                          double *delta, double vwall[3])
 {
@@ -60,12 +62,15 @@ static const struct gp__wall_type_ops plane_ops = {"plane", plane_contact, plane
 static const struct gp__wall_type_ops cylinder_ops = {"cylinder", cylinder_contact, cylinder_move};
 const struct gp__wall_type_ops *const gp__wall_ops[2] = {&plane_ops, &cylinder_ops};
 
-/* Add the forces of every wall on mobile particle i to f, tq; clear stale wall histories. */
+/* Add the forces of the walls mobile particle i is near (gp__walls_mark) on it to f, tq, in wall
+ * order; clear the history of a contact that has ended. */
 void gp__walls_apply(struct gp_dem *sim, size_t i, double f[3], double tq[3])
 {
     const double *x = sim->x + 3 * i;
     const double r = sim->rad[i];
-    for (int k = 0; k < sim->nwalls; k++) {
+    for (unsigned m = sim->wnear[i]; m; m &= m - 1) {
+        const int k = __builtin_ctz(m);
+        if (k >= sim->nwalls) break;
         const struct gp__wall *w = &sim->walls[k];
         double n[3], delta, vw[3];
         if (gp__wall_ops[w->type]->contact(w, x, r, n, &delta, vw)) {
@@ -77,31 +82,28 @@ void gp__walls_apply(struct gp_dem *sim, size_t i, double f[3], double tq[3])
     }
 }
 
-/* Flag the mobile particles within skin of a wall (static geometry) or of any moving plane; clear
- * the wall history of the others (they cannot touch a wall before the next rebuild, because no
- * particle moves more than skin between rebuilds). Called by every thread of a team
- * (gp__team_run; each marks its block). */
+/* Mark, for each mobile particle, the walls it is within skin of (static geometry) and every
+ * moving plane; clear its history with the others (it cannot touch them before the next
+ * rebuild, because no particle moves more than skin between rebuilds). Called by every thread
+ * of a team (gp__team_run; each marks its block). */
 void gp__walls_mark(struct gp_dem *sim, const double *pos)
 {
     const double skin = sim->p.skin;
     size_t lo, hi;
     gp__block(sim->n, &lo, &hi);
     for (size_t i = lo; i < hi; i++) {
-        int near = 0;
-        for (int k = 0; k < sim->nwalls && !near; k++) {
+        unsigned near = 0;
+        for (int k = 0; k < sim->nwalls && sim->kind[i] == GP_DEM_MOBILE; k++) {
             const struct gp__wall *w = &sim->walls[k];
             double nn[3], d, vw[3];
-            if (w->type == GP__WALL_PLANE &&
-                (w->velocity[0] != 0 || w->velocity[1] != 0 || w->velocity[2] != 0))
-                near = 1;
-            else
-                near =
-                    gp__wall_ops[w->type]->contact(w, pos + 3 * i, sim->rad[i] + skin, nn, &d, vw);
+            if ((w->type == GP__WALL_PLANE &&
+                 (w->velocity[0] != 0 || w->velocity[1] != 0 || w->velocity[2] != 0)) ||
+                gp__wall_ops[w->type]->contact(w, pos + 3 * i, sim->rad[i] + skin, nn, &d, vw))
+                near |= 1u << k;
         }
-        sim->wnear[i] = (uint8_t)(near && sim->kind[i] == GP_DEM_MOBILE);
-        if (!sim->wnear[i])
-            for (int k = 0; k < sim->nwalls; k++)
-                memset(sim->whist[k] + 3 * i, 0, 3 * sizeof(double));
+        sim->wnear[i] = (uint16_t)near;
+        for (int k = 0; k < sim->nwalls; k++)
+            if (!(near >> k & 1)) memset(sim->whist[k] + 3 * i, 0, 3 * sizeof(double));
     }
 }
 
