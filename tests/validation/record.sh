@@ -42,6 +42,11 @@ done
 # One heap row set per heap task (2 nodes x 2 feeds), with the repose angle in a physical range.
 [ "$(awk -F, '$6 == "heap.repose_angle_deg"' $v | wc -l)" = 4 ] || fail "heap rows"
 awk -F, '$6 == "heap.repose_angle_deg" && ($7 < 15 || $7 > 45) { exit 1 }' $v || fail "repose angle out of range"
+# and its cost: CPU time, peak memory and frame log bytes, positive, also in the doc's table
+for q in cpu_s peak_rss_bytes frame_log_bytes; do
+  [ "$(awk -F, -v q="heap.$q" '$6 == q && $7 > 0' $v | wc -l)" = 4 ] || fail "heap.$q rows"
+done
+grep -q "| CPU (min) | peak RSS (MB) | frame log (MB) |" doc.md || fail "no cost columns in the doc"
 # The tumbler: c_core in (0, 1), its parameters read from the store, one series row per frame.
 row=$(awk -F, '$6 == "c_core"' $v)
 IFS=, read -r rd rr cb node pre q val rest <<<"$row"
