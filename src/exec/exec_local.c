@@ -68,28 +68,15 @@ static int threads_of(const struct gp_plan_task *t)
 }
 
 /* Prior wall-time estimates from the store's history, for the first ETA, per pipeline node (a
- * node's tasks share a stage and its preset; a stage's tasks may not: a quick and a paper heap):
- * only for the nodes that have tasks to run (a no-op resume asks nothing), from at most 200
- * succeeded tasks of the same stage and node found through the (stage, status) index, else of
- * the same stage; never a scan of every task. */
+ * node's tasks share a stage and its preset; a stage's tasks may not: the mean of quick heaps
+ * says nothing of paper heaps, so there is no fallback to the stage): only for the nodes that
+ * have tasks to run (a no-op resume asks nothing), from at most 200 succeeded tasks of the same
+ * stage and node found through the (stage, status) index; never a scan of every task. */
 static int estimate_row(void *ctx, const struct gp_store_row *row)
 {
     double *mean = ctx;
     if (row->n == 1 && row->type[0] != GP_STORE_NULL) *mean = row->rval[0];
     return 0;
-}
-
-static double history_mean(struct coord *c, const char *stage, const char *node)
-{
-    char sql[512];
-    snprintf(sql, sizeof sql,
-             "SELECT avg(wall_s) FROM (SELECT wall_s FROM tasks WHERE stage = '%s' AND "
-             "status = 'succeeded' AND wall_s > 0%s%s%s LIMIT 200)",
-             stage, node ? " AND node = '" : "", node ? node : "", node ? "'" : "");
-    double mean = -1.0;
-    if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) != GP_OK)
-        return -1.0;
-    return mean;
 }
 
 static void load_estimates(struct coord *c)
@@ -103,9 +90,15 @@ static void load_estimates(struct coord *c)
         for (size_t k = 0; k < n_asked && !seen; k++) seen = strcmp(asked[k], node) == 0;
         if (seen) continue;
         asked[n_asked++] = node;
-        double mean = history_mean(c, stage, node);
-        if (!(mean > 0)) mean = history_mean(c, stage, NULL);
-        if (mean > 0) gp_progress_set_estimate(c->base.progress, node, mean);
+        char sql[512];
+        snprintf(sql, sizeof sql,
+                 "SELECT avg(wall_s) FROM (SELECT wall_s FROM tasks WHERE stage = '%s' AND "
+                 "node = '%s' AND status = 'succeeded' AND wall_s > 0 LIMIT 200)",
+                 stage, node);
+        double mean = -1.0;
+        if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) == GP_OK &&
+            mean > 0)
+            gp_progress_set_estimate(c->base.progress, node, mean);
     }
 }
 

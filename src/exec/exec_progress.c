@@ -143,30 +143,36 @@ static void format_duration(double s, char *buf, size_t size)
 
 /* Remaining work divided over the running slots (at least one). A running task's remainder is
  * extrapolated from its progress since its first report once that is measurable, else taken
- * from its stage's estimate. Unknown when work is left that has no estimate yet. */
+ * from its group's estimate. A pending task takes its group's estimate: the mean of the group's
+ * tasks finished in this run, else the prior from history, else the whole-task time its running
+ * tasks project. Unknown when work is left that has none of these. */
 static double eta_seconds(struct gp_progress *p)
 {
-    double work = 0.0;
-    size_t running = 0;
-    for (size_t i = 0; i < p->n_stages; i++) {
-        if (!p->stages[i].n_pending) continue;
-        double e = estimate(&p->stages[i]);
-        if (e < 0) return -1.0;
-        work += e * (double)p->stages[i].n_pending;
-    }
-    double now = mono();
+    double now = mono(), work = 0.0, proj[GP_PROGRESS_MAX_STAGES] = {0};
+    size_t running = 0, nproj[GP_PROGRESS_MAX_STAGES] = {0};
     for (size_t i = 0; i < p->n_slots; i++) {
         struct slot *s = &p->slots[i];
         if (!s->running) continue;
         running++;
-        double e = estimate(stats_of(p, s->stage));
+        struct stage_stats *st = stats_of(p, s->stage);
+        double e = estimate(st);
         double gained = s->fraction - s->fraction0, elapsed = now - s->at0;
-        if (gained > 0.005)
+        if (gained > 0.005) {
             work += elapsed * (1.0 - s->fraction) / gained;
-        else if (e >= 0)
+            proj[st - p->stages] += elapsed / gained;
+            nproj[st - p->stages]++;
+        } else if (e >= 0) {
             work += e * (1.0 - s->fraction0) > elapsed ? e * (1.0 - s->fraction0) - elapsed : 0.0;
-        else
+        } else {
             return -1.0;
+        }
+    }
+    for (size_t i = 0; i < p->n_stages; i++) {
+        if (!p->stages[i].n_pending) continue;
+        double e = estimate(&p->stages[i]);
+        if (e < 0 && nproj[i]) e = proj[i] / (double)nproj[i];
+        if (e < 0) return -1.0;
+        work += e * (double)p->stages[i].n_pending;
     }
     return work / (double)(running ? running : 1);
 }

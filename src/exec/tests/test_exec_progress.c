@@ -33,15 +33,16 @@ static double last_eta(const char *buf)
     return total;
 }
 
-/* One task of stage "s" (whose tasks take `estimate` s) reports `f0`, then `f1` after `wait`. */
-static double eta_after(double estimate, double f0, double f1, double wait)
+/* One task of group "s" (whose tasks take `estimate` s; < 0: no estimate), with `more` tasks of
+ * the group pending, reports `f0`, then `f1` after `wait`. */
+static double eta_pending(double estimate, int more, double f0, double f1, double wait)
 {
     char *buf = NULL;
     size_t len = 0;
     FILE *out = open_memstream(&buf, &len);
     struct gp_progress *p = gp_progress_create(out, 1, 1, 1);
-    gp_progress_set_estimate(p, "s", estimate);
-    gp_progress_add_pending(p, "s");
+    if (estimate >= 0) gp_progress_set_estimate(p, "s", estimate);
+    for (int k = 0; k <= more; k++) gp_progress_add_pending(p, "s");
     gp_progress_started(p, 0, "s", "task");
     gp_progress_fraction(p, 0, f0, "");
     pause_s(wait);
@@ -53,6 +54,11 @@ static double eta_after(double estimate, double f0, double f1, double wait)
     fclose(out);
     free(buf);
     return eta;
+}
+
+static double eta_after(double estimate, double f0, double f1, double wait)
+{
+    return eta_pending(estimate, 0, f0, f1, wait);
 }
 
 GP_TEST(fresh_task_extrapolates_its_rate)
@@ -76,5 +82,15 @@ GP_TEST(resumed_task_without_measured_progress_uses_the_estimate)
     GP_ASSERT_MSG(eta >= 490 && eta <= 500, "ETA %g s", eta);
 }
 
+GP_TEST(pending_tasks_without_history_take_the_running_tasks_projection)
+{
+    /* 10 % in 0.3 s projects 3 s a task: 2.7 s left of the running one, 2 x 3 s pending */
+    double eta = eta_pending(-1, 2, 0.0, 0.1, 0.3);
+    GP_ASSERT_MSG(eta >= 8 && eta <= 12, "ETA %g s", eta);
+    /* before any measured progress there is nothing to go by */
+    GP_ASSERT_MSG(eta_pending(-1, 2, 0.0, 0.001, 0.05) < 0, "an ETA without any estimate");
+}
+
 GP_TEST_MAIN(fresh_task_extrapolates_its_rate, resumed_task_counts_only_its_progress_since_resuming,
-             resumed_task_without_measured_progress_uses_the_estimate)
+             resumed_task_without_measured_progress_uses_the_estimate,
+             pending_tasks_without_history_take_the_running_tasks_projection)
