@@ -44,6 +44,14 @@ extern "C" {
 #define GP_STORE_SCHEMA_VERSION 5
 #define GP_STORE_DEFAULT_DIR    ".granpipe"
 
+/* SQL for a task's wall time over all its attempts, for a row t of the `tasks` view: its own
+ * `wall_s` metric where the stage reports one (a stage that resumes from its scratch directory
+ * counts every attempt there; granpipe/stage.h), else the view's wall_s, which is the last
+ * attempt's. What estimates of task time use. */
+#define GP_SQL_TASK_WALL                                                                           \
+    "coalesce((SELECT m.value FROM p_metrics m WHERE m.task_key = t.key AND m.name = 'wall_s' "    \
+    "AND m.value > 0), t.wall_s)"
+
 struct gp_store;
 struct json_t; /* jansson's json_t */
 

@@ -216,6 +216,9 @@ struct gp_host_api {
 
     /* Record a named scalar metric (a queryable column: A, B, c_eq, sigma_hat, wall_s). Names
      * follow the parameter rules; unit as in gp_param_spec. Recording a name twice replaces it.
+     * A stage that resumes from its scratch directory reports `wall_s` [s], its work's wall time
+     * over all attempts: the host's estimates of task time (`plan`, the run's ETA) use it, since
+     * the host sees only the last attempt's.
      * Returns GP_OK, GP_EINVAL for a bad name or non-finite value, GP_ENOMEM. */
     int (*metric)(struct gp_task *task, const char *name, double value, const char *unit);
 

@@ -47,7 +47,8 @@ static const char plan_options[] =
     "  -v, --verbose     list every task, not only those that would run\n"
     "Ends with the tasks per stage (to run, cached) and an estimate of what the tasks that\n"
     "run will take: each from the stored wall time of the succeeded task of the same stage\n"
-    "nearest in parameters ('no estimate' when the stage never ran in this store); the time\n"
+    "nearest in parameters (over all its attempts where the stage reports it as metric\n"
+    "wall_s; 'no estimate' when the stage never ran in this store); the time\n"
     "on N cores (all of this machine's) is task time x threads / N, at least the longest.\n";
 
 /* Parse the options shared by run and plan; returns -1 after printing help (rc in *rc). */
@@ -344,7 +345,9 @@ static int cand_row(void *ctx, const struct gp_store_row *row)
     return 0;
 }
 
-/* The most recent 200 succeeded tasks of e->stage that recorded a wall time. */
+/* The most recent 200 succeeded tasks of e->stage that recorded a wall time: the task's own
+ * `wall_s` metric where it reports one (a stage that resumes from its scratch directory counts
+ * every attempt there; the store's wall_s is the last attempt's), else the store's. */
 static int load_cands(struct gp_store *s, struct est_stage *e)
 {
     e->loaded = 1;
@@ -352,10 +355,10 @@ static int load_cands(struct gp_store *s, struct est_stage *e)
     if (!q) return -1;
     char sql[1024];
     snprintf(sql, sizeof sql,
-             "WITH c AS (SELECT key, wall_s, last_seq FROM tasks WHERE stage = %s AND status = "
-             "'succeeded' AND wall_s > 0 ORDER BY last_seq DESC LIMIT 200) SELECT c.key, "
-             "c.wall_s, p.name, p.value FROM c JOIN params p ON p.key = c.key ORDER BY "
-             "c.last_seq DESC, c.key",
+             "WITH c AS (SELECT key, " GP_SQL_TASK_WALL " AS wall_s, last_seq FROM tasks t WHERE "
+             "stage = %s AND status = 'succeeded' AND wall_s > 0 ORDER BY last_seq DESC LIMIT "
+             "200) SELECT c.key, c.wall_s, p.name, p.value FROM c JOIN params p ON p.key = c.key "
+             "ORDER BY c.last_seq DESC, c.key",
              q);
     free(q);
     struct gp_store_err err = {{0}};

@@ -71,7 +71,8 @@ static int threads_of(const struct gp_plan_task *t)
  * node's tasks share a stage and its preset; a stage's tasks may not: the mean of quick heaps
  * says nothing of paper heaps, so there is no fallback to the stage): only for the nodes that
  * have tasks to run (a no-op resume asks nothing), from at most 200 succeeded tasks of the same
- * stage and node found through the (stage, status) index; never a scan of every task. */
+ * stage and node found through the (stage, status) index (never a scan of every task), each
+ * counted by its wall time over all attempts where the stage reports it (GP_SQL_TASK_WALL). */
 static int estimate_row(void *ctx, const struct gp_store_row *row)
 {
     double *mean = ctx;
@@ -92,8 +93,8 @@ static void load_estimates(struct coord *c)
         asked[n_asked++] = node;
         char sql[512];
         snprintf(sql, sizeof sql,
-                 "SELECT avg(wall_s) FROM (SELECT wall_s FROM tasks WHERE stage = '%s' AND "
-                 "node = '%s' AND status = 'succeeded' AND wall_s > 0 LIMIT 200)",
+                 "SELECT avg(w) FROM (SELECT " GP_SQL_TASK_WALL " AS w FROM tasks t WHERE "
+                 "stage = '%s' AND node = '%s' AND status = 'succeeded' AND wall_s > 0 LIMIT 200)",
                  stage, node);
         double mean = -1.0;
         if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) == GP_OK &&

@@ -1,7 +1,8 @@
 # `granpipe dag FILE`: the planned DAG per node (stage, task count, sweep variables, cached
 # count) and per task (--tasks), as text or Graphviz DOT that `dot -Tsvg` renders (where
 # graphviz is installed); `granpipe plan` ends with the tasks per stage and an estimate from the
-# stored wall time of the nearest task of the same stage, or "no estimate".
+# stored wall time of the nearest task of the same stage (over all its attempts, for a task that
+# resumed), or "no estimate".
 . "$GP_TEST_SRC/lib.sh"
 cat > p.yaml <<'Y'
 name: fan
@@ -56,4 +57,22 @@ grep -q "^            test.source *3 *1 *2  " plan.txt || fail "source counts: $
 grep -q "^estimated cost: [0-9.]* s of task time, about [0-9.]* s on [0-9]* cores\?$" plan.txt ||
   fail "estimated cost: $(cat plan.txt)"
 ok "plan estimates from the stored wall time of the nearest task ($wall s)"
+# A task that resumed: the store's wall time is its last attempt's; the estimate is the time over
+# all its attempts, which the stage reports as wall_s.
+mkdir resume && cd resume || fail "mkdir"
+printf 'name: r\nstages:\n  long:\n    use: test.resume\n    with: { seconds: 2 }\n' >r.yaml
+"$GP" run r.yaml >run1.log 2>&1 &
+pid=$!
+sleep 1.5
+kill -INT $pid
+wait $pid
+"$GP" run r.yaml >run2.log 2>&1 || fail "resume: $(cat run2.log)"
+last=$(q "SELECT wall_s FROM tasks WHERE stage = 'test.resume'")
+all=$(q "SELECT value FROM metrics WHERE name = 'wall_s'")
+awk -v l="$last" -v a="$all" 'BEGIN { exit !(l < 1.5 && a >= 2) }' ||
+  fail "last attempt $last s, all attempts $all s"
+"$GP" plan r.yaml --set long.seconds=2.1 >plan.txt 2>&1 || fail "plan: $(cat plan.txt)"
+grep -q "^            test.resume *1 *1 *0  $(printf '%.1f' "$all") s (nearest stored task of the stage)$" plan.txt ||
+  fail "estimate of the resumed task is not its $all s over all attempts: $(cat plan.txt)"
+ok "plan estimates a resumed task by its time over all attempts ($all s, the last $last s)"
 done_tests

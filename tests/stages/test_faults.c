@@ -5,6 +5,9 @@
  *   test.endless       run() loops forever and never polls should_stop (for timeouts/kill).
  *   test.garbage       run() writes non-JSON text into its json output port.
  *   test.sleep         run() sleeps `seconds`, reporting progress, polling should_stop.
+ *   test.resume        like test.sleep, but `seconds` in all over its attempts: a stopped task
+ *                      resumes where it was (kept in its scratch directory, as the DEM's
+ *                      checkpoints do) and reports metric wall_s, its time over all attempts.
  *   test.fail_nth      run() fails on the n-th call counted across processes in a counter
  *                      directory (param `dir`, else GRANPIPE_TEST_COUNTER_DIR).
  *   test.plant_link    run() plants symbolic links to `target` in its scratch directory (one at
@@ -154,6 +157,38 @@ static int sleep_run(void *state)
 FAULT_DESC(sleeper, "test.sleep", "test stage that sleeps, reporting progress", sleep_params,
            sizeof(struct sleep_cfg), ts_create, sleep_run);
 
+/* ---------------------------------------------------------------- test.resume */
+static int resume_run(void *state)
+{
+    struct ts_state *s = state;
+    const struct sleep_cfg *c = s->cfg;
+    char path[4096];
+    snprintf(path, sizeof path, "%s/slept", s->api->scratch_dir(s->task));
+    double before = 0; /* slept by earlier attempts, as of their last save */
+    FILE *f = fopen(path, "r");
+    if (f) {
+        if (fscanf(f, "%lf", &before) != 1) before = 0;
+        fclose(f);
+    }
+    double t0 = now_s(), t = before;
+    while (t < c->seconds) {
+        if (s->api->should_stop(s->task))
+            return s->api->error(s->task, GP_ECANCELED, "test.resume: stopped after %.2f s", t);
+        s->api->progress(s->task, t / c->seconds, NULL);
+        struct timespec ts = {0, 10 * 1000 * 1000};
+        nanosleep(&ts, NULL);
+        t = before + now_s() - t0;
+        if ((f = fopen(path, "w"))) {
+            fprintf(f, "%.17g\n", t);
+            fclose(f);
+        }
+    }
+    s->api->metric(s->task, "wall_s", t, "s");
+    return write_out(s, "test.resume");
+}
+FAULT_DESC(resumer, "test.resume", "test stage that sleeps over attempts, resuming", sleep_params,
+           sizeof(struct sleep_cfg), ts_create, resume_run);
+
 /* ---------------------------------------------------------------- test.fail_nth */
 struct nth_cfg {
     int64_t n;
@@ -260,6 +295,6 @@ FAULT_DESC(plant_link, "test.plant_link", "test stage that plants links to a tar
 GP_EXPORT const struct gp_stage_desc *gp_stage_descriptor(uint32_t index)
 {
     static const struct gp_stage_desc *const all[] = {
-        &create_fails, &segfault, &endless, &garbage, &sleeper, &fail_nth, &plant_link};
+        &create_fails, &segfault, &endless, &garbage, &sleeper, &resumer, &fail_nth, &plant_link};
     return index < sizeof all / sizeof all[0] ? all[index] : NULL;
 }
