@@ -47,8 +47,8 @@ static const char plan_options[] =
     "  -v, --verbose     list every task, not only those that would run\n"
     "Ends with the tasks per stage (to run, cached) and an estimate of what the tasks that\n"
     "run will take: each from the stored wall time of the succeeded task of the same stage\n"
-    "nearest in parameters (over all its attempts where the stage reports it as metric\n"
-    "wall_s; 'no estimate' when the stage never ran in this store); the time\n"
+    "nearest in parameters (summed relative differences at most 1.5; over all its attempts\n"
+    "where the stage reports it as metric wall_s; 'no estimate' without such a task); the time\n"
     "on N cores (all of this machine's) is task time x threads / N, at least the longest.\n";
 
 /* Parse the options shared by run and plan; returns -1 after printing help (rc in *rc). */
@@ -386,8 +386,14 @@ static double param_distance(const json_t *a, const json_t *b)
     return d;
 }
 
+/* How far (summed parameter distance) a stored task may be from the task it estimates: a
+ * sweep's neighbours are well within it, another preset of the stage (a quick heap for a paper
+ * heap: W, T, q, duration, ... all differ) far outside. */
+#define GP_PLAN_SIMILAR 1.5
+
 /* The wall time of the stored task of the same stage nearest in parameters (summed distance
- * over the task's parameters; ties: the most recent), or -1 when there is none. */
+ * over the task's parameters; ties: the most recent), or -1 when there is none within
+ * GP_PLAN_SIMILAR. */
 static double nearest_wall(const struct est_stage *e, const struct gp_plan_task *t)
 {
     char *ptext = gp_plan_task_params(t);
@@ -411,7 +417,7 @@ static double nearest_wall(const struct est_stage *e, const struct gp_plan_task 
         if (d < best_d) best_d = d, best = e->cands[i].wall_s;
     }
     json_decref(params);
-    return best;
+    return best_d <= GP_PLAN_SIMILAR ? best : -1;
 }
 
 static void human_duration(double s, char *buf, size_t size)

@@ -57,6 +57,10 @@ grep -q "^            test.source *3 *1 *2  " plan.txt || fail "source counts: $
 grep -q "^estimated cost: [0-9.]* s of task time, about [0-9.]* s on [0-9]* cores\?$" plan.txt ||
   fail "estimated cost: $(cat plan.txt)"
 ok "plan estimates from the stored wall time of the nearest task ($wall s)"
+"$GP" plan p.yaml --set nap.seconds=50 --set nap.tag=7 >plan.txt 2>&1 || fail "plan: $(cat plan.txt)"
+grep -q "^            test.sleep *1 *1 *0  no estimate$" plan.txt ||
+  fail "a task far in parameters from every stored one was estimated: $(cat plan.txt)"
+ok "no estimate from a stored task far in parameters (seconds 50 and tag 7 against 0.4 and 0)"
 # A task that resumed: the store's wall time is its last attempt's; the estimate is the time over
 # all its attempts, which the stage reports as wall_s.
 mkdir resume && cd resume || fail "mkdir"
