@@ -5,9 +5,11 @@
 # one; and the paper tumbler at (1.5, 4), c_bar 0.3, 12 rotations from a mixed start (its core
 # concentration against rotations). The tumbler has the key of the mixed start of
 # pipelines/tumbler-start.yaml, so either pipeline reuses the other's run. What was run, the
-# commands, the figures and the cost: docs/validation.md. Each DEM task takes one thread: run
-# with -j set to the cores, so the tumbler and the heaps go side by side (two one-thread runs
-# give more than one two-thread run; the thread count is not part of a task's key).
+# commands, the figures and the cost: docs/validation.md. Run with -j set to the cores. A paper
+# heap takes two threads: two of them side by side on one thread each (~1e5 particles in each
+# engine) share the caches and together did fewer particle-steps per second than one heap on two
+# threads. The tumbler and the quick heaps take one. The thread count is not part of a task's
+# key: a heap begun on one thread resumes on two with the same results.
 name: validation
 description: paper and quick heaps at (2, 4) and (1.5, 4) -> flux fits; paper tumbler, 12 rotations
 sweep:
@@ -34,7 +36,7 @@ stages:
     use: dem.heap
     needs: { species: mix.species }
     preset: paper
-    resources: { threads: 1 }
+    resources: { threads: 2 }
   binned:
     use: bin
     needs: { trajectory: heap.trajectory, deposit: heap.deposit }
