@@ -69,10 +69,11 @@ static int threads_of(const struct gp_plan_task *t)
 
 /* Prior wall-time estimates from the store's history, for the first ETA, per pipeline node (a
  * node's tasks share a stage and its preset; a stage's tasks may not: the mean of quick heaps
- * says nothing of paper heaps, so there is no fallback to the stage): only for the nodes that
- * have tasks to run (a no-op resume asks nothing), from at most 200 succeeded tasks of the same
- * stage and node found through the (stage, status) index (never a scan of every task), each
- * counted by its wall time over all attempts where the stage reports it (GP_SQL_TASK_WALL). */
+ * says little of paper heaps, so the stage's own mean is only a fallback, behind what running
+ * tasks of the node project): only for the nodes that have tasks to run (a no-op resume asks
+ * nothing), from at most 200 succeeded tasks found through the (stage, status) index (never a
+ * scan of every task), each counted by its wall time over all attempts where the stage reports
+ * it (GP_SQL_TASK_WALL). */
 static int estimate_row(void *ctx, const struct gp_store_row *row)
 {
     double *mean = ctx;
@@ -91,15 +92,23 @@ static void load_estimates(struct coord *c)
         for (size_t k = 0; k < n_asked && !seen; k++) seen = strcmp(asked[k], node) == 0;
         if (seen) continue;
         asked[n_asked++] = node;
-        char sql[512];
-        snprintf(sql, sizeof sql,
-                 "SELECT avg(w) FROM (SELECT " GP_SQL_TASK_WALL " AS w FROM tasks t WHERE "
-                 "stage = '%s' AND node = '%s' AND status = 'succeeded' AND wall_s > 0 LIMIT 200)",
-                 stage, node);
-        double mean = -1.0;
-        if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) == GP_OK &&
-            mean > 0)
-            gp_progress_set_estimate(c->base.progress, node, mean);
+        for (int of_node = 1; of_node >= 0; of_node--) {
+            char sql[512];
+            snprintf(sql, sizeof sql,
+                     "SELECT avg(w) FROM (SELECT " GP_SQL_TASK_WALL " AS w FROM tasks t WHERE "
+                     "stage = '%s'%s%s%s AND status = 'succeeded' AND wall_s > 0 LIMIT 200)",
+                     stage, of_node ? " AND node = '" : "", of_node ? node : "",
+                     of_node ? "'" : "");
+            double mean = -1.0;
+            if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) != GP_OK ||
+                !(mean > 0))
+                continue;
+            if (of_node) {
+                gp_progress_set_estimate(c->base.progress, node, mean);
+                break;
+            }
+            gp_progress_set_fallback(c->base.progress, node, mean);
+        }
     }
 }
 

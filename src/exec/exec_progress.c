@@ -12,8 +12,9 @@
 
 struct stage_stats {
     char name[64];
-    double prior_s; /* estimate from history, < 0 if none */
-    double sum_s;   /* wall time of tasks finished in this run */
+    double prior_s;    /* estimate from history, < 0 if none */
+    double fallback_s; /* a weaker one (history of the same stage elsewhere), < 0 if none */
+    double sum_s;      /* wall time of tasks finished in this run */
     size_t n_done;
     size_t n_pending; /* not started yet */
 };
@@ -59,7 +60,7 @@ static struct stage_stats *stats_of(struct gp_progress *p, const char *stage)
     if (p->n_stages == GP_PROGRESS_MAX_STAGES) return &p->stages[GP_PROGRESS_MAX_STAGES - 1];
     struct stage_stats *s = &p->stages[p->n_stages++];
     snprintf(s->name, sizeof s->name, "%s", stage);
-    s->prior_s = -1.0;
+    s->prior_s = s->fallback_s = -1.0;
     return s;
 }
 
@@ -96,6 +97,11 @@ void gp_progress_destroy(struct gp_progress *p)
 void gp_progress_set_estimate(struct gp_progress *p, const char *stage, double seconds)
 {
     stats_of(p, stage)->prior_s = seconds;
+}
+
+void gp_progress_set_fallback(struct gp_progress *p, const char *stage, double seconds)
+{
+    stats_of(p, stage)->fallback_s = seconds;
 }
 
 void gp_progress_add_pending(struct gp_progress *p, const char *stage)
@@ -145,7 +151,7 @@ static void format_duration(double s, char *buf, size_t size)
  * extrapolated from its progress since its first report once that is measurable, else taken
  * from its group's estimate. A pending task takes its group's estimate: the mean of the group's
  * tasks finished in this run, else the prior from history, else the whole-task time its running
- * tasks project. Unknown when work is left that has none of these. */
+ * tasks project, else the fallback. Unknown when work is left that has none of these. */
 static double eta_seconds(struct gp_progress *p)
 {
     double now = mono(), work = 0.0, proj[GP_PROGRESS_MAX_STAGES] = {0};
@@ -161,7 +167,7 @@ static double eta_seconds(struct gp_progress *p)
             work += elapsed * (1.0 - s->fraction) / gained;
             proj[st - p->stages] += elapsed / gained;
             nproj[st - p->stages]++;
-        } else if (e >= 0) {
+        } else if ((e = e >= 0 ? e : st->fallback_s) >= 0) {
             work += e * (1.0 - s->fraction0) > elapsed ? e * (1.0 - s->fraction0) - elapsed : 0.0;
         } else {
             return -1.0;
@@ -171,6 +177,7 @@ static double eta_seconds(struct gp_progress *p)
         if (!p->stages[i].n_pending) continue;
         double e = estimate(&p->stages[i]);
         if (e < 0 && nproj[i]) e = proj[i] / (double)nproj[i];
+        if (e < 0) e = p->stages[i].fallback_s;
         if (e < 0) return -1.0;
         work += e * (double)p->stages[i].n_pending;
     }

@@ -31,6 +31,9 @@ void gp_progress_destroy(struct gp_progress *p);
  * pipeline node. */
 /* Prior estimate of one task's wall time for stage `stage` (seconds), e.g. from history. */
 void gp_progress_set_estimate(struct gp_progress *p, const char *stage, double seconds);
+/* A weaker prior, used only when `stage` has no estimate of its own nor running tasks that
+ * project one (e.g. the history of the same stage library under another pipeline node). */
+void gp_progress_set_fallback(struct gp_progress *p, const char *stage, double seconds);
 /* Count a pending task of `stage` towards the ETA. */
 void gp_progress_add_pending(struct gp_progress *p, const char *stage);
 

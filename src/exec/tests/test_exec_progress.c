@@ -91,6 +91,34 @@ GP_TEST(pending_tasks_without_history_take_the_running_tasks_projection)
     GP_ASSERT_MSG(eta_pending(-1, 2, 0.0, 0.001, 0.05) < 0, "an ETA without any estimate");
 }
 
+GP_TEST(the_fallback_comes_last)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *out = open_memstream(&buf, &len);
+    struct gp_progress *p = gp_progress_create(out, 1, 2, 1);
+    gp_progress_set_fallback(p, "s", 100);
+    gp_progress_add_pending(p, "s");
+    gp_progress_add_pending(p, "s");
+    gp_progress_started(p, 0, "s", "task");
+    gp_progress_fraction(p, 0, 0.0, "");
+    pause_s(0.15);
+    gp_progress_tick(p);
+    fflush(out);
+    double eta = last_eta(buf); /* the running task's 100 s and the pending one's */
+    GP_ASSERT_MSG(eta >= 195 && eta <= 200, "ETA %g s from the fallback", eta);
+    gp_progress_set_estimate(p, "s", 10); /* an estimate of the group's own wins */
+    pause_s(0.15);
+    gp_progress_tick(p);
+    fflush(out);
+    eta = last_eta(buf);
+    GP_ASSERT_MSG(eta >= 19 && eta <= 20, "ETA %g s from the estimate", eta);
+    gp_progress_destroy(p);
+    fclose(out);
+    free(buf);
+}
+
 GP_TEST_MAIN(fresh_task_extrapolates_its_rate, resumed_task_counts_only_its_progress_since_resuming,
              resumed_task_without_measured_progress_uses_the_estimate,
-             pending_tasks_without_history_take_the_running_tasks_projection)
+             pending_tasks_without_history_take_the_running_tasks_projection,
+             the_fallback_comes_last)
