@@ -161,13 +161,13 @@ static double eta_seconds(struct gp_progress *p)
         if (!s->running) continue;
         running++;
         struct stage_stats *st = stats_of(p, s->stage);
-        double e = estimate(st);
+        double e = estimate(st) >= 0 ? estimate(st) : st->fallback_s;
         double gained = s->fraction - s->fraction0, elapsed = now - s->at0;
         if (gained > 0.005) {
             work += elapsed * (1.0 - s->fraction) / gained;
             proj[st - p->stages] += elapsed / gained;
             nproj[st - p->stages]++;
-        } else if ((e = e >= 0 ? e : st->fallback_s) >= 0) {
+        } else if (e >= 0) {
             work += e * (1.0 - s->fraction0) > elapsed ? e * (1.0 - s->fraction0) - elapsed : 0.0;
         } else {
             return -1.0;
