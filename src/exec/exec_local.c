@@ -81,6 +81,21 @@ static int estimate_row(void *ctx, const struct gp_store_row *row)
     return 0;
 }
 
+/* The mean wall time of stage's succeeded tasks of pipeline node `node` (NULL: of any node), -1
+ * when there are none. */
+static double history_mean(struct coord *c, const char *stage, const char *node)
+{
+    char sql[512];
+    snprintf(sql, sizeof sql,
+             "SELECT avg(w) FROM (SELECT " GP_SQL_TASK_WALL " AS w FROM tasks t WHERE "
+             "stage = '%s'%s%s%s AND status = 'succeeded' AND wall_s > 0 LIMIT 200)",
+             stage, node ? " AND node = '" : "", node ? node : "", node ? "'" : "");
+    double mean = -1.0;
+    if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) != GP_OK)
+        return -1.0;
+    return mean > 0 ? mean : -1.0;
+}
+
 static void load_estimates(struct coord *c)
 {
     const char *asked[64];
@@ -92,23 +107,11 @@ static void load_estimates(struct coord *c)
         for (size_t k = 0; k < n_asked && !seen; k++) seen = strcmp(asked[k], node) == 0;
         if (seen) continue;
         asked[n_asked++] = node;
-        for (int of_node = 1; of_node >= 0; of_node--) {
-            char sql[512];
-            snprintf(sql, sizeof sql,
-                     "SELECT avg(w) FROM (SELECT " GP_SQL_TASK_WALL " AS w FROM tasks t WHERE "
-                     "stage = '%s'%s%s%s AND status = 'succeeded' AND wall_s > 0 LIMIT 200)",
-                     stage, of_node ? " AND node = '" : "", of_node ? node : "",
-                     of_node ? "'" : "");
-            double mean = -1.0;
-            if (gp_store_query_rows(c->base.store, sql, NULL, estimate_row, &mean, NULL) != GP_OK ||
-                !(mean > 0))
-                continue;
-            if (of_node) {
-                gp_progress_set_estimate(c->base.progress, node, mean);
-                break;
-            }
+        double mean = history_mean(c, stage, node);
+        if (mean > 0)
+            gp_progress_set_estimate(c->base.progress, node, mean);
+        else if ((mean = history_mean(c, stage, NULL)) > 0)
             gp_progress_set_fallback(c->base.progress, node, mean);
-        }
     }
 }
 

@@ -161,7 +161,8 @@ static double eta_seconds(struct gp_progress *p)
         if (!s->running) continue;
         running++;
         struct stage_stats *st = stats_of(p, s->stage);
-        double e = estimate(st) >= 0 ? estimate(st) : st->fallback_s;
+        double e = estimate(st);
+        if (e < 0) e = st->fallback_s;
         double gained = s->fraction - s->fraction0, elapsed = now - s->at0;
         if (gained > 0.005) {
             work += elapsed * (1.0 - s->fraction) / gained;
