@@ -3,8 +3,9 @@
 # trajectory and of a standalone --h5 copy pass xdmf_check.py (XDMF 3 structure, every DataItem a
 # plain dataset of the views file, every frame view a virtual dataset of row i of the H5MD
 # dataset with the H5MD values; hdf5-tools); --h5 alone is a byte copy; the copy and its XDMF
-# file still pass after moving them and moving the store away; `path` prints the artifact and
-# names the ports when it cannot choose; error cases leave no file behind. Where installed:
+# file still pass after moving them and moving the store away; `path` prints the port's artifact
+# (without a port: the stage's first declared output) and names the ports on a wrong one; error
+# cases leave no file behind. Where installed:
 # pvpython opens the files with ParaView's default reader, Xdmf3ReaderT and the legacy XDMF
 # reader (paraview_check.py), meshio's TimeSeriesReader reads them (meshio_check.py), and h5py
 # reads every string attribute of the trajectory as str; each part says when it is skipped.
@@ -70,13 +71,14 @@ for t in heap tumbler; do
 done
 "$GP" path mix >out.txt 2>err.txt || fail "path mix (one artifact): $(cat err.txt)"
 [ "$(cat out.txt)" = "$STORE/$(q "SELECT path FROM artifacts WHERE label = 'mix'")" ] || fail "path mix: $(cat out.txt)"
-"$GP" path heap >out.txt 2>err.txt && fail "path heap (two artifacts) succeeded"
-grep -q "has 2 artifacts: give the port, one of deposit, trajectory" err.txt || fail "path heap: $(cat err.txt)"
+"$GP" path heap >out.txt 2>err.txt || fail "path heap (two artifacts): $(cat err.txt)"
+[ "$(cat out.txt)" = "$STORE/$(q "SELECT path FROM artifacts WHERE label = 'heap' AND port = 'trajectory'")" ] ||
+  fail "path heap gave $(cat out.txt), not the trajectory (the first declared output)"
 "$GP" path heap nosuch 2>err.txt && fail "path heap nosuch succeeded"
 grep -q "has no port 'nosuch'; its ports: deposit, trajectory" err.txt || fail "path heap nosuch: $(cat err.txt)"
 "$GP" path nosuch 2>err.txt && fail "path nosuch succeeded"
 grep -q "no task 'nosuch' in the store" err.txt || fail "path nosuch: $(cat err.txt)"
-ok "path: the port's file, the only artifact without PORT, errors that list the ports"
+ok "path: the port's file, without PORT the only or first declared artifact, errors that list the ports"
 
 # the copies travel: move them, and move the store away
 mv copy-heap moved && mv .granpipe store-away || fail "move"
