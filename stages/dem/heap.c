@@ -487,31 +487,16 @@ static int heap_archive(struct heap *h)
         if (dem_archive_push(&h->ar, ids[i], x + 3 * i, r[i], sp[i]))
             rc = h->api->error(h->task, GP_ENOMEM, "out of memory for the archive");
     }
-    if (rc != GP_OK) {
-        free(blocked), free(take);
-        return rc;
-    }
+    /* one removal (one rebuild) for every archived particle */
     size_t nt = h->ar.n - na0;
-    for (size_t q = 0; q < nt; q++) take[q] = h->ar.id[na0 + q];
-    for (size_t q = 0; q < nt && rc == GP_OK; q++)
-        if (gp_dem_particle_kind_set(sim, take[q], GP_DEM_MOBILE) < 0)
+    if (rc == GP_OK && nt) {
+        long removed = gp_dem_remove_ids(sim, h->ar.id + na0, nt);
+        if (removed < 0)
             rc = h->api->error(h->task, GP_EINTERNAL, "archive: %s", gp_dem_errmsg(sim));
-    long removed = 0;
-    for (size_t col = 0; col < k && rc == GP_OK && nt; col++) {
-        if (blocked[col] || !isfinite(row[col])) continue;
-        struct gp_dem_region reg = {GP_DEM_REGION_BOX,
-                                    {col * dx, -1, -1},
-                                    {(col + 1) * dx, c->T + 1, row[col] - depth},
-                                    0,
-                                    {0, 0},
-                                    0};
-        long m = gp_dem_remove_in(sim, &reg);
-        if (m < 0) rc = h->api->error(h->task, GP_EINTERNAL, "archive: %s", gp_dem_errmsg(sim));
-        removed += m;
+        else if ((size_t)removed != nt)
+            rc = h->api->error(h->task, GP_EINTERNAL, "archive: removed %ld of %zu particles",
+                               removed, nt);
     }
-    if (rc == GP_OK && (size_t)removed != nt)
-        rc = h->api->error(h->task, GP_EINTERNAL, "archive: removed %ld of %zu particles", removed,
-                           nt);
     free(blocked), free(take);
     return rc;
 }

@@ -296,6 +296,12 @@ long gp_dem_feed_inserted(const struct gp_dem *sim, int feed);
  * removed or a negative status. IDs are not reused. */
 long gp_dem_remove_in(struct gp_dem *sim, const struct gp_dem_region *region);
 
+/* Delete the mobile or frozen particles with the n given IDs (an ID listed twice counts once),
+ * with one neighbour-list rebuild however many there are: removing many particles at once costs
+ * what removing one does. Returns the number removed, or GP_DEM_EINVAL for an unknown or driven
+ * particle, before anything changes. */
+long gp_dem_remove_ids(struct gp_dem *sim, const uint32_t *ids, size_t n);
+
 /* ---------------------------------------------------------------------------------------------
  * Freezing (heap deposit: particles buried deep under the free surface and slow become fixed)
  * ------------------------------------------------------------------------------------------- */

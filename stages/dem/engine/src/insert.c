@@ -397,6 +397,35 @@ int gp__feeds_run(struct gp_dem *sim)
     return total;
 }
 
+/* Drop the c particles marked GP__KIND_DEAD: one rebuild while running, else a direct
+ * compaction of the state. */
+static int remove_marked(struct gp_dem *sim, long c)
+{
+    if (!c) return GP_DEM_OK;
+    if (sim->resolved) return gp__rebuild(sim);
+    struct gp__parray a[GP__PARRAYS_MAX];
+    const size_t na = gp__parrays(sim, sim->nwalls, a);
+    size_t o = 0;
+    for (size_t i = 0; i < sim->n; i++) {
+        if (sim->kind[i] == GP__KIND_DEAD) {
+            sim->index_of[sim->id[i]] = -1;
+            continue;
+        }
+        if (o != i) {
+            for (size_t k = 0; k < na; k++)
+                if (a[k].flags & GP__PA_STATE) {
+                    char *base = *a[k].p;
+                    memcpy(base + a[k].elem * o, base + a[k].elem * i, a[k].elem);
+                }
+            sim->index_of[sim->id[o]] = (int32_t)o;
+        }
+        o++;
+    }
+    sim->n = o;
+    for (size_t i = 0; i <= o; i++) sim->nb_start[i] = 0;
+    return GP_DEM_OK;
+}
+
 long gp_dem_remove_in(struct gp_dem *sim, const struct gp_dem_region *region)
 {
     int rc = region_check(sim, region);
@@ -407,30 +436,24 @@ long gp_dem_remove_in(struct gp_dem *sim, const struct gp_dem_region *region)
         sim->kind[i] = GP__KIND_DEAD;
         c++;
     }
-    if (c && sim->resolved) {
-        if ((rc = gp__rebuild(sim))) return rc;
-    } else if (c) {
-        /* not running yet: compact the state directly */
-        struct gp__parray a[GP__PARRAYS_MAX];
-        const size_t na = gp__parrays(sim, sim->nwalls, a);
-        size_t o = 0;
-        for (size_t i = 0; i < sim->n; i++) {
-            if (sim->kind[i] == GP__KIND_DEAD) {
-                sim->index_of[sim->id[i]] = -1;
-                continue;
-            }
-            if (o != i) {
-                for (size_t k = 0; k < na; k++)
-                    if (a[k].flags & GP__PA_STATE) {
-                        char *base = *a[k].p;
-                        memcpy(base + a[k].elem * o, base + a[k].elem * i, a[k].elem);
-                    }
-                sim->index_of[sim->id[o]] = (int32_t)o;
-            }
-            o++;
-        }
-        sim->n = o;
-        for (size_t i = 0; i <= o; i++) sim->nb_start[i] = 0;
+    rc = remove_marked(sim, c);
+    return rc ? rc : c;
+}
+
+long gp_dem_remove_ids(struct gp_dem *sim, const uint32_t *ids, size_t n)
+{
+    for (size_t q = 0; q < n; q++) { /* all checked before anything changes */
+        long i = gp_dem_index_of(sim, ids[q]);
+        if (i < 0) return gp__error(sim, GP_DEM_EINVAL, "no particle with id %u", ids[q]);
+        if (sim->kind[i] == GP_DEM_DRIVEN)
+            return gp__error(sim, GP_DEM_EINVAL, "particle %u is driven by a motion", ids[q]);
     }
-    return c;
+    long c = 0;
+    for (size_t q = 0; q < n; q++) {
+        const long i = gp_dem_index_of(sim, ids[q]);
+        c += sim->kind[i] != GP__KIND_DEAD; /* an ID listed twice counts once */
+        sim->kind[i] = GP__KIND_DEAD;
+    }
+    int rc = remove_marked(sim, c);
+    return rc ? rc : c;
 }

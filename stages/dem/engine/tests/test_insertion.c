@@ -5,12 +5,16 @@
  * one large-particle volume); a feed moved with gp_dem_feed_region_set inserts only in its new
  * region, keeps its rate, rejects an invalid region unchanged and resumes from a checkpoint
  * bit for bit; the freezing rule freezes buried slow particles only and
- * the inverse rule unfreezes them once they are near the surface again; removal by region works.
+ * the inverse rule unfreezes them once they are near the surface again; removal by region works;
+ * removal by IDs (mobile and frozen particles, with one rebuild) refuses an unknown ID before
+ * changing anything, counts a repeated ID once, and leaves the same state, step for step, as
+ * removing the same particles by region.
  */
 #include "gp_dem.h"
 #include "gp_test.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static struct gp_dem *box_sim(int periodic_xy)
@@ -174,4 +178,57 @@ GP_TEST(freeze_and_unfreeze)
     gp_dem_destroy(sim);
 }
 
-GP_TEST_MAIN(fill_overlap_free, feed_rate_and_fraction, feed_region_moves, freeze_and_unfreeze)
+/* A settled bed; the upper layer (z > 8 mm) to remove, by region or by IDs. */
+static struct gp_dem *settled_bed(void)
+{
+    struct gp_dem *sim = box_sim(1);
+    int a = gp_dem_species_add(sim, 0.002, 2500);
+    double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
+    gp_dem_plane_add(sim, pt, nz, 0.4, NULL);
+    struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0}, {0.03, 0.03, 0.03}, 0, {0, 0}, 0};
+    struct gp_dem_mix mix = {1, {a}, {1}, 0};
+    gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL);
+    gp_dem_run(sim, 3000, NULL, 0, NULL);
+    return sim;
+}
+
+GP_TEST(remove_by_ids)
+{
+    struct gp_dem *a = settled_bed(), *b = settled_bed();
+    struct gp_dem_region cut = {GP_DEM_REGION_BOX, {0, 0, 0.008}, {0.03, 0.03, 0.08}, 0, {0, 0}, 0};
+    size_t n = gp_dem_count(b), m = 0;
+    uint32_t *ids = malloc((n + 2) * sizeof *ids);
+    GP_ASSERT(ids != NULL);
+    const double *x = gp_dem_positions(b);
+    for (size_t i = 0; i < n; i++)
+        if (x[3 * i + 2] >= 0.008) ids[m++] = gp_dem_ids(b)[i];
+    GP_ASSERT(m > 10 && m < n);
+    /* one of them frozen: removal by IDs takes frozen particles too (by region only mobile) */
+    GP_ASSERT_EQ_INT(gp_dem_particle_kind_set(b, ids[0], GP_DEM_FROZEN), 0);
+    GP_ASSERT_EQ_INT(gp_dem_particle_kind_set(a, ids[0], GP_DEM_FROZEN), 0);
+    GP_ASSERT_EQ_INT(gp_dem_particle_kind_set(a, ids[0], GP_DEM_MOBILE), 0);
+    ids[m] = 4000000000u; /* unknown: refused, nothing removed */
+    GP_ASSERT_EQ_INT((int)gp_dem_remove_ids(b, ids, m + 1), GP_DEM_EINVAL);
+    GP_ASSERT_EQ_INT((int)gp_dem_count(b), (int)n);
+    printf("remove_ids: unknown id refused: %s\n", gp_dem_errmsg(b));
+    ids[m] = ids[1]; /* repeated: counted once */
+    GP_ASSERT_EQ_INT((int)gp_dem_remove_ids(b, ids, m + 1), (int)m);
+    GP_ASSERT_EQ_INT((int)gp_dem_remove_in(a, &cut), (int)m);
+    GP_ASSERT_EQ_INT((int)gp_dem_count(b), (int)(n - m));
+    GP_ASSERT(gp_dem_index_of(b, ids[0]) < 0 && gp_dem_index_of(b, ids[1]) < 0);
+    gp_dem_run(a, 200, NULL, 0, NULL);
+    gp_dem_run(b, 200, NULL, 0, NULL);
+    GP_ASSERT_EQ_INT((int)gp_dem_count(a), (int)gp_dem_count(b));
+    GP_ASSERT(memcmp(gp_dem_positions(a), gp_dem_positions(b),
+                     3 * gp_dem_count(a) * sizeof(double)) == 0);
+    GP_ASSERT(memcmp(gp_dem_velocities(a), gp_dem_velocities(b),
+                     3 * gp_dem_count(a) * sizeof(double)) == 0);
+    printf("remove_ids: %zu of %zu removed; 200 steps later the same state as removal by region\n",
+           m, n);
+    free(ids);
+    gp_dem_destroy(a);
+    gp_dem_destroy(b);
+}
+
+GP_TEST_MAIN(fill_overlap_free, feed_rate_and_fraction, feed_region_moves, freeze_and_unfreeze,
+             remove_by_ids)
