@@ -141,7 +141,7 @@ static int loop_cb(struct gp_dem *sim, void *user)
         rc = dem_loop_frame(L);
     if (rc != GP_OK) return L->status = rc, 1;
     double dt = gp_dem_params_get(sim)->dt;
-    double frac = (double)step / (double)L->nsteps_total;
+    double frac = (1.0 - DEM_WRITE_SHARE) * (double)step / (double)L->nsteps_total;
     char note[96];
     snprintf(note, sizeof note, "t = %.3g s of %.3g s", (double)step * dt,
              (double)L->nsteps_total * dt);

@@ -93,11 +93,13 @@ struct dem_h5_meta {
 };
 void dem_meta_attr(struct dem_h5_meta *m, const char *name, double v);
 /* Convert the frame log at log_path (nframes frames) to an H5MD trajectory at out. If fs is
- * non-NULL the heap free-surface history is added under /observables/free_surface. */
+ * non-NULL the heap free-surface history is added under /observables/free_surface. With a loop
+ * L (NULL: none) the write reports its progress per frame, the last DEM_WRITE_SHARE of L's. */
 struct dem_surface_hist;
+struct dem_loop;
 int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
-                   const struct dem_h5_meta *m, const struct dem_surface_hist *fs, char *err,
-                   size_t esz);
+                   const struct dem_h5_meta *m, const struct dem_surface_hist *fs,
+                   const struct dem_loop *L, char *err, size_t esz);
 /* The deposit artifact: every particle at the end (id order; rows = m->n, so a tumbler passes
  * its mobile count and the wall particles, whose IDs follow, are left out). */
 int dem_deposit_write(const char *out, const struct dem_h5_meta *m, const struct gp_dem *sim,
@@ -198,6 +200,11 @@ struct dem_loop {
 /* Run from the engine's current step to nsteps_total, writing frames every frame_every steps
  * past step0 (frame at step0 included), progress, checkpoints and stop requests. */
 int dem_loop_run(struct dem_loop *L);
+/* The share of a DEM task's progress bar given to converting its frame log into the trajectory
+ * at the end (after the last step): the simulation reports (1 - share) x step / steps, the write
+ * the rest frame by frame. The write takes a few per cent of a paper run's time on one thread
+ * (docs/dem-stages.md, Progress); a fixed share keeps the bar monotonic across attempts. */
+#define DEM_WRITE_SHARE 0.05
 int dem_loop_frame(struct dem_loop *L);
 int dem_loop_images_grow(struct dem_loop *L, size_t n);
 double dem_wall_now(void);

@@ -241,9 +241,17 @@ static int read_sparse(FILE *lf, size_t n, size_t N, struct dem_rows *r, float *
     return 0;
 }
 
+/* `done` of `total` frames written: the last DEM_WRITE_SHARE of the task's progress */
+static void write_progress(const struct dem_loop *L, size_t done, size_t total)
+{
+    char note[96];
+    snprintf(note, sizeof note, "writing the trajectory: frame %zu of %zu", done, total);
+    L->api->progress(L->task, 1.0 - DEM_WRITE_SHARE * (1.0 - (double)done / (double)total), note);
+}
+
 int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
-                   const struct dem_h5_meta *m, const struct dem_surface_hist *fs, char *err,
-                   size_t esz)
+                   const struct dem_h5_meta *m, const struct dem_surface_hist *fs,
+                   const struct dem_loop *L, char *err, size_t esz)
 {
     H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
     FILE *lf = fopen(log_path, "rb");
@@ -354,6 +362,7 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
             snprintf(err, esz, "cannot write frame %zu of '%s'", t, out);
             goto done;
         }
+        if (L) write_progress(L, t + 1, T);
     }
     hsize_t dT = T, dN = N;
     if (h5_write_all(gpos, "step", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, &dT, steps, NULL) ||

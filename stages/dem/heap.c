@@ -661,7 +661,7 @@ static int heap_outputs(struct heap *h)
     char err[1400];
     double t_end = (double)gp_dem_step_count(L->sim) * c->num.dt;
     int w = dem_h5md_write(api->output_path(h->task, "trajectory"), L->log_path, L->st.nframes, &m,
-                           &h->fs, err, sizeof err);
+                           &h->fs, L, err, sizeof err);
     if (!w)
         w = dem_deposit_write(api->output_path(h->task, "deposit"), &m, L->sim, &h->ar, t_end, err,
                               sizeof err);

@@ -435,7 +435,7 @@ static int tumbler_run(void *state)
     m.n = n, m.species = spc, m.diameter = dia;
     char err[1400];
     int w = dem_h5md_write(api->output_path(t->task, "trajectory"), L->log_path, L->st.nframes, &m,
-                           NULL, err, sizeof err);
+                           NULL, L, err, sizeof err);
     if (!w)
         w = dem_deposit_write(api->output_path(t->task, "final"), &m, L->sim, NULL,
                               (double)(L->nsteps_total - L->step0) * dt, err, sizeof err);

@@ -26,6 +26,7 @@ struct gp_mock {
     char m_name[256][64];
     double m_value[256];
     char error[2048];
+    struct gp_mock_progress progress;
     char log[16384]; /* every log line of the runs, as far as it fits */
     size_t log_len;
     char paths[4][700];
@@ -112,6 +113,24 @@ static int mk_error(struct gp_task *t, int status, const char *fmt, ...)
 }
 static void mk_progress(struct gp_task *t, double f, const char *note)
 {
+    struct gp_mock_progress *p = &M(t)->progress;
+    if (p->reports && f < p->last) p->backwards++;
+    if (!(f >= 0 && f <= 1)) p->out_of_range++;
+    p->last = f;
+    p->reports++;
+    snprintf(p->note, sizeof p->note, "%s", note ? note : "");
+    if (note && strncmp(note, "writing", 7) == 0) {
+        if (!p->first_writing_note[0]) {
+            snprintf(p->first_writing_note, sizeof p->first_writing_note, "%s", note);
+            p->at_first_writing = f;
+        }
+        snprintf(p->last_writing_note, sizeof p->last_writing_note, "%s", note);
+    }
+}
+
+const struct gp_mock_progress *gp_mock_progress(const struct gp_mock *m)
+{
+    return &m->progress;
 }
 static int mk_metric(struct gp_task *t, const char *name, double v, const char *unit)
 {
@@ -289,6 +308,7 @@ int gp_mock_run(struct gp_mock *m, const char *lib, const char *const *overrides
     const char *dir = getenv("GRANPIPE_STAGE_PATH");
     char path[1024];
     char libname[256], want[256] = ""; /* "dem:dem.heap": library dem.so, stage dem.heap */
+    memset(&m->progress, 0, sizeof m->progress); /* per run */
     snprintf(libname, sizeof libname, "%s", lib);
     char *colon = strchr(libname, ':');
     if (colon) *colon = 0, snprintf(want, sizeof want, "%s", colon + 1);

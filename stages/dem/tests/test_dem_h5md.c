@@ -94,7 +94,7 @@ static int write_traj(const char *log, const char *out, char *err, size_t esz)
     m.stage = "dem.heap", m.task_key = "", m.host_version = "test", m.heap = 1;
     m.boundary[0] = m.boundary[1] = m.boundary[2] = "none";
     m.n = N, m.species = sp, m.diameter = dia;
-    return dem_h5md_write(out, log, T, &m, NULL, err, esz);
+    return dem_h5md_write(out, log, T, &m, NULL, NULL, err, esz);
 }
 
 static float *read_all(hid_t f, const char *path, hid_t mtype, size_t elsz, size_t count)
@@ -322,14 +322,14 @@ GP_TEST(sparse_log_same_trajectory)
     m.edges[0] = m.edges[1] = m.edges[2] = 0.04;
     m.boundary[0] = m.boundary[1] = m.boundary[2] = "none";
     m.n = n, m.species = spc, m.diameter = dia;
-    GP_ASSERT_MSG(dem_h5md_write(dh, dl, 6, &m, NULL, err, sizeof err) == 0, "%s", err);
-    GP_ASSERT_MSG(dem_h5md_write(sh, sl, 6, &m, NULL, err, sizeof err) == 0, "%s", err);
+    GP_ASSERT_MSG(dem_h5md_write(dh, dl, 6, &m, NULL, NULL, err, sizeof err) == 0, "%s", err);
+    GP_ASSERT_MSG(dem_h5md_write(sh, sl, 6, &m, NULL, NULL, err, sizeof err) == 0, "%s", err);
     /* the same datasets bit for bit (the files' bytes may differ: HDF5's scale-offset header
      * carries unset padding bytes) */
     GP_ASSERT_EQ_INT(same_datasets(dh, sh, n), 1);
     /* a sparse log cut short is refused */
     GP_ASSERT(truncate(sl, bs - 7) == 0);
-    GP_ASSERT(dem_h5md_write(sh, sl, 6, &m, NULL, err, sizeof err) != 0);
+    GP_ASSERT(dem_h5md_write(sh, sl, 6, &m, NULL, NULL, err, sizeof err) != 0);
     GP_ASSERT_CONTAINS(err, "truncated");
     free(spc), free(dia);
     dem_rows_free(&rd), dem_rows_free(&rs);

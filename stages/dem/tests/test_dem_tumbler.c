@@ -7,7 +7,8 @@
  * their rotation rate sum(r x v)_y / sum(r^2) is Omega within 10%, and the mean |v - Omega x r|
  * is below 25% of the mean Omega r); the trajectory is H5MD with step/time, units and the
  * tumbler attributes; its positions and velocities lie on the grids of their stated quanta and
- * it takes under 12 bytes per particle-frame; the task logs the engine's speed.
+ * it takes under 12 bytes per particle-frame; the task logs the engine's speed; its progress
+ * never goes back and ends with the trajectory write, reported frame by frame.
  */
 #include "dem_test_util.h"
 #include "gp_mock_host.h"
@@ -47,6 +48,18 @@ GP_TEST(tumbler_small_drum)
     size_t nt, dims[3];
     double *time = dem_test_read(tr, "/particles/all/position/time", &nt, dims);
     GP_ASSERT(time && nt > 10);
+    /* progress: never backwards, the trajectory write last, frame by frame, ending at 1 */
+    const struct gp_mock_progress *pr = gp_mock_progress(m);
+    char want[128];
+    snprintf(want, sizeof want, "writing the trajectory: frame %zu of %zu", nt, nt);
+    printf("progress: %zu reports, write from %.3f ('%s') to '%s', last %.3f\n", pr->reports,
+           pr->at_first_writing, pr->first_writing_note, pr->last_writing_note, pr->last);
+    GP_ASSERT(pr->backwards == 0 && pr->out_of_range == 0);
+    GP_ASSERT(pr->last == 1.0);
+    GP_ASSERT(strncmp(pr->first_writing_note, "writing the trajectory: frame 1 of ", 35) == 0);
+    GP_ASSERT_MSG(strcmp(pr->last_writing_note, want) == 0, "last write note '%s'",
+                  pr->last_writing_note);
+    GP_ASSERT(pr->at_first_writing > 0.9 && pr->at_first_writing < 1.0);
     double omega = dem_test_attr(tr, "/parameters/granpipe", "omega");
     GP_ASSERT_REL(omega, 17.3 * 2 * M_PI / 60, 1e-12);
     GP_ASSERT_REL(dem_test_attr(tr, "/parameters/granpipe", "r0"), R0, 1e-12);
