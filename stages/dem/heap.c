@@ -447,7 +447,10 @@ static long heap_archive_col(const double x[3], const double *row, size_t k, dou
  * keep its column in the engine while the columns beside it left, and then slide along the
  * bare bottom where the archived deposit no longer holds it, ever faster (a speed that also
  * forces a neighbour-list rebuild every few steps). In the feed zone such a column is left
- * alone. */
+ * alone, and nothing there is archived: the packing beside the endwall is loose enough for a
+ * small particle to slip through the frozen layer, and an archived deposit beneath is a void
+ * it falls through at metres per second, to slide down the bare bottom into the first deposit
+ * bins. Frozen there, they stay obstacles. */
 static int heap_archive(struct heap *h)
 {
     const struct heap_cfg *c = h->cfg;
@@ -483,7 +486,7 @@ static int heap_archive(struct heap *h)
     h->L.st.aux[6] = h->deep_frozen; /* in the checkpoint */
     for (size_t i = 0; i < n && rc == GP_OK; i++) {
         long col = heap_archive_col(x + 3 * i, row, k, dx, depth);
-        if (col < 0 || kind[i] != GP_DEM_FROZEN || blocked[col]) continue;
+        if (col < 0 || kind[i] != GP_DEM_FROZEN || blocked[col] || x[3 * i] < x_deposit) continue;
         if (dem_archive_push(&h->ar, ids[i], x + 3 * i, r[i], sp[i]))
             rc = h->api->error(h->task, GP_ENOMEM, "out of memory for the archive");
     }
@@ -816,9 +819,10 @@ const struct gp_stage_desc dem_heap_desc = {
     GP_STAGE_DESC_HEADER,
     .name = "dem.heap",
     .version = "1.0.0",
-    .cache_version = 6, /* 2: UTF-8 strings; 3: quantized; 4: gentle feed following the surface;
+    .cache_version = 7, /* 2: UTF-8 strings; 3: quantized; 4: gentle feed following the surface;
                            5: particle diameters drawn from the table's size_spread; 6: mobile
-                           particles under the archive depth frozen with the deposit */
+                           particles under the archive depth frozen with the deposit; 7: nothing
+                           archived under the feed zone */
     .build_id = GP_BUILD_ID,
     .flags = GP_STAGE_DETERMINISTIC | GP_STAGE_USES_RNG, /* for any thread count */
     .summary = "DEM of a quasi-2D bounded heap (paper §2): trajectory, free surface, deposit",

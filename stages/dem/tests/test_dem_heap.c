@@ -8,7 +8,8 @@
  * fed solid volume is feed_phi q T t within 3%; particles were frozen; the trajectory carries
  * the free-surface history and the deposit every particle; no particle moves inside the fixed
  * deposit (a mobile particle downstream of the feed zone deeper than the archive depth is frozen
- * with the deposit, so none lies 2 d_l deeper still in any frame).
+ * with the deposit, so none lies 2 d_l deeper still in any frame), and none falls through the
+ * deposit under the feed zone (none there that deep moves faster than 0.3 m/s).
  */
 #include "dem_test_util.h"
 #include "gp_mock_host.h"
@@ -17,9 +18,10 @@
 #include <math.h>
 #include <stdlib.h>
 
-/* Mobile particles at x >= x0 deeper than depth below their station's surface (stations of
- * equal width over [0, W]), summed over the frames of the second half; the fastest is printed. */
-static long deep_mobile(const char *tr, double W, double depth, double x0)
+/* Mobile particles at x0 <= x < x1 deeper than depth below their station's surface (stations
+ * of equal width over [0, W]) and faster than vmin, summed over the frames of the second half;
+ * the fastest is printed. */
+static long deep_mobile(const char *tr, double W, double depth, double x0, double x1, double vmin)
 {
     size_t nt, ns, nh, d[3], dh[3];
     double *ft = dem_test_read(tr, "/particles/all/position/time", &nt, d);
@@ -39,16 +41,21 @@ static long deep_mobile(const char *tr, double W, double depth, double x0)
         if (!x || !v || !fz || nv != n || nf != n) return -1;
         for (size_t i = 0; i < n; i++) {
             long col = (long)floor(x[3 * i] / (W / (double)k));
-            if (fz[i] != 0 || x[3 * i] < x0 || col < 0 || col >= (long)k) continue;
+            if (fz[i] != 0 || x[3 * i] < x0 || x[3 * i] >= x1 || col < 0 || col >= (long)k)
+                continue;
             const double top = ht[s * k + (size_t)col];
             if (!isfinite(top) || x[3 * i + 2] >= top - depth) continue;
+            const double speed = sqrt(v[3 * i] * v[3 * i] + v[3 * i + 1] * v[3 * i + 1] +
+                                      v[3 * i + 2] * v[3 * i + 2]);
+            if (speed <= vmin) continue;
             bad++;
-            vmax = fmax(vmax, sqrt(v[3 * i] * v[3 * i] + v[3 * i + 1] * v[3 * i + 1] +
-                                   v[3 * i + 2] * v[3 * i + 2]));
+            vmax = fmax(vmax, speed);
         }
         free(x), free(v), free(fz);
     }
-    printf("mobile particles inside the fixed deposit: %ld (fastest %.3f m/s)\n", bad, vmax);
+    printf("mobile particles faster than %g m/s deeper than %g m in %g <= x < %g: %ld (fastest "
+           "%.3f m/s)\n",
+           vmin, depth, x0, x1, bad, vmax);
     free(ft), free(st), free(ht);
     return bad;
 }
@@ -87,8 +94,11 @@ GP_TEST(heap_rise_angle_mass)
     GP_ASSERT(pos && d[0] == (size_t)gp_mock_metric(m, "particles") && d[1] == 3);
     free(pos);
     /* archive depth freeze_depth + 2 d_l, 2 d_l deeper; downstream of W_f + 2 d_l */
-    GP_ASSERT(deep_mobile(gp_mock_output(m, "trajectory"), 0.06, 0.012 + 4 * 3e-3, 0.01 + 6e-3) ==
-              0);
+    const char *tr = gp_mock_output(m, "trajectory");
+    GP_ASSERT(deep_mobile(tr, 0.06, 0.012 + 4 * 3e-3, 0.01 + 6e-3, 0.06, 0) == 0);
+    /* under the feed zone nothing is archived: nothing falls through the deposit there (0.3 m/s
+     * is a free fall of 4.6 mm; inside the static packing nothing moves that fast) */
+    GP_ASSERT(deep_mobile(tr, 0.06, 0.012 + 4 * 3e-3, 0, 0.01 + 6e-3, 0.3) == 0);
     gp_mock_free(m);
 }
 
