@@ -28,7 +28,8 @@ static const char run_options[] =
     "                    (mix.R_d=2); repeatable\n"
     "  -k, --keep-going  after a failure, go on with independent tasks\n"
     "  --wait            wait for another run on the same store instead of refusing\n"
-    "  --verify-cache    re-hash cached artifacts before reusing them\n"
+    "  --verify-cache    re-hash cached artifacts before reusing them; first check the\n"
+    "                    rest of the store as 'verify --quick --repair' does\n"
     "  --executor E      local or slurm: one Slurm job array per node (docs/slurm.md);\n"
     "                    default: $GRANPIPE_EXECUTOR, else the file's `executor:`, else\n"
     "                    local; with slurm:\n"
@@ -223,6 +224,32 @@ static void env_seconds(const char *name, double *out)
     *out = x;
 }
 
+static void print_repaired(void *ctx, const struct gp_store_problem *p)
+{
+    size_t *n_left = ctx;
+    if (p->kind == GP_STORE_PROBLEM_ORPHAN) return;
+    *n_left += !p->repaired;
+    fprintf(stderr, "granpipe: verify-cache: %s\n", p->message);
+}
+
+/* --verify-cache, before the run: the whole store as `verify --quick --repair` checks it, so a
+ * damaged artifact of a task outside this pipeline is removed too (its task runs again when a
+ * pipeline needs it) and `granpipe verify` finds the store clean afterwards; the run then
+ * re-hashes the artifacts it reuses in full. Returns 0, or 2 after a message. */
+static int verify_store(struct gp_store *s)
+{
+    size_t n = 0, n_left = 0;
+    struct gp_store_err err = {{0}};
+    if (gp_store_verify(s, GP_STORE_VERIFY_QUICK | GP_STORE_VERIFY_REPAIR, print_repaired, &n_left,
+                        &n, &err) != GP_OK)
+        return gp_cli_fail("verify-cache: %s", err.msg);
+    if (n_left)
+        return gp_cli_fail("verify-cache: %zu problem%s of the store could not be repaired; see "
+                           "'granpipe verify'",
+                           n_left, n_left == 1 ? "" : "s");
+    return 0;
+}
+
 int cmd_run(int argc, char **argv)
 {
     struct run_args a = {0};
@@ -235,6 +262,10 @@ int cmd_run(int argc, char **argv)
     struct gp_plan *plan = reg ? gp_cli_plan(a.file, reg, a.sets) : NULL;
     struct gp_store *store =
         plan ? gp_cli_store(a.store, GP_STORE_WRITE | (a.wait ? GP_STORE_WAIT : 0)) : NULL;
+    if (store && a.deep && (rc = verify_store(store)) != 0) {
+        gp_store_close(store);
+        store = NULL;
+    }
     if (store) {
         struct gp_exec_options opt = {
             .cores = a.cores,

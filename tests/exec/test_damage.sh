@@ -1,7 +1,8 @@
 # A same-size damaged object (bytes overwritten in place) is never reused or kept, however its
 # file was made to look untouched afterwards: chmod, mtime restored with touch -d, or replaced by
 # a `cp -p` copy. The next run recomputes its task, downstream reads good bytes, and `run
-# --verify-cache` or `verify --repair` leave a store that verify finds clean.
+# --verify-cache` (of that pipeline or of another) or `verify --repair` leave a store that verify
+# finds clean.
 . "$GP_TEST_SRC/lib.sh"
 cat > src.yaml <<'Y'
 name: dmg
@@ -62,6 +63,7 @@ flip "$o"; chmod 444 "$o"; touch -d 2020-01-01 "$o"
 [ "$(cat "$o")" = "$good" ] || fail "--verify-cache left damaged bytes"
 ok "run --verify-cache repairs a same-size damaged object; verify clean"
 
+
 # verify --repair: removes it, marks its task to run again, says so; then run and verify clean
 flip "$o"; chmod 444 "$o"; touch -d "$mt" "$o"
 "$GP" verify >verify.log 2>&1 && fail "verify missed the damage: $(cat verify.log)"
@@ -73,4 +75,15 @@ grep -q "1 problem, 1 repaired" repair.log || fail "repair summary: $(cat repair
 "$GP" verify >verify.log 2>&1 || fail "verify right after --repair: $(cat verify.log)"
 expect_repaired "verify --repair" 4
 ok "verify --repair removes the damaged object and its task runs again; verify clean"
+
+# --verify-cache of another pipeline: the damaged object is not this run's, yet it is removed
+# (its task runs again when its own pipeline runs) and verify finds the store clean
+printf 'name: other\nstages:\n  o: { use: test.source, with: { value: 5, tag: u } }\n' >other.yaml
+flip "$o"; chmod 444 "$o"; touch -d 2020-01-01 "$o"
+"$GP" run other.yaml --verify-cache >run.log 2>&1 || fail "--verify-cache of another pipeline: $(cat run.log)"
+grep -q "verify-cache: .*corrupt.*removed" run.log || fail "--verify-cache said nothing of the damage: $(cat run.log)"
+[ ! -e "$o" ] || fail "--verify-cache of another pipeline left the damaged object"
+"$GP" verify >verify.log 2>&1 || fail "verify after --verify-cache of another pipeline: $(cat verify.log)"
+"$GP" run src.yaml >run.log 2>&1 && [ "$(cat "$o")" = "$good" ] || fail "src.yaml after the repair: $(cat run.log)"
+ok "run --verify-cache removes a damaged object of another pipeline's task; verify clean; it reruns"
 done_tests
