@@ -142,7 +142,8 @@ GP_TEST(feed_region_moves)
     gp_dem_destroy(sim);
 }
 
-GP_TEST(freeze_and_unfreeze)
+/* A bed of 2 mm particles settled for `steps` steps on a frictional floor (periodic in x, y). */
+static struct gp_dem *settled_bed(uint64_t steps)
 {
     struct gp_dem *sim = box_sim(1);
     int a = gp_dem_species_add(sim, 0.002, 2500);
@@ -151,7 +152,13 @@ GP_TEST(freeze_and_unfreeze)
     struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0}, {0.03, 0.03, 0.03}, 0, {0, 0}, 0};
     struct gp_dem_mix mix = {1, {a}, {1}, 0};
     gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL);
-    gp_dem_run(sim, 6000, NULL, 0, NULL); /* settle: bed ~ 15 mm deep */
+    gp_dem_run(sim, steps, NULL, 0, NULL);
+    return sim;
+}
+
+GP_TEST(freeze_and_unfreeze)
+{
+    struct gp_dem *sim = settled_bed(6000); /* bed ~ 15 mm deep */
     struct gp_dem_freeze_rule fr = {1, 50, 0.004, 0.006, 0.01, 0.02, 0.003};
     GP_ASSERT_EQ_INT(gp_dem_freeze_set(sim, &fr), 0);
     gp_dem_run(sim, 1000, NULL, 0, NULL);
@@ -178,23 +185,9 @@ GP_TEST(freeze_and_unfreeze)
     gp_dem_destroy(sim);
 }
 
-/* A settled bed; the upper layer (z > 8 mm) to remove, by region or by IDs. */
-static struct gp_dem *settled_bed(void)
-{
-    struct gp_dem *sim = box_sim(1);
-    int a = gp_dem_species_add(sim, 0.002, 2500);
-    double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 1};
-    gp_dem_plane_add(sim, pt, nz, 0.4, NULL);
-    struct gp_dem_region reg = {GP_DEM_REGION_BOX, {0, 0, 0}, {0.03, 0.03, 0.03}, 0, {0, 0}, 0};
-    struct gp_dem_mix mix = {1, {a}, {1}, 0};
-    gp_dem_fill(sim, &reg, &mix, 0, 0.3, NULL, NULL);
-    gp_dem_run(sim, 3000, NULL, 0, NULL);
-    return sim;
-}
-
 GP_TEST(remove_by_ids)
 {
-    struct gp_dem *a = settled_bed(), *b = settled_bed();
+    struct gp_dem *a = settled_bed(3000), *b = settled_bed(3000); /* remove z > 8 mm */
     struct gp_dem_region cut = {GP_DEM_REGION_BOX, {0, 0, 0.008}, {0.03, 0.03, 0.08}, 0, {0, 0}, 0};
     size_t n = gp_dem_count(b), m = 0;
     uint32_t *ids = malloc((n + 2) * sizeof *ids);
