@@ -289,6 +289,11 @@ int cmd_export(int argc, char **argv)
         printf("%s: XDMF of port %s of %.12s through %s, views of %s in the store (moving the "
                "store or collecting the artifact breaks them; --h5 FILE makes a standalone copy)\n",
                xml, a.port, key, ref, src);
+    if (xdmf && !strchr(xml, '/'))
+        printf("%s: in pvpython, open it as ./%s or by its absolute path (given a bare file name, "
+               "ParaView 5.11's XDMF 3 readers look for the HDF5 file in the wrong place; "
+               "docs/formats.md)\n",
+               xml, xml);
     rc = 0;
 done:
     if (tmp_h5[0]) remove(tmp_h5);
