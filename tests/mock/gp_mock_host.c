@@ -118,7 +118,6 @@ static void mk_progress(struct gp_task *t, double f, const char *note)
     if (!(f >= 0 && f <= 1)) p->out_of_range++;
     p->last = f;
     p->reports++;
-    snprintf(p->note, sizeof p->note, "%s", note ? note : "");
     if (note && strncmp(note, "writing", 7) == 0) {
         if (!p->first_writing_note[0]) {
             snprintf(p->first_writing_note, sizeof p->first_writing_note, "%s", note);

@@ -40,12 +40,12 @@ const char *gp_mock_error(const struct gp_mock *m);
 const char *gp_mock_log(const struct gp_mock *m);
 
 /* What the last run reported through api->progress: reports, how many went backwards or left
- * [0, 1], the last fraction and note, and the first and last notes starting "writing" (with the
- * fraction of the first). Borrowed from m. */
+ * [0, 1], the last fraction, and the first and last notes starting "writing" (with the fraction
+ * of the first). Borrowed from m. */
 struct gp_mock_progress {
     size_t reports, backwards, out_of_range;
     double last, at_first_writing;
-    char note[128], first_writing_note[128], last_writing_note[128];
+    char first_writing_note[128], last_writing_note[128];
 };
 const struct gp_mock_progress *gp_mock_progress(const struct gp_mock *m);
 
