@@ -38,16 +38,21 @@ struct dem_frame_hdr {
  * int32[n][3], frozen uint8[n]. A sparse frame (dem_framelog_append_sparse, no periodic axes)
  * holds uint32 na, nl, then the na rows fixed since they were last logged (frozen in the engine
  * or archived out of it: id uint32[na], pos float32[na][3]; velocity 0, frozen 1 from then on),
- * then the nl mobile rows (id uint32[nl], pos, vel float32[nl][3], frozen uint8[nl]), which
- * override a row's fixed state for this frame; every other row of [0, n) is 0 and every image
- * 0. Both decode to the same rows for the same state (h5md_write.c). */
-enum { DEM_FRAME_DENSE = 0, DEM_FRAME_SPARSE = 1 };
+ * then the nl mobile rows, which override a row's fixed state for this frame (frozen 0); every
+ * other row of [0, n) is 0 and every image 0. A DEM_FRAME_SPARSE frame (written by earlier
+ * versions, still read) holds the mobile rows as id uint32[nl], pos, vel float32[nl][3], frozen
+ * uint8[nl]; a DEM_FRAME_SPARSE_Q frame as id uint32[nl] and then the six components pos x, y,
+ * z, vel x, y, z, each packed on the trajectory's quantum (dem_framelog_put_component): the
+ * H5MD writer rounds every value to that quantum anyway, so both decode to the same trajectory
+ * for the same state (h5md_write.c), and a mobile row takes 16 bytes instead of 29. */
+enum { DEM_FRAME_DENSE = 0, DEM_FRAME_SPARSE = 1, DEM_FRAME_SPARSE_Q = 2 };
 struct dem_rows {
     size_t cap, n;
     float *pos, *vel;
     int32_t *img;
     uint8_t *frozen;
     uint32_t *id; /* sparse frames: the row of each entry */
+    int32_t *qk;  /* sparse frames: one component's quantum indices (scratch) */
 };
 void dem_rows_free(struct dem_rows *r);
 int dem_rows_gather(struct dem_rows *r, const struct gp_dem *sim, size_t nrows,
@@ -69,6 +74,19 @@ int dem_framelog_append_sparse(FILE *f, double time, int64_t step, size_t nrows,
 /* Rebuild *fx from the first nframes frames of a sparse log (a resume), leaving f at the end of
  * them. 0 or -1 (short or corrupt log, out of memory). */
 int dem_framelog_fixed_scan(FILE *f, size_t nframes, struct dem_fixed *fx);
+/* One component of n values (v[0], v[stride], ...) packed on the quantum 10^-digits: a header
+ * {int32 base, uint32 width}, then the values as k = round(v 10^digits), k - base in uint16
+ * (width 2, when the range allows), k in int32 (width 4), or the float32 values themselves
+ * (width 0, when a value is not finite or |k| >= 2^22, beyond which float32(k 10^-digits) might
+ * not round back to k). `get` decodes into float32(k 10^-digits) (the raw values for width 0),
+ * which the writer's rounding leaves unchanged; scratch holds n int32. `skip` moves past a
+ * component of n values. 0 or -1 (I/O error, short or corrupt input). Thread-safe on distinct
+ * files. */
+int dem_framelog_put_component(FILE *f, const float *v, size_t stride, size_t n, int digits,
+                               int32_t *scratch);
+int dem_framelog_get_component(FILE *f, float *v, size_t stride, size_t n, int digits,
+                               int32_t *scratch);
+int dem_framelog_skip_component(FILE *f, size_t n);
 
 /* ---- H5MD writer ---- */
 /* Stored precision of trajectory positions and velocities: values are rounded to the nearest

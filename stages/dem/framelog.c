@@ -19,6 +19,7 @@ void dem_rows_free(struct dem_rows *r)
     free(r->img);
     free(r->frozen);
     free(r->id);
+    free(r->qk);
     memset(r, 0, sizeof *r);
 }
 
@@ -37,7 +38,9 @@ static int rows_reserve(struct dem_rows *r, size_t n)
     if (fz) r->frozen = fz;
     uint32_t *id = realloc(r->id, cap * sizeof *id);
     if (id) r->id = id;
-    if (!p || !v || !im || !fz || !id) return -1;
+    int32_t *qk = realloc(r->qk, cap * sizeof *qk);
+    if (qk) r->qk = qk;
+    if (!p || !v || !im || !fz || !id || !qk) return -1;
     r->cap = cap;
     return 0;
 }
@@ -111,7 +114,7 @@ int dem_framelog_append_sparse(FILE *f, double time, int64_t step, size_t nrows,
 {
     size_t n = gp_dem_count(sim), nar = a ? a->n : 0;
     if (rows_reserve(r, n + nar + 1) || fixed_grow(fx, nrows + 1)) return -1;
-    struct dem_frame_hdr h = {time, step, (uint32_t)nrows, DEM_FRAME_SPARSE};
+    struct dem_frame_hdr h = {time, step, (uint32_t)nrows, DEM_FRAME_SPARSE_Q};
     const double *x = gp_dem_positions(sim), *v = gp_dem_velocities(sim);
     const uint32_t *ids = gp_dem_ids(sim);
     const uint8_t *kind = gp_dem_kinds(sim);
@@ -143,18 +146,99 @@ int dem_framelog_append_sparse(FILE *f, double time, int64_t step, size_t nrows,
             r->pos[3 * o + c] = (float)x[3 * i + c];
             r->vel[3 * o + c] = (float)v[3 * i + c];
         }
-        r->frozen[o] = 0;
     }
     uint32_t cnt[2] = {(uint32_t)na, (uint32_t)nl};
     if (fwrite(&h, sizeof h, 1, f) != 1 || fwrite(cnt, sizeof cnt[0], 2, f) != 2 ||
         (na && (fwrite(r->id, sizeof(uint32_t), na, f) != na ||
                 fwrite(r->pos, sizeof(float), 3 * na, f) != 3 * na)) ||
-        (nl && (fwrite(r->id + na, sizeof(uint32_t), nl, f) != nl ||
-                fwrite(r->pos + 3 * na, sizeof(float), 3 * nl, f) != 3 * nl ||
-                fwrite(r->vel + 3 * na, sizeof(float), 3 * nl, f) != 3 * nl ||
-                fwrite(r->frozen + na, 1, nl, f) != nl)))
+        (nl && fwrite(r->id + na, sizeof(uint32_t), nl, f) != nl))
         return -1;
+    for (int c = 0; c < 6; c++) {
+        const float *src = (c < 3 ? r->pos + c : r->vel + c - 3) + 3 * na;
+        const int digits = c < 3 ? DEM_TRAJ_POS_DIGITS : DEM_TRAJ_VEL_DIGITS;
+        if (dem_framelog_put_component(f, src, 3, nl, digits, r->qk)) return -1;
+    }
     return 0;
+}
+
+/* Header of a packed component (dem_framelog_put_component). */
+struct qcomp {
+    int32_t base;
+    uint32_t width; /* 2: uint16 k - base; 4: int32 k; 0: float32 values */
+};
+
+/* The quantum index k = round(v 10^digits) as the H5MD writer computes it (h5md_write.c); 0
+ * when v is not finite or |k| >= 2^22 (float32(k 10^-digits) then might not round back to k). */
+static int quantum_index(float v, double s, int32_t *k)
+{
+    const double u = round((double)v * s);
+    if (!(fabs(u) < 4194304.0)) return 0;
+    *k = (int32_t)u;
+    return 1;
+}
+
+int dem_framelog_put_component(FILE *f, const float *v, size_t stride, size_t n, int digits,
+                               int32_t *scratch)
+{
+    const double s = pow(10.0, digits);
+    struct qcomp h = {0, 4};
+    int32_t lo = INT32_MAX, hi = INT32_MIN;
+    for (size_t k = 0; k < n; k++) {
+        if (!quantum_index(v[k * stride], s, &scratch[k])) {
+            h.width = 0;
+            break;
+        }
+        lo = scratch[k] < lo ? scratch[k] : lo;
+        hi = scratch[k] > hi ? scratch[k] : hi;
+    }
+    if (h.width && n && (int64_t)hi - lo < 65536) h.width = 2, h.base = lo;
+    if (fwrite(&h, sizeof h, 1, f) != 1) return -1;
+    if (h.width == 4) return fwrite(scratch, sizeof *scratch, n, f) == n ? 0 : -1;
+    /* width 2 and 0 pack in place, front to back: a packed value is no wider than the index it
+     * replaces, so it never overwrites one not yet read (memcpy: the buffer changes type) */
+    unsigned char *out = (unsigned char *)scratch;
+    for (size_t k = 0; k < n; k++) {
+        if (h.width == 2) {
+            const uint16_t q = (uint16_t)(scratch[k] - lo);
+            memcpy(out + 2 * k, &q, sizeof q);
+        } else {
+            memcpy(out + 4 * k, &v[k * stride], sizeof(float));
+        }
+    }
+    const size_t bytes = n * (h.width ? 2 : 4);
+    return fwrite(scratch, 1, bytes, f) == bytes ? 0 : -1;
+}
+
+int dem_framelog_get_component(FILE *f, float *v, size_t stride, size_t n, int digits,
+                               int32_t *scratch)
+{
+    struct qcomp h;
+    if (fread(&h, sizeof h, 1, f) != 1 || (h.width != 0 && h.width != 2 && h.width != 4)) return -1;
+    const size_t w = h.width ? h.width : 4;
+    if (fread(scratch, w, n, f) != n) return -1;
+    const double s = pow(10.0, digits);
+    const unsigned char *in = (const unsigned char *)scratch;
+    for (size_t k = 0; k < n; k++) {
+        float *d = v + k * stride;
+        if (h.width == 2) {
+            uint16_t q;
+            memcpy(&q, in + 2 * k, sizeof q);
+            *d = (float)((double)((int64_t)h.base + q) / s);
+        } else if (h.width == 4) {
+            *d = (float)((double)scratch[k] / s);
+        } else {
+            memcpy(d, in + 4 * k, sizeof *d);
+        }
+    }
+    return 0;
+}
+
+int dem_framelog_skip_component(FILE *f, size_t n)
+{
+    struct qcomp h;
+    if (fread(&h, sizeof h, 1, f) != 1 || (h.width != 0 && h.width != 2 && h.width != 4)) return -1;
+    const long bytes = (long)(n * (h.width ? h.width : 4));
+    return bytes && fseek(f, bytes, SEEK_CUR) ? -1 : 0;
 }
 
 int dem_framelog_fixed_scan(FILE *f, size_t nframes, struct dem_fixed *fx)
@@ -166,7 +250,8 @@ int dem_framelog_fixed_scan(FILE *f, size_t nframes, struct dem_fixed *fx)
     for (size_t t = 0; t < nframes && !rc; t++) {
         struct dem_frame_hdr h;
         uint32_t cnt[2];
-        if (fread(&h, sizeof h, 1, f) != 1 || h.kind != DEM_FRAME_SPARSE ||
+        if (fread(&h, sizeof h, 1, f) != 1 ||
+            (h.kind != DEM_FRAME_SPARSE && h.kind != DEM_FRAME_SPARSE_Q) ||
             fread(cnt, sizeof cnt[0], 2, f) != 2 || fixed_grow(fx, (size_t)h.n + 1)) {
             rc = -1;
             break;
@@ -190,6 +275,10 @@ int dem_framelog_fixed_scan(FILE *f, size_t nframes, struct dem_fixed *fx)
                     rc = -1;
                 else
                     fx->flag[id[k]] = part == 0;
+            }
+            if (part == 1 && h.kind == DEM_FRAME_SPARSE_Q) {
+                for (int c = 0; c < 6 && !rc; c++) rc = dem_framelog_skip_component(f, m);
+                continue;
             }
             long skip = (long)(part == 0 ? 12 * m : 25 * m);
             if (!rc && skip && fseek(f, skip, SEEK_CUR)) rc = -1;

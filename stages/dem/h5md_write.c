@@ -206,11 +206,13 @@ static int write_surface(hid_t f, const struct dem_surface_hist *fs)
     return rc;
 }
 
-/* Decode a sparse frame (dem_int.h) of n rows into r: archived rows (those of earlier frames
- * in apos/aflag and this frame's) fixed with velocity 0 and frozen 1, the engine rows from the
- * frame, every other row and every image 0. -1 if the frame is short or names a row >= n. */
-static int read_sparse(FILE *lf, size_t n, size_t N, struct dem_rows *r, float *apos,
-                       uint8_t *aflag, uint32_t *sid, float *spos, float *svel, uint8_t *sfz)
+/* Decode a sparse frame of kind `kind` (dem_stage_int.h) of n rows into r: archived rows (those
+ * of earlier frames in apos/aflag and this frame's) fixed with velocity 0 and frozen 1, the
+ * engine rows from the frame, every other row and every image 0. -1 if the frame is short or
+ * names a row >= n. */
+static int read_sparse(FILE *lf, uint32_t kind, size_t n, size_t N, struct dem_rows *r, float *apos,
+                       uint8_t *aflag, uint32_t *sid, float *spos, float *svel, uint8_t *sfz,
+                       int32_t *sq)
 {
     uint32_t cnt[2];
     if (fread(cnt, sizeof cnt[0], 2, lf) != 2 || cnt[0] > N || cnt[1] > n) return -1;
@@ -222,9 +224,17 @@ static int read_sparse(FILE *lf, size_t n, size_t N, struct dem_rows *r, float *
         aflag[sid[k]] = 1;
         memcpy(apos + 3 * (size_t)sid[k], spos + 3 * k, 3 * sizeof *spos);
     }
-    if (fread(sid, sizeof *sid, nl, lf) != nl || fread(spos, sizeof *spos, 3 * nl, lf) != 3 * nl ||
-        fread(svel, sizeof *svel, 3 * nl, lf) != 3 * nl || fread(sfz, 1, nl, lf) != nl)
+    if (fread(sid, sizeof *sid, nl, lf) != nl) return -1;
+    if (kind == DEM_FRAME_SPARSE_Q) {
+        memset(sfz, 0, nl);
+        for (int c = 0; c < 6; c++)
+            if (dem_framelog_get_component(lf, c < 3 ? spos + c : svel + c - 3, 3, nl,
+                                           c < 3 ? DEM_TRAJ_POS_DIGITS : DEM_TRAJ_VEL_DIGITS, sq))
+                return -1;
+    } else if (fread(spos, sizeof *spos, 3 * nl, lf) != 3 * nl ||
+               fread(svel, sizeof *svel, 3 * nl, lf) != 3 * nl || fread(sfz, 1, nl, lf) != nl) {
         return -1;
+    }
     memset(r->pos, 0, 3 * n * sizeof(float));
     memset(r->vel, 0, 3 * n * sizeof(float));
     memset(r->img, 0, 3 * n * sizeof(int32_t));
@@ -279,10 +289,11 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
     float *svel = malloc((N + 1) * 3 * sizeof *svel);
     uint8_t *aflag = calloc(N + 1, 1), *sfz = malloc(N + 1);
     uint32_t *sid = malloc((N + 1) * sizeof *sid);
+    int32_t *sq = malloc((N + 1) * sizeof *sq);
     hid_t pos = -1, vel = -1, img = -1, idd = -1, frz = -1;
     hid_t ga = -1, gp = -1, gpos = -1, gvel = -1, gimg = -1, gid = -1, gfrz = -1, box = -1;
     if (!steps || !times || !r.pos || !r.vel || !r.img || !r.frozen || !ids || !apos || !spos ||
-        !svel || !aflag || !sfz || !sid) {
+        !svel || !aflag || !sfz || !sid || !sq) {
         snprintf(err, esz, "out of memory for %zu particles", N);
         goto done;
     }
@@ -331,8 +342,8 @@ int dem_h5md_write(const char *out, const char *log_path, size_t nframes,
             goto done;
         }
         size_t n = h.n;
-        if (h.kind == DEM_FRAME_SPARSE) {
-            if (read_sparse(lf, n, N, &r, apos, aflag, sid, spos, svel, sfz)) {
+        if (h.kind == DEM_FRAME_SPARSE || h.kind == DEM_FRAME_SPARSE_Q) {
+            if (read_sparse(lf, h.kind, n, N, &r, apos, aflag, sid, spos, svel, sfz, sq)) {
                 snprintf(err, esz, "frame log '%s' is truncated or corrupt at frame %zu", log_path,
                          t);
                 goto done;
@@ -400,7 +411,7 @@ done:;
     free(steps);
     free(times);
     free(ids);
-    free(apos), free(spos), free(svel), free(aflag), free(sfz), free(sid);
+    free(apos), free(spos), free(svel), free(aflag), free(sfz), free(sid), free(sq);
     dem_rows_free(&r);
     return rc;
 }

@@ -11,8 +11,11 @@
  * bytes. A non-finite position is refused with an error. A sparse frame log (the heap's:
  * rows fixed once, frozen or archived, then the mobile rows) of an engine run with particles
  * freezing, one thawing and freezing again, and a growing archive, gives the same datasets bit
- * for bit as the dense log of the same states, at a fraction of its bytes; a resume's scan of
- * the log finds the same fixed rows.
+ * for bit as the dense log of the same states, at a fraction of its bytes, and so do an earlier
+ * version's sparse log (float32 mobile rows) and a log that such a version started and this one
+ * resumed; a resume's scan of the log finds the same fixed rows. A packed component (the sparse
+ * log's mobile rows on the quantum) decodes to the writer's rounding of each value in its three
+ * widths, and raw for a NaN or a value past 2^22 quanta; one cut short is refused.
  */
 #include "dem_stage_int.h"
 #include "gp_test.h"
@@ -244,12 +247,95 @@ static int same_datasets(const char *a, const char *b, size_t n)
     return same;
 }
 
+/* A sparse frame as versions before DEM_FRAME_SPARSE_Q wrote it (float32 mobile rows and a
+ * frozen byte), from the dense rows r of the same state: every frozen row is listed as fixed
+ * (again, which the format allows), every other existing row as mobile. The writer must still
+ * read the logs of heaps that such a version started. */
+static int append_legacy_sparse(FILE *f, double time, int64_t step, const struct dem_rows *r,
+                                size_t ne)
+{
+    struct dem_frame_hdr h = {time, step, (uint32_t)r->n, DEM_FRAME_SPARSE};
+    uint32_t cnt[2] = {0, 0};
+    for (size_t i = 0; i < r->n; i++) cnt[r->frozen[i] ? 0 : 1] += r->frozen[i] || i < ne;
+    int bad = fwrite(&h, sizeof h, 1, f) != 1 || fwrite(cnt, sizeof cnt[0], 2, f) != 2;
+    for (uint32_t i = 0; i < r->n; i++)
+        if (r->frozen[i]) bad |= fwrite(&i, 4, 1, f) != 1;
+    for (uint32_t i = 0; i < r->n; i++)
+        if (r->frozen[i]) bad |= fwrite(r->pos + 3 * i, 4, 3, f) != 3;
+    for (int q = 0; q < 4; q++) /* mobile: ids, positions, velocities, frozen bytes */
+        for (uint32_t i = 0; i < ne; i++) {
+            if (r->frozen[i]) continue;
+            if (q == 0) bad |= fwrite(&i, 4, 1, f) != 1;
+            if (q == 1 || q == 2) bad |= fwrite((q == 1 ? r->pos : r->vel) + 3 * i, 4, 3, f) != 3;
+            if (q == 3) bad |= fputc(0, f) == EOF;
+        }
+    return bad ? -1 : 0;
+}
+
+/* The writer's rounding of v to the quantum 10^-digits (h5md_write.c quantize). */
+static float on_quantum(float v, int digits)
+{
+    const double s = pow(10.0, digits);
+    return (float)(round((double)v * s) / s);
+}
+
+GP_TEST(packed_component_round_trip)
+{
+    /* (a) heap positions over 0.5 m: width 2; (b) a range of over 65,535 quanta: width 4; (c) a
+     * value at 2^22 quanta and (d) a NaN: the raw float32 values; (e) magnitudes up to just
+     * under 2^22 quanta, where float32 is coarsest against the quantum */
+    enum { M = 20000 };
+    static float v[M], w[M];
+    static int32_t scratch[M];
+    const struct {
+        double lo, span;
+        int digits, width; /* the packing expected: 2, 4, or 0 (raw float32) */
+    } c[] = {{0.0, 0.5, 5, 2},
+             {-1.5, 3.0, 5, 4},
+             {0.0, 0.5, 5, 0},
+             {-1.0, 2.0, 4, 0},
+             {-41.94, 83.88, 5, 4}};
+    for (int k = 0; k < 5; k++) {
+        for (size_t i = 0; i < M; i++) v[i] = (float)(c[k].lo + c[k].span * urand());
+        if (k == 2) v[M / 2] = 41.94304f; /* 2^22 quanta of 1e-5 */
+        if (k == 3) v[7] = NAN;
+        const long bytes = 8 + (c[k].width ? c[k].width : 4) * M;
+        FILE *f = tmpfile();
+        GP_ASSERT(f != NULL);
+        GP_ASSERT(dem_framelog_put_component(f, v, 1, M, c[k].digits, scratch) == 0);
+        GP_ASSERT_EQ_INT(ftell(f), bytes);
+        rewind(f);
+        GP_ASSERT(dem_framelog_get_component(f, w, 1, M, c[k].digits, scratch) == 0);
+        size_t bad = 0;
+        for (size_t i = 0; i < M; i++) {
+            const float want = c[k].width ? on_quantum(v[i], c[k].digits) : v[i];
+            /* decoded as the writer would round it, and its rounding leaves it unchanged */
+            if (isnan(v[i]))
+                bad += !isnan(w[i]);
+            else
+                bad += memcmp(&w[i], &want, 4) != 0 ||
+                       on_quantum(w[i], c[k].digits) != on_quantum(v[i], c[k].digits);
+        }
+        GP_ASSERT_MSG(bad == 0, "case %d: %zu values decode differently", k, bad);
+        /* a component cut short is refused */
+        rewind(f);
+        GP_ASSERT(ftruncate(fileno(f), bytes - 1) == 0);
+        GP_ASSERT(dem_framelog_get_component(f, w, 1, M, c[k].digits, scratch) != 0);
+        fclose(f);
+    }
+}
+
 GP_TEST(sparse_log_same_trajectory)
 {
     char dir[] = "/tmp/gp_h5md_XXXXXX", dl[256], sl[256], dh[256], sh[256], err[512] = "";
+    char ll[256], lh[256], ml[256], mh[256];
     GP_ASSERT(mkdtemp(dir) != NULL);
     snprintf(dl, sizeof dl, "%s/dense.log", dir), snprintf(sl, sizeof sl, "%s/sparse.log", dir);
     snprintf(dh, sizeof dh, "%s/dense.h5", dir), snprintf(sh, sizeof sh, "%s/sparse.h5", dir);
+    /* the same states as an earlier version's sparse log, and as a log that such a version
+     * started (frames 0-2) and this one resumed (a scan for the fixed rows, frames 3-5) */
+    snprintf(ll, sizeof ll, "%s/legacy.log", dir), snprintf(lh, sizeof lh, "%s/legacy.h5", dir);
+    snprintf(ml, sizeof ml, "%s/mixed.log", dir), snprintf(mh, sizeof mh, "%s/mixed.h5", dir);
     struct gp_dem_params p;
     gp_dem_params_default(&p);
     p.nthreads = 1;
@@ -268,10 +354,11 @@ GP_TEST(sparse_log_same_trajectory)
     double apos[3 * NA], arad[NA];
     uint8_t asp[NA];
     struct dem_archive ar = {0, NA, aid, apos, arad, asp};
-    FILE *fd = fopen(dl, "wb"), *fs = fopen(sl, "wb");
-    GP_ASSERT(fd && fs);
-    struct dem_rows rd = {0}, rs = {0};
-    struct dem_fixed fx = {0};
+    FILE *fd = fopen(dl, "wb"), *fs = fopen(sl, "wb"), *fl = fopen(ll, "wb"),
+         *fm = fopen(ml, "w+b");
+    GP_ASSERT(fd && fs && fl && fm);
+    struct dem_rows rd = {0}, rs = {0}, rm = {0};
+    struct dem_fixed fx = {0}, fxm = {0};
     size_t ne = gp_dem_count(sim);
     double zero[3] = {0, 0, 0};
     for (size_t t = 0; t < 6; t++) {
@@ -297,9 +384,14 @@ GP_TEST(sparse_log_same_trajectory)
         GP_ASSERT(dem_framelog_append(fd, 0.01 * (double)t, (int64_t)(200 * t), &rd) == 0);
         GP_ASSERT(dem_framelog_append_sparse(fs, 0.01 * (double)t, (int64_t)(200 * t), nrows, sim,
                                              &ar, &fx, &rs) == 0);
+        GP_ASSERT(append_legacy_sparse(fl, 0.01 * (double)t, (int64_t)(200 * t), &rd, ne) == 0);
+        if (t == 3) GP_ASSERT(dem_framelog_fixed_scan(fm, 3, &fxm) == 0);
+        GP_ASSERT((t < 3 ? append_legacy_sparse(fm, 0.01 * (double)t, (int64_t)(200 * t), &rd, ne)
+                         : dem_framelog_append_sparse(fm, 0.01 * (double)t, (int64_t)(200 * t),
+                                                      nrows, sim, &ar, &fxm, &rm)) == 0);
     }
-    long bd = ftell(fd), bs = ftell(fs);
-    fclose(fd), fclose(fs);
+    long bd = ftell(fd), bs = ftell(fs), bl = ftell(fl);
+    fclose(fd), fclose(fs), fclose(fl), fclose(fm);
     /* a resume rebuilds the fixed rows from the log */
     struct dem_fixed fy = {0};
     FILE *fr = fopen(sl, "rb");
@@ -312,8 +404,10 @@ GP_TEST(sparse_log_same_trajectory)
     }
     GP_ASSERT_EQ_INT(nfix, 120 + ar.n);
     free(fx.flag), free(fy.flag);
-    printf("sparse log %ld bytes, dense %ld (%.2f)\n", bs, bd, (double)bs / (double)bd);
+    printf("sparse log %ld bytes, dense %ld (%.2f), an earlier version's sparse log %ld\n", bs, bd,
+           (double)bs / (double)bd, bl);
     GP_ASSERT(bs < 0.8 * bd);
+    free(fxm.flag);
     size_t n = ne + ar.n;
     int32_t *spc = calloc(n, sizeof *spc);
     float *dia = calloc(n, sizeof *dia);
@@ -327,14 +421,20 @@ GP_TEST(sparse_log_same_trajectory)
     /* the same datasets bit for bit (the files' bytes may differ: HDF5's scale-offset header
      * carries unset padding bytes) */
     GP_ASSERT_EQ_INT(same_datasets(dh, sh, n), 1);
+    GP_ASSERT_MSG(dem_h5md_write(lh, ll, 6, &m, NULL, NULL, err, sizeof err) == 0, "%s", err);
+    GP_ASSERT_MSG(dem_h5md_write(mh, ml, 6, &m, NULL, NULL, err, sizeof err) == 0, "%s", err);
+    GP_ASSERT_EQ_INT(same_datasets(dh, lh, n), 1);
+    GP_ASSERT_EQ_INT(same_datasets(dh, mh, n), 1);
     /* a sparse log cut short is refused */
     GP_ASSERT(truncate(sl, bs - 7) == 0);
     GP_ASSERT(dem_h5md_write(sh, sl, 6, &m, NULL, NULL, err, sizeof err) != 0);
     GP_ASSERT_CONTAINS(err, "truncated");
     free(spc), free(dia);
-    dem_rows_free(&rd), dem_rows_free(&rs);
+    dem_rows_free(&rd), dem_rows_free(&rs), dem_rows_free(&rm);
     gp_dem_destroy(sim);
-    unlink(dh), unlink(sh), unlink(dl), unlink(sl), rmdir(dir);
+    unlink(dh), unlink(sh), unlink(dl), unlink(sl), unlink(lh), unlink(ll), unlink(mh), unlink(ml);
+    rmdir(dir);
 }
 
-GP_TEST_MAIN(round_trip_within_quantum, non_finite_value_refused, sparse_log_same_trajectory)
+GP_TEST_MAIN(round_trip_within_quantum, non_finite_value_refused, packed_component_round_trip,
+             sparse_log_same_trajectory)
