@@ -1,9 +1,9 @@
 /*
- * cmd_report.c: `granpipe report PIPELINE [-o FILE [--single-file]]`: the HTML page of the
- * pipeline's `report` stage. Plans the pipeline, finds its tasks whose stage is `report`, looks
- * up their `html` artifact in the store and prints its path, or writes it to FILE with -o: the
- * page gains a "Run" block (pipeline name and file, run times of its tasks, the sweep's
- * values, each task's stage, preset and status, a warning for quick presets) at the stage's
+ * cmd_report.c: `granpipe report PIPELINE [-o FILE [--single-file]] [--node NAME]`: the HTML page
+ * of the pipeline's `report` stage. Plans the pipeline, finds its tasks whose stage is `report`,
+ * looks up their `html` artifact in the store and prints its path, or writes it to FILE with -o:
+ * the page gains a "Run" block (pipeline name and file, run times of its tasks, the sweep's values,
+ * each task's stage, preset and status, a warning for quick presets) at the stage's
  * <!--granpipe:run--> marker, and every embedded figure (an attribute data-file="NAME" before a
  * data: URI in the same tag) is written to FILE's stem + "_files/NAME" and referenced from
  * there, unless --single-file keeps the figures embedded. Says how to add a report node when
@@ -326,25 +326,37 @@ static int export_page(const char *from, const char *to, int single, const struc
     return 0;
 }
 
+/* Is t a task of the report stage (of node `node`, when given)? */
+static int is_report(const struct gp_plan_task *t, const char *node)
+{
+    return !strcmp(t->desc->name, "report") && (!node || !strcmp(t->node, node));
+}
+
 static const char report_text[] =
     "Prints the path of the HTML page made by the pipeline's `report` stage (one line per report\n"
-    "task), or writes it to FILE with -o (with several report tasks, the first one), adding the\n"
-    "run's details (pipeline, run times, sweep values, presets) and writing every figure as SVG\n"
-    "and PNG files into FILE's stem + _files/ (report.html: report_files/), which the page "
-    "uses.\n\n"
+    "task), or writes it to FILE with -o (with several report tasks, the first one that has\n"
+    "run), adding the run's details (pipeline, run times, sweep values, presets) and writing\n"
+    "every figure as SVG and PNG files into FILE's stem + _files/ (report.html:\n"
+    "report_files/), which the page uses.\n\n"
     "options:\n"
     "  -o FILE        write the page to FILE and its figures beside it\n"
+    "  --node NAME    only the tasks of the pipeline's report node NAME (a pipeline with\n"
+    "                 several report nodes)\n"
     "  --single-file  with -o: keep the figures embedded in the one page (no _files directory)\n"
     "  --set K=V      as for `granpipe run` (the same overrides select the same tasks)\n";
 
 int cmd_report(int argc, char **argv)
 {
     static const struct option opts[] = {
-        {"output", required_argument, NULL, 'o'}, {"set", required_argument, NULL, 's'},
-        {"store", required_argument, NULL, 'S'},  {"single-file", no_argument, NULL, '1'},
-        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0},
+        {"output", required_argument, NULL, 'o'},
+        {"set", required_argument, NULL, 's'},
+        {"store", required_argument, NULL, 'S'},
+        {"single-file", no_argument, NULL, '1'},
+        {"node", required_argument, NULL, 'n'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
     };
-    const char *dir = NULL, *out = NULL;
+    const char *dir = NULL, *out = NULL, *node = NULL;
     const char *sets[65];
     size_t n_sets = 0;
     int c, single = 0;
@@ -358,6 +370,8 @@ int cmd_report(int argc, char **argv)
             dir = optarg;
         else if (c == '1')
             single = 1;
+        else if (c == 'n')
+            node = optarg;
         else if (c == 'h')
             return gp_cli_usage(stdout, argv[0], report_text), 0;
         else
@@ -373,7 +387,18 @@ int cmd_report(int argc, char **argv)
     int rc = 2;
     struct gp_store *s = NULL;
     for (size_t i = 0; i < gp_plan_task_count(plan); i++)
-        n_rep += !strcmp(gp_plan_task(plan, i)->desc->name, "report");
+        n_rep += is_report(gp_plan_task(plan, i), NULL);
+    const struct gp_plan_node *pn = node ? gp_plan_find_node(plan, node) : NULL;
+    if (node && (!pn || !pn->desc || strcmp(pn->desc->name, "report"))) {
+        fprintf(stderr, "granpipe: pipeline '%s' has no report node '%s'; its report nodes:",
+                gp_plan_name(plan), node);
+        for (size_t i = 0; i < gp_plan_node_count(plan); i++)
+            if (!strcmp(gp_plan_node(plan, i)->desc->name, "report"))
+                fprintf(stderr, " %s", gp_plan_node(plan, i)->name);
+        fprintf(stderr, "\n");
+        rc = 1;
+        goto done;
+    }
     if (!n_rep) {
         fprintf(stderr,
                 "granpipe: pipeline '%s' has no report stage; add a node such as\n"
@@ -388,7 +413,7 @@ int cmd_report(int argc, char **argv)
     if (!s) goto done;
     for (size_t i = 0; i < gp_plan_task_count(plan); i++) {
         const struct gp_plan_task *t = gp_plan_task(plan, i);
-        if (strcmp(t->desc->name, "report")) continue;
+        if (!is_report(t, node)) continue;
         char sql[256];
         snprintf(sql, sizeof sql,
                  "SELECT path FROM artifacts WHERE key = '%s' AND format = 'html' AND collected "
