@@ -58,3 +58,18 @@ stages:
     use: fitflux
     needs: { fields: qbinned.fields }
     over: [c_bar]
+  # one page of figures each (scripts/validation-record copies them into docs/figures/)
+  report:
+    use: report
+    needs: { fit: fit.fit, fields: [binned.fields] }
+    over: [R_d, c_bar]
+    with: { title: "granpipe validation: paper heaps" }
+  qreport:
+    use: report
+    needs: { fit: qfit.fit, fields: [qbinned.fields] }
+    over: [R_d, c_bar]
+    with: { title: "granpipe validation: quick heaps" }
+  treport:
+    use: report
+    needs: { fields: [tbin.fields] }
+    with: { title: "granpipe validation: paper tumbler" }

@@ -50,3 +50,14 @@ stages:
     use: fitflux
     needs: { fields: qbinned.fields }
     over: [c_bar]
+  report:
+    use: report
+    needs: { fit: fit.fit, fields: [binned.fields] }
+    over: [R_d, c_bar]
+  qreport:
+    use: report
+    needs: { fit: qfit.fit, fields: [qbinned.fields] }
+    over: [R_d, c_bar]
+  treport:
+    use: report
+    needs: { fields: [tbin.fields] }

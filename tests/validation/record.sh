@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # scripts/validation-record end to end on tests/validation/mini.yaml (pipelines/validation.yaml
 # with quick presets and short runs): a pending record before the run, then a full one whose
-# CSV rows name stored tasks, whose doc block carries the same numbers, and whose tumbler
-# series has one row per bin frame.
+# CSV rows name stored tasks, whose doc block carries the same numbers, whose tumbler series
+# has one row per bin frame, and whose figures (each report node's, as PNG) the doc shows.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 : "${GP:?GP must name the granpipe binary}"
@@ -12,7 +12,7 @@ cd "$WS"
 export GRANPIPE_NO_TTY=1
 fail() { echo "FAIL: $*" >&2; exit 1; }
 printf '# record\n\n<!-- BEGIN record -->\nold\n<!-- END record -->\n\ntail text\n' >doc.md
-rec() { GP=$GP "$ROOT/scripts/validation-record" --store "$WS/.granpipe" --pipeline "$ROOT/tests/validation/mini.yaml" --out "$WS/out" --doc "$@"; }
+rec() { GP=$GP "$ROOT/scripts/validation-record" --store "$WS/.granpipe" --pipeline "$ROOT/tests/validation/mini.yaml" --out "$WS/out" --figures "$WS/fig" --doc "$@"; }
 
 # Before any run: a clear refusal, nothing written.
 if rec doc.md 2>err.txt; then fail "a record from an empty store"; fi
@@ -59,4 +59,17 @@ grep -q "mixed start" doc.md || fail "tumbler init not in the doc"
 grep -q "^old$" doc.md && fail "old block kept"
 grep -q "^tail text$" doc.md || fail "text after the block lost"
 grep -q "not yet in the store: 0\." doc.md || fail "pending count: $(grep 'not yet' doc.md)"
+# The figures: both fits, the deposit profiles and sigma-hat of each heap node, the core series;
+# every one a PNG that the doc shows by its path relative to the doc.
+for f in report-flux-fit-1 report-deposit report-sigma-hat qreport-flux-fit-1 qreport-deposit \
+         qreport-sigma-hat treport-tumbler-core; do
+  png=fig/validation-$f.png
+  [ "$(head -c 8 "$png" | od -An -tx1 | tr -d ' ')" = 89504e470d0a1a0a ] || fail "$png is not a PNG"
+  grep -q "^!\[[^]]*\](fig/validation-$f.png)$" doc.md || fail "the doc does not show $png"
+done
+grep -q "flux fit R_d 2 R_rho 4: c_eq" doc.md || fail "no alt text with the fit: $(grep '^!' doc.md)"
+# A report node that is not one, or absent: refused with the report nodes named.
+if "$GP" report "$ROOT/tests/validation/mini.yaml" --node fit 2>err.txt; then fail "--node fit"; fi
+grep -q "no report node 'fit'; its report nodes: report qreport treport" err.txt ||
+  fail "--node fit: $(cat err.txt)"
 echo "validation-record: ok"
