@@ -4,7 +4,8 @@
  * checkpoint after a crash); h5md_write.c converts it to H5MD when the run ends. Rows are
  * particle IDs (the engine's insertion order), so a row is the same particle in every frame.
  * Periodic images are tracked per ID by dem_rows_gather from the wrapped coordinates. A heap
- * writes sparse frames: a row archived out of the engine is fixed, so it is logged once.
+ * writes sparse frames: a row archived out of the engine is fixed, so it is logged once, and the
+ * mobile rows are packed on the trajectory's quantum (dem_framelog_put_component).
  */
 #include "dem_stage_int.h"
 
