@@ -326,6 +326,12 @@ static int export_page(const char *from, const char *to, int single, const struc
     return 0;
 }
 
+/* Does node n run the report stage? */
+static int is_report_node(const struct gp_plan_node *n)
+{
+    return n && n->desc && !strcmp(n->desc->name, "report");
+}
+
 /* Is t a task of the report stage (of node `node`, when given)? */
 static int is_report(const struct gp_plan_task *t, const char *node)
 {
@@ -388,12 +394,11 @@ int cmd_report(int argc, char **argv)
     struct gp_store *s = NULL;
     for (size_t i = 0; i < gp_plan_task_count(plan); i++)
         n_rep += is_report(gp_plan_task(plan, i), NULL);
-    const struct gp_plan_node *pn = node ? gp_plan_find_node(plan, node) : NULL;
-    if (node && (!pn || !pn->desc || strcmp(pn->desc->name, "report"))) {
+    if (node && !is_report_node(gp_plan_find_node(plan, node))) {
         fprintf(stderr, "granpipe: pipeline '%s' has no report node '%s'; its report nodes:",
                 gp_plan_name(plan), node);
         for (size_t i = 0; i < gp_plan_node_count(plan); i++)
-            if (!strcmp(gp_plan_node(plan, i)->desc->name, "report"))
+            if (is_report_node(gp_plan_node(plan, i)))
                 fprintf(stderr, " %s", gp_plan_node(plan, i)->name);
         fprintf(stderr, "\n");
         rc = 1;

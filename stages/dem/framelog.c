@@ -210,11 +210,18 @@ int dem_framelog_put_component(FILE *f, const float *v, size_t stride, size_t n,
     return fwrite(scratch, 1, bytes, f) == bytes ? 0 : -1;
 }
 
+/* Read a packed component's header; -1 if short or of an unknown width. */
+static int qcomp_read(FILE *f, struct qcomp *h)
+{
+    if (fread(h, sizeof *h, 1, f) != 1) return -1;
+    return h->width == 0 || h->width == 2 || h->width == 4 ? 0 : -1;
+}
+
 int dem_framelog_get_component(FILE *f, float *v, size_t stride, size_t n, int digits,
                                int32_t *scratch)
 {
     struct qcomp h;
-    if (fread(&h, sizeof h, 1, f) != 1 || (h.width != 0 && h.width != 2 && h.width != 4)) return -1;
+    if (qcomp_read(f, &h)) return -1;
     const size_t w = h.width ? h.width : 4;
     if (fread(scratch, w, n, f) != n) return -1;
     const double s = pow(10.0, digits);
@@ -237,7 +244,7 @@ int dem_framelog_get_component(FILE *f, float *v, size_t stride, size_t n, int d
 int dem_framelog_skip_component(FILE *f, size_t n)
 {
     struct qcomp h;
-    if (fread(&h, sizeof h, 1, f) != 1 || (h.width != 0 && h.width != 2 && h.width != 4)) return -1;
+    if (qcomp_read(f, &h)) return -1;
     const long bytes = (long)(n * (h.width ? h.width : 4));
     return bytes && fseek(f, bytes, SEEK_CUR) ? -1 : 0;
 }
